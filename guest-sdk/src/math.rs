@@ -1,0 +1,314 @@
+//! The `math` module predicates may import.
+//!
+//! Hand-written over Rust's `f64` instead of taken from rustpython-stdlib: that crate
+//! brings dozens of modules (and C libraries) a predicate must never see, and their
+//! code stays in the module even when they are not registered.
+//! Errors follow CPython: a domain error is `ValueError("math domain error")`,
+//! an overflow is `OverflowError("math range error")`.
+
+pub(crate) use math::module_def;
+
+#[rustpython_vm::pymodule]
+mod math {
+    use rustpython_vm::{
+        function::{ArgIntoFloat, OptionalArg, PosArgs},
+        AsObject, PyObjectRef, PyResult, VirtualMachine,
+    };
+
+    #[pyattr(name = "pi")]
+    const PI: f64 = std::f64::consts::PI;
+    #[pyattr(name = "e")]
+    const E: f64 = std::f64::consts::E;
+    #[pyattr(name = "tau")]
+    const TAU: f64 = std::f64::consts::TAU;
+    #[pyattr(name = "inf")]
+    const INF: f64 = f64::INFINITY;
+    #[pyattr(name = "nan")]
+    const NAN: f64 = f64::NAN;
+
+    fn domain(vm: &VirtualMachine) -> rustpython_vm::builtins::PyBaseExceptionRef {
+        vm.new_value_error("math domain error".to_owned())
+    }
+
+    /// Applies `f` to a finite input; a non-finite result from a finite input is an error,
+    /// as in CPython (NaN means a domain error, infinity a range error).
+    fn checked(x: f64, r: f64, can_overflow: bool, vm: &VirtualMachine) -> PyResult<f64> {
+        if r.is_nan() && !x.is_nan() {
+            return Err(domain(vm));
+        }
+        if r.is_infinite() && x.is_finite() {
+            return Err(if can_overflow {
+                vm.new_overflow_error("math range error".to_owned())
+            } else {
+                domain(vm)
+            });
+        }
+        Ok(r)
+    }
+
+    fn to_int(x: f64, vm: &VirtualMachine) -> PyResult {
+        // int(float) gives CPython's own errors for inf and nan.
+        vm.ctx
+            .types
+            .int_type
+            .to_owned()
+            .as_object()
+            .call((vm.ctx.new_float(x),), vm)
+    }
+
+    #[pyfunction]
+    fn sqrt(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
+        let x = x.into_float();
+        checked(x, x.sqrt(), false, vm)
+    }
+    #[pyfunction]
+    fn exp(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
+        let x = x.into_float();
+        checked(x, x.exp(), true, vm)
+    }
+    #[pyfunction]
+    fn expm1(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
+        let x = x.into_float();
+        checked(x, x.exp_m1(), true, vm)
+    }
+    #[pyfunction]
+    fn log(x: ArgIntoFloat, base: OptionalArg<ArgIntoFloat>, vm: &VirtualMachine) -> PyResult<f64> {
+        let x = x.into_float();
+        if x <= 0.0 {
+            return Err(domain(vm));
+        }
+        match base {
+            OptionalArg::Present(b) => {
+                let b = b.into_float();
+                if b <= 0.0 || b == 1.0 {
+                    return Err(if b == 1.0 {
+                        vm.new_zero_division_error("float division by zero".to_owned())
+                    } else {
+                        domain(vm)
+                    });
+                }
+                Ok(x.ln() / b.ln())
+            }
+            OptionalArg::Missing => Ok(x.ln()),
+        }
+    }
+    #[pyfunction]
+    fn log10(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
+        let x = x.into_float();
+        if x <= 0.0 {
+            return Err(domain(vm));
+        }
+        Ok(x.log10())
+    }
+    #[pyfunction]
+    fn log2(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
+        let x = x.into_float();
+        if x <= 0.0 {
+            return Err(domain(vm));
+        }
+        Ok(x.log2())
+    }
+    #[pyfunction]
+    fn log1p(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
+        let x = x.into_float();
+        if x <= -1.0 {
+            return Err(domain(vm));
+        }
+        Ok(x.ln_1p())
+    }
+    #[pyfunction]
+    fn pow(x: ArgIntoFloat, y: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
+        let (x, y) = (x.into_float(), y.into_float());
+        if x == 0.0 && y < 0.0 {
+            return Err(domain(vm));
+        }
+        if x < 0.0 && x.is_finite() && y.is_finite() && y.fract() != 0.0 {
+            return Err(domain(vm));
+        }
+        let r = x.powf(y);
+        if r.is_infinite() && x.is_finite() && y.is_finite() {
+            return Err(vm.new_overflow_error("math range error".to_owned()));
+        }
+        Ok(r)
+    }
+
+    #[pyfunction]
+    fn sin(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
+        let x = x.into_float();
+        if x.is_infinite() {
+            return Err(domain(vm));
+        }
+        Ok(x.sin())
+    }
+    #[pyfunction]
+    fn cos(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
+        let x = x.into_float();
+        if x.is_infinite() {
+            return Err(domain(vm));
+        }
+        Ok(x.cos())
+    }
+    #[pyfunction]
+    fn tan(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
+        let x = x.into_float();
+        if x.is_infinite() {
+            return Err(domain(vm));
+        }
+        Ok(x.tan())
+    }
+    #[pyfunction]
+    fn asin(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
+        let x = x.into_float();
+        checked(x, x.asin(), false, vm)
+    }
+    #[pyfunction]
+    fn acos(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
+        let x = x.into_float();
+        checked(x, x.acos(), false, vm)
+    }
+    #[pyfunction]
+    fn atan(x: ArgIntoFloat) -> f64 {
+        x.into_float().atan()
+    }
+    #[pyfunction]
+    fn atan2(y: ArgIntoFloat, x: ArgIntoFloat) -> f64 {
+        y.into_float().atan2(x.into_float())
+    }
+    #[pyfunction]
+    fn sinh(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
+        let x = x.into_float();
+        checked(x, x.sinh(), true, vm)
+    }
+    #[pyfunction]
+    fn cosh(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
+        let x = x.into_float();
+        checked(x, x.cosh(), true, vm)
+    }
+    #[pyfunction]
+    fn tanh(x: ArgIntoFloat) -> f64 {
+        x.into_float().tanh()
+    }
+    #[pyfunction]
+    fn asinh(x: ArgIntoFloat) -> f64 {
+        x.into_float().asinh()
+    }
+    #[pyfunction]
+    fn acosh(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
+        let x = x.into_float();
+        checked(x, x.acosh(), false, vm)
+    }
+    #[pyfunction]
+    fn atanh(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
+        let x = x.into_float();
+        if x.abs() >= 1.0 {
+            return Err(domain(vm));
+        }
+        Ok(x.atanh())
+    }
+    #[pyfunction]
+    fn degrees(x: ArgIntoFloat) -> f64 {
+        x.into_float().to_degrees()
+    }
+    #[pyfunction]
+    fn radians(x: ArgIntoFloat) -> f64 {
+        x.into_float().to_radians()
+    }
+
+    #[pyfunction]
+    fn hypot(coords: PosArgs<ArgIntoFloat>) -> f64 {
+        let v: Vec<f64> = coords.into_iter().map(|c| c.into_float()).collect();
+        norm(&v)
+    }
+    #[pyfunction]
+    fn dist(p: Vec<ArgIntoFloat>, q: Vec<ArgIntoFloat>, vm: &VirtualMachine) -> PyResult<f64> {
+        if p.len() != q.len() {
+            return Err(vm.new_value_error(
+                "both points must have the same number of dimensions".to_owned(),
+            ));
+        }
+        let d: Vec<f64> = p
+            .into_iter()
+            .zip(q)
+            .map(|(a, b)| a.into_float() - b.into_float())
+            .collect();
+        Ok(norm(&d))
+    }
+    fn norm(v: &[f64]) -> f64 {
+        if v.iter().any(|c| c.is_infinite()) {
+            return f64::INFINITY;
+        }
+        // Scale by the largest component so squares cannot overflow or underflow.
+        let m = v.iter().fold(0.0_f64, |m, c| m.max(c.abs()));
+        if m == 0.0 || m.is_nan() {
+            return m;
+        }
+        m * v.iter().map(|c| (c / m) * (c / m)).sum::<f64>().sqrt()
+    }
+
+    #[pyfunction]
+    fn fabs(x: ArgIntoFloat) -> f64 {
+        x.into_float().abs()
+    }
+    #[pyfunction]
+    fn floor(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<PyObjectRef> {
+        to_int(x.into_float().floor(), vm)
+    }
+    #[pyfunction]
+    fn ceil(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<PyObjectRef> {
+        to_int(x.into_float().ceil(), vm)
+    }
+    #[pyfunction]
+    fn trunc(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<PyObjectRef> {
+        to_int(x.into_float().trunc(), vm)
+    }
+    #[pyfunction]
+    fn copysign(x: ArgIntoFloat, y: ArgIntoFloat) -> f64 {
+        x.into_float().copysign(y.into_float())
+    }
+    #[pyfunction]
+    fn fmod(x: ArgIntoFloat, y: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
+        let (x, y) = (x.into_float(), y.into_float());
+        if y == 0.0 || x.is_infinite() {
+            if !x.is_nan() && !y.is_nan() {
+                return Err(domain(vm));
+            }
+        }
+        Ok(x % y)
+    }
+    #[pyfunction]
+    fn isnan(x: ArgIntoFloat) -> bool {
+        x.into_float().is_nan()
+    }
+    #[pyfunction]
+    fn isinf(x: ArgIntoFloat) -> bool {
+        x.into_float().is_infinite()
+    }
+    #[pyfunction]
+    fn isfinite(x: ArgIntoFloat) -> bool {
+        x.into_float().is_finite()
+    }
+    #[pyfunction]
+    fn isclose(a: ArgIntoFloat, b: ArgIntoFloat) -> bool {
+        let (a, b) = (a.into_float(), b.into_float());
+        if a == b {
+            return true;
+        }
+        if a.is_infinite() || b.is_infinite() {
+            return false;
+        }
+        let d = (a - b).abs();
+        d <= 1e-9 * a.abs().max(b.abs())
+    }
+    #[pyfunction]
+    fn fsum(values: Vec<ArgIntoFloat>) -> f64 {
+        // Neumaier summation: much closer to CPython's exact fsum than a plain sum.
+        let (mut s, mut c) = (0.0_f64, 0.0_f64);
+        for v in values {
+            let v = v.into_float();
+            let t = s + v;
+            c += if s.abs() >= v.abs() { (s - t) + v } else { (v - t) + s };
+            s = t;
+        }
+        s + c
+    }
+}

@@ -1,0 +1,68 @@
+//! Builds the wasm guest (../guest-sdk) and hands its path to the crate.
+//!
+//! The guest is a separate workspace with its own Cargo.lock (it holds the version pins
+//! RustPython needs on this toolchain), always built in release with fat LTO: a debug
+//! RustPython is many times slower and the tests run it a lot.
+
+use std::env;
+use std::path::PathBuf;
+use std::process::Command;
+
+fn main() {
+    let manifest_dir = PathBuf::from(env::var("CARGO_MANIFEST_DIR").unwrap());
+    let guest = manifest_dir.join("../guest-sdk");
+    for f in ["Cargo.toml", "Cargo.lock", "src"] {
+        println!("cargo:rerun-if-changed={}", guest.join(f).display());
+    }
+    println!("cargo:rerun-if-env-changed=STPR_GUEST_WASM");
+
+    // A prebuilt guest can be supplied (packaging, or a machine without the target).
+    if let Ok(path) = env::var("STPR_GUEST_WASM") {
+        println!("cargo:rustc-env=STPR_GUEST_WASM_PATH={path}");
+        return;
+    }
+
+    // The guest's target dir sits beside the host's so that `cargo clean -p` of the host
+    // never throws away the slow RustPython build.
+    let out_dir = PathBuf::from(env::var("OUT_DIR").unwrap());
+    let target_dir = out_dir
+        .ancestors()
+        .find(|p| p.file_name().is_some_and(|n| n == "target"))
+        .map(|t| t.join("guest"))
+        .unwrap_or_else(|| manifest_dir.join("../target/guest"));
+
+    let cargo = env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let mut cmd = Command::new(cargo);
+    cmd.current_dir(&guest)
+        .args([
+            "build",
+            "--locked",
+            "--release",
+            "--ignore-rust-version",
+            "--target",
+            "wasm32-wasip1",
+            "--target-dir",
+        ])
+        .arg(&target_dir);
+    // The host's flags and target must not leak into the wasm build.
+    for var in [
+        "RUSTFLAGS",
+        "CARGO_ENCODED_RUSTFLAGS",
+        "CARGO_TARGET_DIR",
+        "CARGO_BUILD_TARGET",
+        "CARGO_BUILD_RUSTFLAGS",
+        "CARGO_PROFILE_RELEASE_DEBUG",
+    ] {
+        cmd.env_remove(var);
+    }
+    let status = cmd.status().expect("could not run cargo for the wasm guest");
+    if !status.success() {
+        panic!(
+            "building the wasm guest (guest-sdk) failed. If the error above says \
+             \"can't find crate for `core`\", install the target first: \
+             `rustup target add wasm32-wasip1`"
+        );
+    }
+    let wasm = target_dir.join("wasm32-wasip1/release/stpr_guest.wasm");
+    println!("cargo:rustc-env=STPR_GUEST_WASM_PATH={}", wasm.display());
+}

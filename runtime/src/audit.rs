@@ -1,0 +1,148 @@
+//! The audit record of one predicate, and the append-only JSON-lines log.
+
+use std::fs::OpenOptions;
+use std::io::Write;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+/// How a predicate's run ended. `Ok` means no limit was hit; per-point exceptions and
+/// non-bool returns are counted as errors but leave the outcome `Ok`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    Ok,
+    LoadError,
+    OutOfFuel,
+    MemoryLimit,
+    Deadline,
+    StackOverflow,
+    Trap,
+}
+
+impl Outcome {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Outcome::Ok => "ok",
+            Outcome::LoadError => "load_error",
+            Outcome::OutOfFuel => "out_of_fuel",
+            Outcome::MemoryLimit => "memory_limit",
+            Outcome::Deadline => "deadline",
+            Outcome::StackOverflow => "stack_overflow",
+            Outcome::Trap => "trap",
+        }
+    }
+}
+
+impl std::fmt::Display for Outcome {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// Fuel spent per point.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FuelStats {
+    pub total: u64,
+    pub p50: u64,
+    pub p99: u64,
+    pub max: u64,
+}
+
+impl FuelStats {
+    /// Nearest-rank percentiles over the points that ran.
+    pub fn from_samples(samples: &[u64]) -> FuelStats {
+        if samples.is_empty() {
+            return FuelStats::default();
+        }
+        let mut s = samples.to_vec();
+        s.sort_unstable();
+        let rank = |p: f64| s[((p * s.len() as f64).ceil() as usize).clamp(1, s.len()) - 1];
+        FuelStats {
+            total: s.iter().sum(),
+            p50: rank(0.50),
+            p99: rank(0.99),
+            max: *s.last().unwrap(),
+        }
+    }
+}
+
+/// Everything an auditor wants to know about one predicate's run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Audit {
+    /// `is_in_constraints_<obj>`, or empty when the predicate never loaded.
+    pub function: String,
+    /// Hex sha256 of the predicate's source text.
+    pub source_sha256: String,
+    pub points: u64,
+    pub forbidden: u64,
+    pub allowed: u64,
+    pub errors: u64,
+    /// Fuel spent evaluating points (loading is counted in `load_fuel`).
+    pub fuel: FuelStats,
+    pub load_fuel: u64,
+    /// Largest linear memory any of the predicate's instances grew to, in bytes.
+    pub peak_memory_bytes: u64,
+    /// Wall time spent in the sandbox (loads and batches), in seconds.
+    pub wall_seconds: f64,
+    /// How many fresh instances were made (1 + one per trap).
+    pub instances: u32,
+    pub outcome: Outcome,
+    /// The reason for a non-ok outcome, or the first per-point error.
+    pub message: Option<String>,
+    /// Bytes the predicate printed that were dropped past the output cap.
+    pub output_dropped_bytes: u64,
+}
+
+/// Appends one JSON object per line; never rewrites what is there.
+pub fn append_jsonl(path: &Path, audit: &Audit) -> std::io::Result<()> {
+    let mut line = serde_json::to_string(audit).map_err(std::io::Error::other)?;
+    line.push('\n');
+    let mut f = OpenOptions::new().create(true).append(true).open(path)?;
+    f.write_all(line.as_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles_use_nearest_rank() {
+        let samples: Vec<u64> = (1..=100).collect();
+        let s = FuelStats::from_samples(&samples);
+        assert_eq!((s.total, s.p50, s.p99, s.max), (5050, 50, 99, 100));
+        let one = FuelStats::from_samples(&[7]);
+        assert_eq!((one.p50, one.p99, one.max), (7, 7, 7));
+        assert_eq!(FuelStats::from_samples(&[]), FuelStats::default());
+    }
+
+    #[test]
+    fn log_appends_lines() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("audit.jsonl");
+        let mut a = Audit {
+            function: "is_in_constraints_x".into(),
+            source_sha256: "00".into(),
+            points: 3,
+            forbidden: 1,
+            allowed: 1,
+            errors: 1,
+            fuel: FuelStats::default(),
+            load_fuel: 0,
+            peak_memory_bytes: 0,
+            wall_seconds: 0.0,
+            instances: 1,
+            outcome: Outcome::Ok,
+            message: None,
+            output_dropped_bytes: 0,
+        };
+        append_jsonl(&path, &a).unwrap();
+        a.outcome = Outcome::Deadline;
+        append_jsonl(&path, &a).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines.len(), 2);
+        assert!(lines[0].contains("\"outcome\":\"ok\""));
+        assert!(lines[1].contains("\"outcome\":\"deadline\""));
+    }
+}
