@@ -55,7 +55,9 @@ fn main() {
     ] {
         cmd.env_remove(var);
     }
-    let status = cmd.status().expect("could not run cargo for the wasm guest");
+    let status = cmd
+        .status()
+        .expect("could not run cargo for the wasm guest");
     if !status.success() {
         panic!(
             "building the wasm guest (guest-sdk) failed. If the error above says \

@@ -35,7 +35,10 @@ pub(crate) fn cache_key(engine: &Engine, wasm: &[u8], flavour: &str) -> String {
     let mut h = std::collections::hash_map::DefaultHasher::new();
     engine.precompile_compatibility_hash().hash(&mut h);
     flavour.hash(&mut h);
-    format!("guest-{wasm_hash}-wasmtime{WASMTIME_VERSION}-{:016x}", h.finish())
+    format!(
+        "guest-{wasm_hash}-wasmtime{WASMTIME_VERSION}-{:016x}",
+        h.finish()
+    )
 }
 
 impl ArtifactCache {
@@ -75,9 +78,12 @@ impl ArtifactCache {
         fs::create_dir_all(&self.dir)
             .with_context(|| format!("creating the cache directory {}", self.dir.display()))?;
         let (artifact, digest) = self.paths(key);
-        let pid = std::process::id();
-        let tmp_a = artifact.with_extension(format!("cwasm.tmp{pid}"));
-        let tmp_d = digest.with_extension(format!("blake3.tmp{pid}"));
+        // Unique per writer (process and call), so racing writers never share a temp file.
+        static WRITES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        let n = WRITES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let tag = format!("tmp{}-{n}", std::process::id());
+        let tmp_a = artifact.with_extension(format!("cwasm.{tag}"));
+        let tmp_d = digest.with_extension(format!("blake3.{tag}"));
         fs::write(&tmp_a, bytes).with_context(|| format!("writing {}", tmp_a.display()))?;
         fs::write(&tmp_d, blake3::hash(bytes).to_hex().as_str())?;
         fs::rename(&tmp_a, &artifact)?;

@@ -8,7 +8,9 @@
 //! and output goes to a capped buffer. Imports not known here get a stub that returns
 //! `ENOSYS`, so a guest rebuilt with new imports still cannot reach the host.
 
-use wasmtime::{Caller, Error, Result, Extern, Linker, Memory, Module, ResourceLimiter, Val, ValType};
+use wasmtime::{
+    Caller, Error, Extern, Linker, Memory, Module, ResourceLimiter, Result, Val, ValType,
+};
 
 /// 2026-01-01T00:00:00Z: the only time a predicate ever sees.
 pub(crate) const FIXED_TIME_NS: u64 = 1_767_225_600 * 1_000_000_000;
@@ -62,7 +64,12 @@ pub(crate) struct MemoryLimiter {
 }
 
 impl ResourceLimiter for MemoryLimiter {
-    fn memory_growing(&mut self, _current: usize, desired: usize, _max: Option<usize>) -> Result<bool> {
+    fn memory_growing(
+        &mut self,
+        _current: usize,
+        desired: usize,
+        _max: Option<usize>,
+    ) -> Result<bool> {
         if desired > self.limit {
             self.denied = true;
             return Ok(false);
@@ -71,7 +78,12 @@ impl ResourceLimiter for MemoryLimiter {
         Ok(true)
     }
 
-    fn table_growing(&mut self, _current: usize, desired: usize, _max: Option<usize>) -> Result<bool> {
+    fn table_growing(
+        &mut self,
+        _current: usize,
+        desired: usize,
+        _max: Option<usize>,
+    ) -> Result<bool> {
         Ok(desired <= 1 << 20)
     }
 }
@@ -92,6 +104,9 @@ pub(crate) struct PointMeter {
     pub used: Vec<u64>,
     /// Set when the batch's budget, not the point's, ran out.
     pub batch_exhausted: bool,
+    /// Points during which the memory limit refused a growth (Python then usually sees
+    /// a MemoryError, which alone would not say that a limit was hit).
+    pub memory_denied: Vec<u32>,
 }
 
 impl PointMeter {
@@ -101,6 +116,7 @@ impl PointMeter {
         self.current = None;
         self.used.clear();
         self.batch_exhausted = false;
+        self.memory_denied.clear();
         self.budget = per_point.min(batch_left);
         self.budget
     }
@@ -128,7 +144,13 @@ impl std::error::Error for GuestExit {}
 
 fn point_hook(mut caller: Caller<'_, HostState>, i: u32) -> Result<()> {
     let remaining = caller.get_fuel()?;
-    let meter = &mut caller.data_mut().meter;
+    let state = caller.data_mut();
+    if std::mem::take(&mut state.memory.denied) {
+        if let Some(prev) = state.meter.current {
+            state.meter.memory_denied.push(prev);
+        }
+    }
+    let meter = &mut state.meter;
     let used = meter.budget.saturating_sub(remaining);
     meter.batch_left = meter.batch_left.saturating_sub(used);
     if meter.current.is_some() {
@@ -174,35 +196,68 @@ const WASI: &str = "wasi_snapshot_preview1";
 
 /// The WASI functions given a specific stub below.
 const STUBBED: &[&str] = &[
-    "random_get", "args_sizes_get", "environ_sizes_get", "args_get", "environ_get",
-    "clock_res_get", "clock_time_get", "fd_write", "fd_read", "fd_fdstat_get", "fd_seek",
-    "fd_close", "fd_prestat_get", "fd_prestat_dir_name", "fd_filestat_get", "fd_readdir",
-    "path_filestat_get", "path_open", "poll_oneoff", "proc_exit", "sched_yield",
+    "random_get",
+    "args_sizes_get",
+    "environ_sizes_get",
+    "args_get",
+    "environ_get",
+    "clock_res_get",
+    "clock_time_get",
+    "fd_write",
+    "fd_read",
+    "fd_fdstat_get",
+    "fd_seek",
+    "fd_close",
+    "fd_prestat_get",
+    "fd_prestat_dir_name",
+    "fd_filestat_get",
+    "fd_readdir",
+    "path_filestat_get",
+    "path_open",
+    "poll_oneoff",
+    "proc_exit",
+    "sched_yield",
 ];
 
 /// Defines `stpr.point` and every WASI import of `module` on `linker`.
 pub(crate) fn define_imports(linker: &mut Linker<HostState>, module: &Module) -> Result<()> {
     linker.func_wrap("stpr", "point", point_hook)?;
 
-    linker.func_wrap(WASI, "random_get", |mut c: Caller<'_, HostState>, buf: u32, len: u32| -> Result<i32> {
-        let bytes: Vec<u8> = (0..len).map(|_| c.data_mut().next_random()).collect();
-        write_bytes(&mut c, buf, &bytes)?;
-        Ok(ERRNO_SUCCESS)
-    })?;
-    for name in ["args_sizes_get", "environ_sizes_get"] {
-        linker.func_wrap(WASI, name, |mut c: Caller<'_, HostState>, count: u32, size: u32| -> Result<i32> {
-            write_u32(&mut c, count, 0)?;
-            write_u32(&mut c, size, 0)?;
+    linker.func_wrap(
+        WASI,
+        "random_get",
+        |mut c: Caller<'_, HostState>, buf: u32, len: u32| -> Result<i32> {
+            let bytes: Vec<u8> = (0..len).map(|_| c.data_mut().next_random()).collect();
+            write_bytes(&mut c, buf, &bytes)?;
             Ok(ERRNO_SUCCESS)
-        })?;
+        },
+    )?;
+    for name in ["args_sizes_get", "environ_sizes_get"] {
+        linker.func_wrap(
+            WASI,
+            name,
+            |mut c: Caller<'_, HostState>, count: u32, size: u32| -> Result<i32> {
+                write_u32(&mut c, count, 0)?;
+                write_u32(&mut c, size, 0)?;
+                Ok(ERRNO_SUCCESS)
+            },
+        )?;
     }
     for name in ["args_get", "environ_get"] {
-        linker.func_wrap(WASI, name, |_: Caller<'_, HostState>, _: u32, _: u32| -> i32 { ERRNO_SUCCESS })?;
+        linker.func_wrap(
+            WASI,
+            name,
+            |_: Caller<'_, HostState>, _: u32, _: u32| -> i32 { ERRNO_SUCCESS },
+        )?;
     }
-    linker.func_wrap(WASI, "clock_res_get", |mut c: Caller<'_, HostState>, _id: u32, out: u32| -> Result<i32> {
-        write_bytes(&mut c, out, &1_000_000u64.to_le_bytes())?;
-        Ok(ERRNO_SUCCESS)
-    })?;
+    linker.func_wrap(
+        WASI,
+        "clock_res_get",
+        |mut c: Caller<'_, HostState>, _id: u32, out: u32| -> Result<i32> {
+            write_bytes(&mut c, out, &1_000_000u64.to_le_bytes())?;
+            Ok(ERRNO_SUCCESS)
+        },
+    )?;
     linker.func_wrap(
         WASI,
         "clock_time_get",
@@ -214,7 +269,12 @@ pub(crate) fn define_imports(linker: &mut Linker<HostState>, module: &Module) ->
     linker.func_wrap(
         WASI,
         "fd_write",
-        |mut c: Caller<'_, HostState>, fd: u32, iovs: u32, iovs_len: u32, nwritten: u32| -> Result<i32> {
+        |mut c: Caller<'_, HostState>,
+         fd: u32,
+         iovs: u32,
+         iovs_len: u32,
+         nwritten: u32|
+         -> Result<i32> {
             if fd != 1 && fd != 2 {
                 return Ok(ERRNO_BADF);
             }
@@ -251,45 +311,79 @@ pub(crate) fn define_imports(linker: &mut Linker<HostState>, module: &Module) ->
             Ok(ERRNO_SUCCESS)
         },
     )?;
-    linker.func_wrap(WASI, "fd_fdstat_get", |mut c: Caller<'_, HostState>, fd: u32, out: u32| -> Result<i32> {
-        if fd > 2 {
-            return Ok(ERRNO_BADF);
-        }
-        // filetype character device, no flags, rights to read (stdin) or write.
-        let mut stat = [0u8; 24];
-        stat[0] = 2;
-        let rights: u64 = if fd == 0 { 1 << 1 } else { 1 << 6 };
-        stat[8..16].copy_from_slice(&rights.to_le_bytes());
-        write_bytes(&mut c, out, &stat)?;
-        Ok(ERRNO_SUCCESS)
-    })?;
-    linker.func_wrap(WASI, "fd_seek", |fd: u32, _off: i64, _whence: u32, _out: u32| -> i32 {
-        if fd <= 2 {
-            ERRNO_SPIPE
-        } else {
-            ERRNO_BADF
-        }
-    })?;
-    // No preopened directories: fd_prestat_get's EBADF ends the guest's search for them.
-    linker.func_wrap(WASI, "fd_close", |_fd: u32| -> i32 { ERRNO_BADF })?;
-    linker.func_wrap(WASI, "fd_prestat_get", |_fd: u32, _out: u32| -> i32 { ERRNO_BADF })?;
-    linker.func_wrap(WASI, "fd_prestat_dir_name", |_fd: u32, _p: u32, _l: u32| -> i32 { ERRNO_BADF })?;
-    linker.func_wrap(WASI, "fd_filestat_get", |_fd: u32, _out: u32| -> i32 { ERRNO_BADF })?;
-    linker.func_wrap(WASI, "fd_readdir", |_fd: u32, _b: u32, _l: u32, _c: u64, _o: u32| -> i32 { ERRNO_BADF })?;
-    linker.func_wrap(WASI, "path_filestat_get", |_fd: u32, _f: u32, _p: u32, _l: u32, _o: u32| -> i32 {
-        ERRNO_NOTCAPABLE
-    })?;
     linker.func_wrap(
         WASI,
-        "path_open",
-        |_fd: u32, _df: u32, _p: u32, _l: u32, _o: u32, _rb: u64, _ri: u64, _ff: u32, _out: u32| -> i32 {
-            ERRNO_NOTCAPABLE
+        "fd_fdstat_get",
+        |mut c: Caller<'_, HostState>, fd: u32, out: u32| -> Result<i32> {
+            if fd > 2 {
+                return Ok(ERRNO_BADF);
+            }
+            // filetype character device, no flags, rights to read (stdin) or write.
+            let mut stat = [0u8; 24];
+            stat[0] = 2;
+            let rights: u64 = if fd == 0 { 1 << 1 } else { 1 << 6 };
+            stat[8..16].copy_from_slice(&rights.to_le_bytes());
+            write_bytes(&mut c, out, &stat)?;
+            Ok(ERRNO_SUCCESS)
         },
     )?;
     linker.func_wrap(
         WASI,
+        "fd_seek",
+        |fd: u32, _off: i64, _whence: u32, _out: u32| -> i32 {
+            if fd <= 2 {
+                ERRNO_SPIPE
+            } else {
+                ERRNO_BADF
+            }
+        },
+    )?;
+    // No preopened directories: fd_prestat_get's EBADF ends the guest's search for them.
+    linker.func_wrap(WASI, "fd_close", |_fd: u32| -> i32 { ERRNO_BADF })?;
+    linker.func_wrap(WASI, "fd_prestat_get", |_fd: u32, _out: u32| -> i32 {
+        ERRNO_BADF
+    })?;
+    linker.func_wrap(
+        WASI,
+        "fd_prestat_dir_name",
+        |_fd: u32, _p: u32, _l: u32| -> i32 { ERRNO_BADF },
+    )?;
+    linker.func_wrap(WASI, "fd_filestat_get", |_fd: u32, _out: u32| -> i32 {
+        ERRNO_BADF
+    })?;
+    linker.func_wrap(
+        WASI,
+        "fd_readdir",
+        |_fd: u32, _b: u32, _l: u32, _c: u64, _o: u32| -> i32 { ERRNO_BADF },
+    )?;
+    linker.func_wrap(
+        WASI,
+        "path_filestat_get",
+        |_fd: u32, _f: u32, _p: u32, _l: u32, _o: u32| -> i32 { ERRNO_NOTCAPABLE },
+    )?;
+    linker.func_wrap(
+        WASI,
+        "path_open",
+        |_fd: u32,
+         _df: u32,
+         _p: u32,
+         _l: u32,
+         _o: u32,
+         _rb: u64,
+         _ri: u64,
+         _ff: u32,
+         _out: u32|
+         -> i32 { ERRNO_NOTCAPABLE },
+    )?;
+    linker.func_wrap(
+        WASI,
         "poll_oneoff",
-        |mut c: Caller<'_, HostState>, subs: u32, events: u32, n: u32, nevents: u32| -> Result<i32> {
+        |mut c: Caller<'_, HostState>,
+         subs: u32,
+         events: u32,
+         n: u32,
+         nevents: u32|
+         -> Result<i32> {
             // Every clock subscription fires at once; fd subscriptions fail with EBADF.
             // A sleeping predicate therefore only burns fuel, never host time.
             let n = n.min(64);
@@ -311,7 +405,9 @@ pub(crate) fn define_imports(linker: &mut Linker<HostState>, module: &Module) ->
             Ok(ERRNO_SUCCESS)
         },
     )?;
-    linker.func_wrap(WASI, "proc_exit", |code: i32| -> Result<()> { Err(GuestExit(code).into()) })?;
+    linker.func_wrap(WASI, "proc_exit", |code: i32| -> Result<()> {
+        Err(GuestExit(code).into())
+    })?;
     linker.func_wrap(WASI, "sched_yield", || -> i32 { ERRNO_SUCCESS })?;
 
     // Anything else the guest imports from WASI answers ENOSYS.
@@ -323,7 +419,11 @@ pub(crate) fn define_imports(linker: &mut Linker<HostState>, module: &Module) ->
             continue;
         }
         let Some(ty) = import.ty().func().cloned() else {
-            return Err(Error::msg(format!("the guest imports a non-function {}::{}", import.module(), import.name())));
+            return Err(Error::msg(format!(
+                "the guest imports a non-function {}::{}",
+                import.module(),
+                import.name()
+            )));
         };
         let results: Vec<ValType> = ty.results().collect();
         linker.func_new(WASI, import.name(), ty, move |_c, _args, out| {

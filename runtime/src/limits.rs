@@ -22,6 +22,10 @@ pub struct Limits {
     pub max_wasm_stack: usize,
     /// Bytes of stdout plus stderr kept per instance; the rest is counted and dropped.
     pub output_bytes: usize,
+    /// Traps one `evaluate` call survives (each costs a fresh instance) before the rest
+    /// of the batch is given up: a predicate that traps on every point is broken, and
+    /// re-instantiating it for each of 100,000 points would only burn time.
+    pub max_traps_per_batch: u32,
 }
 
 impl Default for Limits {
@@ -34,6 +38,7 @@ impl Default for Limits {
             deadline: Duration::from_secs(10),
             max_wasm_stack: 2 << 20,
             output_bytes: 64 << 10,
+            max_traps_per_batch: 32,
         }
     }
 }

@@ -3,8 +3,8 @@
 
 use std::time::Instant;
 
-use wasmtime::Result;
 use sha2::{Digest, Sha256};
+use wasmtime::Result;
 use wasmtime::{Memory, Store, Trap, TypedFunc};
 
 use crate::audit::{Audit, FuelStats, Outcome};
@@ -93,7 +93,11 @@ enum Failure {
 }
 
 impl Predicate {
-    pub(crate) fn load(sandbox: Sandbox, source: &str, object: Option<&str>) -> Result<Predicate, Rejected> {
+    pub(crate) fn load(
+        sandbox: Sandbox,
+        source: &str,
+        object: Option<&str>,
+    ) -> Result<Predicate, Rejected> {
         let started = Instant::now();
         let mut audit = Audit {
             function: String::new(),
@@ -173,19 +177,24 @@ impl Predicate {
         let mut limit_message: Option<String> = None;
         let mut first_error: Option<String> = None;
         let mut i = 0;
-        let stop = |kind: PointError, msg: String, outcome: &mut Outcome, lm: &mut Option<String>| {
-            if *outcome == Outcome::Ok {
-                *outcome = outcome_of(kind);
-                *lm = Some(msg);
-            }
-        };
+        let mut traps = 0u32;
+        let stop =
+            |kind: PointError, msg: String, outcome: &mut Outcome, lm: &mut Option<String>| {
+                if *outcome == Outcome::Ok {
+                    *outcome = outcome_of(kind);
+                    *lm = Some(msg);
+                }
+            };
 
         while i < n {
             let now = Instant::now();
             if now >= deadline {
                 stop(
                     PointError::Deadline,
-                    format!("the deadline of {:?} passed after {i} of {n} points", limits.deadline),
+                    format!(
+                        "the deadline of {:?} passed after {i} of {n} points",
+                        limits.deadline
+                    ),
                     &mut outcome,
                     &mut limit_message,
                 );
@@ -195,7 +204,12 @@ impl Predicate {
                 break;
             }
             if self.live.is_none() {
-                match instantiate_and_load(&self.sandbox, &self.source, self.object.as_deref(), &mut self.audit) {
+                match instantiate_and_load(
+                    &self.sandbox,
+                    &self.source,
+                    self.object.as_deref(),
+                    &mut self.audit,
+                ) {
                     Ok((live, _)) => self.live = Some(live),
                     Err((o, m)) => {
                         // The same source loaded before; failing now means a limit.
@@ -206,7 +220,12 @@ impl Predicate {
                             Outcome::StackOverflow => PointError::StackOverflow,
                             _ => PointError::Trap,
                         };
-                        stop(kind, format!("reloading after a trap failed: {m}"), &mut outcome, &mut limit_message);
+                        stop(
+                            kind,
+                            format!("reloading after a trap failed: {m}"),
+                            &mut outcome,
+                            &mut limit_message,
+                        );
                         break;
                     }
                 }
@@ -220,6 +239,22 @@ impl Predicate {
                     for (k, code) in res.codes.iter().enumerate() {
                         verdicts[i + k] = Verdict::from_guest(*code);
                         fuel[i + k] = res.used.get(k).copied().unwrap_or(0);
+                    }
+                    if let Some(&k) = res.memory_denied.first() {
+                        let at = i + k as usize;
+                        stop(
+                            PointError::MemoryLimit,
+                            format!(
+                                "point {at} {:?}: asked for more than the {} MiB memory limit",
+                                points[at],
+                                limits.memory_bytes >> 20
+                            ),
+                            &mut outcome,
+                            &mut limit_message,
+                        );
+                    }
+                    for k in &res.memory_denied {
+                        verdicts[i + *k as usize] = Verdict::Error(PointError::MemoryLimit);
                     }
                     batch_left = res.batch_left;
                     if first_error.is_none() && !res.message.is_empty() {
@@ -239,7 +274,12 @@ impl Predicate {
                     self.live = None; // a trapped instance is dead: never reuse it
                     if at < n {
                         fuel[at] = t.failed_fuel;
-                        stop(kind, format!("point {at} {:?}: {msg}", points[at]), &mut outcome, &mut limit_message);
+                        stop(
+                            kind,
+                            format!("point {at} {:?}: {msg}", points[at]),
+                            &mut outcome,
+                            &mut limit_message,
+                        );
                         if t.batch_wide {
                             for v in &mut verdicts[at..] {
                                 *v = Verdict::Error(PointError::NotRun);
@@ -250,6 +290,17 @@ impl Predicate {
                         verdicts[at] = Verdict::Error(kind);
                     }
                     i = at + 1;
+                    traps += 1;
+                    if traps >= limits.max_traps_per_batch && i < n {
+                        let note = format!(
+                            "; gave up after {traps} traps in one batch ({} points not run)",
+                            n - i
+                        );
+                        if let Some(m) = &mut limit_message {
+                            m.push_str(&note);
+                        }
+                        break;
+                    }
                 }
             }
         }
@@ -313,6 +364,7 @@ fn offset_message(msg: &str, offset: usize) -> String {
 
 struct ChunkResult {
     codes: Vec<u8>,
+    memory_denied: Vec<u32>,
     used: Vec<u64>,
     batch_left: u64,
     message: String,
@@ -344,7 +396,8 @@ fn run_chunk(
         }
     }
     let setup = (|| -> Result<()> {
-        live.memory.write(&mut live.store, live.points_buf as usize, &bytes)?;
+        live.memory
+            .write(&mut live.store, live.points_buf as usize, &bytes)?;
         live.memory
             .write(&mut live.store, live.out_buf as usize, &vec![0xFF; n])?;
         let budget = live.store.data_mut().meter.start(per_point, batch_left);
@@ -367,7 +420,9 @@ fn run_chunk(
         .eval
         .call(&mut live.store, (live.points_buf, n as u32, live.out_buf));
     let mut codes = vec![0xFFu8; n];
-    let _ = live.memory.read(&live.store, live.out_buf as usize, &mut codes);
+    let _ = live
+        .memory
+        .read(&live.store, live.out_buf as usize, &mut codes);
     let meter = &live.store.data().meter;
     let used = meter.used.clone();
     match result {
@@ -375,6 +430,7 @@ fn run_chunk(
             let message = read_message(live).unwrap_or_default();
             Ok(ChunkResult {
                 codes,
+                memory_denied: live.store.data().meter.memory_denied.clone(),
                 used,
                 batch_left: live.store.data().meter.batch_left,
                 message,
@@ -417,7 +473,10 @@ fn run_chunk(
 /// Maps a wasm-level failure to what the user should hear.
 fn classify(err: &wasmtime::Error, state: &HostState) -> (PointError, String) {
     if err.downcast_ref::<BatchFuelExhausted>().is_some() {
-        return (PointError::OutOfFuel, "the batch's fuel budget is used up".into());
+        return (
+            PointError::OutOfFuel,
+            "the batch's fuel budget is used up".into(),
+        );
     }
     if let Some(exit) = err.downcast_ref::<GuestExit>() {
         return (PointError::Trap, exit.to_string());
@@ -426,21 +485,35 @@ fn classify(err: &wasmtime::Error, state: &HostState) -> (PointError, String) {
     let stderr = String::from_utf8_lossy(&state.output).trim().to_owned();
     match trap {
         Some(Trap::OutOfFuel) => (PointError::OutOfFuel, "out of fuel".into()),
-        Some(Trap::Interrupt) => (PointError::Deadline, "the wall-clock deadline passed".into()),
-        Some(Trap::StackOverflow) => (PointError::StackOverflow, "the wasm stack overflowed (deep recursion?)".into()),
+        Some(Trap::Interrupt) => (
+            PointError::Deadline,
+            "the wall-clock deadline passed".into(),
+        ),
+        Some(Trap::StackOverflow) => (
+            PointError::StackOverflow,
+            "the wasm stack overflowed (deep recursion?)".into(),
+        ),
         _ if state.memory.denied => (
             PointError::MemoryLimit,
             format!(
                 "the guest hit its memory limit of {} MiB{}",
                 state.memory.limit >> 20,
-                if stderr.is_empty() { String::new() } else { format!(" ({})", tail(&stderr, 200)) }
+                if stderr.is_empty() {
+                    String::new()
+                } else {
+                    format!(" ({})", tail(&stderr, 200))
+                }
             ),
         ),
         Some(t) => (
             PointError::Trap,
             format!(
                 "wasm trap: {t}{}",
-                if stderr.is_empty() { String::new() } else { format!(" (guest said: {})", tail(&stderr, 300)) }
+                if stderr.is_empty() {
+                    String::new()
+                } else {
+                    format!(" (guest said: {})", tail(&stderr, 300))
+                }
             ),
         ),
         None => (PointError::Trap, format!("{err:#}")),
@@ -475,7 +548,10 @@ fn instantiate_and_load(
 ) -> Result<(Live, LoadInfo), (Outcome, String)> {
     let inner = &sandbox.inner;
     let limits = &inner.limits;
-    let mut store = Store::new(&inner.engine, HostState::new(limits.memory_bytes, limits.output_bytes));
+    let mut store = Store::new(
+        &inner.engine,
+        HostState::new(limits.memory_bytes, limits.output_bytes),
+    );
     store.limiter(|s| &mut s.memory);
     let ticks = (limits.deadline.as_micros() / EPOCH_TICK.as_micros()).max(1) as u64;
     store.set_epoch_deadline(ticks);
@@ -487,7 +563,10 @@ fn instantiate_and_load(
         return Err((Outcome::Trap, format!("{e:#}")));
     }
     audit.instances += 1;
-    let instance = inner.pre.instantiate(&mut store).map_err(|e| fail(e, &store))?;
+    let instance = inner
+        .pre
+        .instantiate(&mut store)
+        .map_err(|e| fail(e, &store))?;
     let get = |store: &mut Store<HostState>, name: &str| {
         instance
             .get_func(&mut *store, name)
@@ -523,14 +602,19 @@ fn instantiate_and_load(
         memory.write(&mut store, obj_ptr as usize, object.as_bytes())?;
         let points_buf = alloc.call(&mut store, (CHUNK * 24) as u32)?;
         let out_buf = alloc.call(&mut store, CHUNK as u32)?;
-        let status = load.call(&mut store, (src_ptr, source.len() as u32, obj_ptr, object.len() as u32))?;
+        let status = load.call(
+            &mut store,
+            (src_ptr, source.len() as u32, obj_ptr, object.len() as u32),
+        )?;
         Ok((status, points_buf, out_buf, 0))
     })();
     let (status, points_buf, out_buf, _) = match step {
         Ok(v) => v,
         Err(e) => {
             let r = fail(e, &store);
-            audit.load_fuel += limits.fuel_load.saturating_sub(store.get_fuel().unwrap_or(0));
+            audit.load_fuel += limits
+                .fuel_load
+                .saturating_sub(store.get_fuel().unwrap_or(0));
             return Err(r);
         }
     };
@@ -545,7 +629,9 @@ fn instantiate_and_load(
     };
     let message = read_message(&mut live).map_err(|e| (Outcome::Trap, format!("{e:#}")))?;
     if status != 0 {
-        audit.load_fuel += limits.fuel_load.saturating_sub(live.store.get_fuel().unwrap_or(0));
+        audit.load_fuel += limits
+            .fuel_load
+            .saturating_sub(live.store.get_fuel().unwrap_or(0));
         return Err((Outcome::LoadError, message));
     }
     let mut lines = message.lines();
@@ -574,12 +660,25 @@ fn instantiate_and_load(
             Ok(_) => info.bbox_error = Some(read_message(&mut live).unwrap_or_default()),
             Err(e) => {
                 let r = fail(e, &live.store);
-                audit.load_fuel += limits.fuel_load.saturating_sub(live.store.get_fuel().unwrap_or(0));
-                return Err((r.0, format!("{} (in {})", r.1, info.bbox_function.as_deref().unwrap_or("?"))));
+                audit.load_fuel += limits
+                    .fuel_load
+                    .saturating_sub(live.store.get_fuel().unwrap_or(0));
+                return Err((
+                    r.0,
+                    format!(
+                        "{} (in {})",
+                        r.1,
+                        info.bbox_function.as_deref().unwrap_or("?")
+                    ),
+                ));
             }
         }
     }
-    audit.load_fuel += limits.fuel_load.saturating_sub(live.store.get_fuel().unwrap_or(0));
-    audit.peak_memory_bytes = audit.peak_memory_bytes.max(live.store.data().memory.peak as u64);
+    audit.load_fuel += limits
+        .fuel_load
+        .saturating_sub(live.store.get_fuel().unwrap_or(0));
+    audit.peak_memory_bytes = audit
+        .peak_memory_bytes
+        .max(live.store.data().memory.peak as u64);
     Ok((live, info))
 }

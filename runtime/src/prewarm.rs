@@ -11,7 +11,7 @@ use std::pin::pin;
 use std::task::{Context as TaskContext, Poll, Waker};
 
 use wasmtime::error::Context as _;
-use wasmtime::{Error, Result, Config, Engine, Instance, Linker, Module, OptLevel, Store, Val};
+use wasmtime::{Config, Engine, Error, Instance, Linker, Module, OptLevel, Result, Store, Val};
 use wasmtime_wizer::{InstanceState, SnapshotVal, Wizer};
 
 use crate::host::{define_imports, HostState};
@@ -38,7 +38,9 @@ pub(crate) fn preinitialize(wasm: &[u8]) -> Result<Vec<u8>> {
         .context("running the guest's stpr_init")?;
     if !store.data().output.is_empty() {
         let text = String::from_utf8_lossy(&store.data().output).into_owned();
-        return Err(Error::msg(format!("the guest's init printed output (an error?): {text}")));
+        return Err(Error::msg(format!(
+            "the guest's init printed output (an error?): {text}"
+        )));
     }
     let mut state = Snapshotting {
         store: &mut store,

@@ -84,14 +84,20 @@ impl Sandbox {
         let cache = opts.cache_dir.as_deref().map(ArtifactCache::new);
         let cached = cache.as_ref().and_then(|c| c.load(&engine, &key));
         let (module, origin) = match cached {
-            Some(m) => (m, ModuleOrigin::Cached(cache.as_ref().unwrap().artifact_path(&key))),
+            Some(m) => (
+                m,
+                ModuleOrigin::Cached(cache.as_ref().unwrap().artifact_path(&key)),
+            ),
             None => {
                 let snapshot = crate::prewarm::preinitialize(GUEST_WASM)
                     .context("pre-initialising the Python guest")?;
                 let module = Module::new(&engine, &snapshot).context("compiling the guest")?;
                 if let Some(c) = &cache {
                     // A read-only or full cache dir only costs speed: carry on without it.
-                    let stored = module.serialize().map_err(anyhow::Error::from).and_then(|b| c.store(&key, &b));
+                    let stored = module
+                        .serialize()
+                        .map_err(anyhow::Error::from)
+                        .and_then(|b| c.store(&key, &b));
                     if let Err(e) = stored {
                         eprintln!("stpr: warning: could not cache the compiled guest: {e:#}");
                     }
