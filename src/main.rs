@@ -1,1 +1,149 @@
-fn main() {}
+//! `stpr`: plan robot paths that obey plain-language "don't do that" constraints.
+//!
+//! This binary is thin wiring: the sandbox lives in `stpr-runtime`, the geometry and
+//! planners in `stpr-planner`. Exit codes: 0 done, 1 the subject failed (a predicate
+//! rejected or stopped by a limit, fuzz findings, no path), 2 usage or input errors.
+
+mod audit_cmd;
+mod bench_cmd;
+mod fuzz_cmd;
+mod points;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(
+    name = "stpr",
+    version,
+    about = "Plan robot paths that obey \"don't do that\" constraints; LLM-written predicates run in a wasm sandbox."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a predicate on sample points in the sandbox and print its audit.
+    Audit(audit_cmd::AuditArgs),
+    /// Throw random and edge-case points at a predicate and report every finding.
+    Fuzz(fuzz_cmd::FuzzArgs),
+    /// Measure the sandbox (and compare it with python3 and native code).
+    Bench(bench_cmd::BenchArgs),
+    /// The offline demo: audits and fuzzes the bundled example predicates.
+    Demo(DemoArgs),
+}
+
+/// Sandbox limits shared by the commands that run predicates.
+#[derive(Args, Clone, Debug)]
+pub struct LimitArgs {
+    /// Fuel one point may use (default 10,000,000; about 12 fuel per ns).
+    #[arg(long, value_name = "F")]
+    pub fuel: Option<u64>,
+    /// Linear memory cap of the guest, MiB (default 256).
+    #[arg(long, value_name = "M")]
+    pub memory_mb: Option<u64>,
+    /// Wall-clock deadline of one call into the sandbox, ms (default 10,000).
+    #[arg(long, value_name = "T")]
+    pub deadline_ms: Option<u64>,
+}
+
+impl LimitArgs {
+    pub fn limits(&self) -> stpr_runtime::Limits {
+        let mut l = stpr_runtime::Limits::default();
+        if let Some(f) = self.fuel {
+            l.fuel_per_point = f;
+        }
+        if let Some(m) = self.memory_mb {
+            l.memory_bytes = m << 20;
+        }
+        if let Some(t) = self.deadline_ms {
+            l.deadline = std::time::Duration::from_millis(t);
+        }
+        l
+    }
+
+    pub fn sandbox(&self) -> anyhow::Result<stpr_runtime::Sandbox> {
+        stpr_runtime::Sandbox::with_options(stpr_runtime::SandboxOptions {
+            limits: self.limits(),
+            ..Default::default()
+        })
+    }
+}
+
+#[derive(Args)]
+struct DemoArgs {
+    /// Where the demo writes its outputs.
+    #[arg(long, default_value = "demo-out")]
+    out: PathBuf,
+}
+
+/// An error in what the user gave us (exit 2), as opposed to a failing subject (exit 1).
+#[derive(Debug)]
+pub struct UsageError(pub String);
+
+impl std::fmt::Display for UsageError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+impl std::error::Error for UsageError {}
+
+pub fn read_source(path: &std::path::Path) -> anyhow::Result<String> {
+    std::fs::read_to_string(path).map_err(|e| {
+        UsageError(format!(
+            "cannot read predicate file {}: {e}",
+            path.display()
+        ))
+        .into()
+    })
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Audit(a) => audit_cmd::run(&a),
+        Command::Fuzz(a) => fuzz_cmd::run(&a),
+        Command::Bench(a) => bench_cmd::run(&a),
+        Command::Demo(a) => demo(&a),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("stpr: error: {e:#}");
+            if e.downcast_ref::<UsageError>().is_some() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::from(1)
+            }
+        }
+    }
+}
+
+fn demo(args: &DemoArgs) -> anyhow::Result<ExitCode> {
+    std::fs::create_dir_all(&args.out)?;
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/predicates");
+    println!(
+        "== stpr demo: sandboxed audits of the bundled predicates ({})",
+        dir.display()
+    );
+    for name in ["fireplace", "camera", "flaky"] {
+        let path = dir.join(format!("{name}.py"));
+        println!("\n-- stpr audit {}", path.display());
+        audit_cmd::run(&audit_cmd::AuditArgs::for_demo(
+            path,
+            args.out.join(format!("{name}.verdicts")),
+            args.out.join("audit.jsonl"),
+        ))?;
+    }
+    for name in ["bad_bbox", "flaky"] {
+        let path = dir.join(format!("{name}.py"));
+        println!("\n-- stpr fuzz {}", path.display());
+        fuzz_cmd::run(&fuzz_cmd::FuzzArgs::for_demo(path))?;
+    }
+    println!("\nwrote {}", args.out.display());
+    Ok(ExitCode::SUCCESS)
+}

@@ -137,6 +137,25 @@ impl Sandbox {
         self.inner.setup_time
     }
 
+    /// Makes one fresh instance and drops it, returning how long that took. For
+    /// benchmarks: it is the fixed cost every predicate pays before its source loads.
+    pub fn time_fresh_instance(&self) -> Result<Duration> {
+        let started = Instant::now();
+        let mut store = wasmtime::Store::new(
+            &self.inner.engine,
+            HostState::new(
+                self.inner.limits.memory_bytes,
+                self.inner.limits.output_bytes,
+            ),
+        );
+        store.limiter(|s| &mut s.memory);
+        store.set_fuel(self.inner.limits.fuel_load)?;
+        store.set_epoch_deadline(u64::MAX / 2);
+        let instance = self.inner.pre.instantiate(&mut store)?;
+        std::hint::black_box(instance);
+        Ok(started.elapsed())
+    }
+
     /// Loads a predicate into a fresh instance. `object` picks
     /// `is_in_constraints_<object>`; `None` takes the only one defined.
     ///

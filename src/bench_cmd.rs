@@ -1,0 +1,220 @@
+//! `stpr bench`: numbers measured side by side in one run (this machine is noisy, so
+//! compare the rows with each other rather than with numbers from another day).
+
+use std::path::PathBuf;
+use std::process::{Command, ExitCode};
+use std::time::Instant;
+
+use clap::{Args, ValueEnum};
+
+use crate::points::uniform_in_box;
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum Suite {
+    /// Sandbox throughput vs python3 vs native; fresh instances; CLI start to verdict.
+    Sandbox,
+}
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    #[arg(value_enum, default_value = "sandbox")]
+    suite: Suite,
+    /// Points per throughput round.
+    #[arg(long, default_value_t = 10_000)]
+    points: usize,
+    /// Rounds per measurement (the median is reported).
+    #[arg(long, default_value_t = 7)]
+    rounds: usize,
+}
+
+pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
+    match args.suite {
+        Suite::Sandbox => sandbox(args)?,
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn fireplace_path() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/predicates/fireplace.py")
+}
+
+/// The fireplace predicate written natively, for the floor of the comparison.
+fn fireplace_native(x: f64, y: f64, z: f64) -> bool {
+    let (fx, fy, fz) = (0.5, 1.10, 0.0);
+    let (h0, alpha, h_safe, d_safe) = (1000.0, 0.5, 50.0, 0.5);
+    let d = ((x - fx) * (x - fx) + (y - fy) * (y - fy) + (z - fz) * (z - fz)).sqrt();
+    h0 * (-alpha * d).exp() > h_safe || d < d_safe
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    v[v.len() / 2]
+}
+
+fn sandbox(args: &BenchArgs) -> anyhow::Result<()> {
+    let source = std::fs::read_to_string(fireplace_path())?;
+    let t = Instant::now();
+    let sb = stpr_runtime::Sandbox::new()?;
+    let setup = t.elapsed();
+    let origin = sb.origin().clone();
+    let mut p = sb.load(&source, None).map_err(|r| anyhow::anyhow!("{r}"))?;
+    let b = p.info().bbox.expect("fireplace declares a box");
+    let pts = uniform_in_box(&b, args.points, 1);
+
+    // Sandboxed throughput, fuel metering and epoch deadline on (the only mode).
+    let mut wasm_ns = Vec::new();
+    let mut verdicts = Vec::new();
+    for _ in 0..args.rounds {
+        let t = Instant::now();
+        let e = p.evaluate(&pts);
+        wasm_ns.push(t.elapsed().as_nanos() as f64 / pts.len() as f64);
+        verdicts = e.verdicts;
+    }
+    let audit = p.audit();
+
+    // Native closure.
+    let mut native_ns = Vec::new();
+    let mut native_forbidden = 0;
+    for _ in 0..args.rounds {
+        let t = Instant::now();
+        native_forbidden = pts
+            .iter()
+            .filter(|q| std::hint::black_box(fireplace_native(q[0], q[1], q[2])))
+            .count();
+        native_ns.push(t.elapsed().as_nanos() as f64 / pts.len() as f64);
+    }
+    let wasm_forbidden = verdicts
+        .iter()
+        .filter(|v| **v == stpr_runtime::Verdict::Forbidden)
+        .count();
+    anyhow::ensure!(
+        native_forbidden == wasm_forbidden,
+        "native and sandboxed answers differ ({native_forbidden} vs {wasm_forbidden})"
+    );
+
+    // The same file under the machine's python3, no sandbox.
+    let python = python_ns_per_point(&pts, args.rounds);
+
+    // Fresh instances (engine and module warm).
+    let mut bare = Vec::new();
+    let mut loaded = Vec::new();
+    for _ in 0..50 {
+        bare.push(sb.time_fresh_instance()?.as_secs_f64() * 1e6);
+        let t = Instant::now();
+        let q = sb.load(&source, None).map_err(|r| anyhow::anyhow!("{r}"))?;
+        std::hint::black_box(q.info());
+        loaded.push(t.elapsed().as_secs_f64() * 1e6);
+    }
+
+    // CLI start to first verdict, module cached.
+    let exe = std::env::current_exe()?;
+    let mut cli = Vec::new();
+    for _ in 0..10 {
+        let t = Instant::now();
+        let out = Command::new(&exe)
+            .args(["audit", "--points", "1", "--json"])
+            .arg(fireplace_path())
+            .output()?;
+        anyhow::ensure!(
+            out.status.success(),
+            "stpr audit failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        cli.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+
+    let w = median(wasm_ns.clone());
+    let n = median(native_ns);
+    println!(
+        "## stpr bench sandbox ({} points, median of {} rounds)\n",
+        pts.len(),
+        args.rounds
+    );
+    println!("| measurement | value | ratio |");
+    println!("| --- | --- | --- |");
+    println!("| native Rust closure | {n:.1} ns/point | 1x |");
+    match &python {
+        Ok(py) => println!(
+            "| python3 (CPython, no sandbox) | {py:.0} ns/point | {:.0}x native |",
+            py / n
+        ),
+        Err(e) => println!("| python3 (CPython, no sandbox) | not measured: {e} | |"),
+    }
+    println!(
+        "| stpr sandbox (RustPython in wasm, fuel + deadline) | {w:.0} ns/point | {:.0}x native |",
+        w / n
+    );
+    if let Ok(py) = &python {
+        println!("| sandbox vs python3 | | {:.2}x |", w / py);
+    }
+    println!(
+        "| fuel per point | p50 {} / p99 {} | |",
+        audit.fuel.p50, audit.fuel.p99
+    );
+    println!(
+        "| fresh instance (instantiate only) | {:.0} us | |",
+        median(bare)
+    );
+    println!(
+        "| fresh predicate (instantiate + load fireplace.py) | {:.0} us | |",
+        median(loaded)
+    );
+    println!(
+        "| sandbox set-up in this process ({}) | {:.1} ms | |",
+        describe(&origin),
+        setup.as_secs_f64() * 1e3
+    );
+    println!(
+        "| CLI start to first verdict (`stpr audit --points 1`, cached) | {:.1} ms | |",
+        median(cli)
+    );
+    Ok(())
+}
+
+fn describe(o: &stpr_runtime::ModuleOrigin) -> &'static str {
+    match o {
+        stpr_runtime::ModuleOrigin::Cached(_) => "from cache",
+        stpr_runtime::ModuleOrigin::Compiled => "compiled: no cache yet",
+    }
+}
+
+fn python_ns_per_point(pts: &[[f64; 3]], rounds: usize) -> anyhow::Result<f64> {
+    let dir = std::env::temp_dir().join(format!("stpr-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let csv: String = pts
+        .iter()
+        .map(|p| format!("{},{},{}\n", p[0], p[1], p[2]))
+        .collect();
+    std::fs::write(dir.join("points.csv"), csv)?;
+    let script = format!(
+        r#"
+import time
+src = open({src:?}).read()
+g = {{}}
+exec(src, g)
+f = g['is_in_constraints_fireplace']
+pts = [tuple(map(float, l.split(','))) for l in open({pts:?})]
+best = []
+for _ in range({rounds}):
+    t = time.perf_counter()
+    n = 0
+    for (x, y, z) in pts:
+        if f(x, y, z):
+            n += 1
+    best.append((time.perf_counter() - t) / len(pts) * 1e9)
+best.sort()
+print(best[len(best) // 2])
+"#,
+        src = fireplace_path().display().to_string(),
+        pts = dir.join("points.csv").display().to_string(),
+    );
+    let out = Command::new("python3").arg("-c").arg(script).output();
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = out.map_err(|e| anyhow::anyhow!("python3 did not start: {e}"))?;
+    anyhow::ensure!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    Ok(String::from_utf8_lossy(&out.stdout).trim().parse::<f64>()?)
+}

@@ -1,0 +1,406 @@
+//! `stpr fuzz`: random and edge-case points, and every way a predicate can misbehave
+//! on them, each with an input that reproduces it.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::Args;
+use serde::Serialize;
+use stpr_runtime::{PointError, Predicate, Sandbox, Verdict};
+
+use crate::points::{csv_row, uniform_in_box, DEFAULT_BOX};
+use crate::{read_source, LimitArgs};
+
+#[derive(Args, Clone, Debug)]
+pub struct FuzzArgs {
+    /// The predicate's Python source.
+    pub predicate: PathBuf,
+    /// Random points (the edge points come on top).
+    #[arg(long, default_value_t = 2000)]
+    pub cases: usize,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Pick is_in_constraints_<OBJECT> when the file defines several.
+    #[arg(long)]
+    pub object: Option<String>,
+    #[command(flatten)]
+    pub limits: LimitArgs,
+    /// Print the findings as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl FuzzArgs {
+    pub fn for_demo(predicate: PathBuf) -> FuzzArgs {
+        FuzzArgs {
+            predicate,
+            cases: 2000,
+            seed: 0,
+            object: None,
+            limits: LimitArgs {
+                fuel: None,
+                memory_mb: None,
+                deadline_ms: None,
+            },
+            json: false,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FindingKind {
+    /// The source did not load.
+    LoadError,
+    /// The bounding-box function failed or returned something unusable.
+    BadBoundingBox,
+    Exception,
+    NonBool,
+    /// A limit stopped a point (fuel, memory, deadline, stack, trap).
+    Limit,
+    /// A fresh instance answered the same point differently.
+    Nondeterminism,
+    /// Forbidden points outside the declared box: sampling inside it would miss them.
+    OutsideBoundingBox,
+    /// A point cost far more fuel than is usual for this predicate.
+    FuelOutlier,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Finding {
+    pub kind: FindingKind,
+    /// How many cases showed it.
+    pub count: usize,
+    /// A reproducing input as an `x,y,z` row (`stpr audit --points-file` reads it).
+    pub input: Option<String>,
+    pub message: String,
+}
+
+#[derive(Serialize)]
+struct Report {
+    predicate_file: String,
+    function: String,
+    cases: usize,
+    declared_box: Option<[f64; 6]>,
+    findings: Vec<Finding>,
+}
+
+/// Edge points: non-finite and extreme coordinates, signed zeros, and the corners,
+/// face centres and just-outside points of the box.
+pub fn edge_points(b: &[f64; 6]) -> Vec<[f64; 3]> {
+    let mid = [
+        (b[0] + b[1]) / 2.0,
+        (b[2] + b[3]) / 2.0,
+        (b[4] + b[5]) / 2.0,
+    ];
+    let mut pts = Vec::new();
+    for special in [
+        f64::NAN,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        0.0,
+        -0.0,
+        1e308,
+        -1e308,
+        5e-324,
+    ] {
+        for axis in 0..3 {
+            let mut p = mid;
+            p[axis] = special;
+            pts.push(p);
+        }
+        pts.push([special; 3]);
+    }
+    for i in 0..8 {
+        pts.push([b[i & 1], b[2 + ((i >> 1) & 1)], b[4 + ((i >> 2) & 1)]]);
+    }
+    for axis in 0..3 {
+        for side in 0..2 {
+            let mut p = mid;
+            p[axis] = b[2 * axis + side];
+            pts.push(p);
+            let span = (b[2 * axis + 1] - b[2 * axis]).abs().max(1.0);
+            p[axis] += if side == 0 { -1e-6 * span } else { 1e-6 * span };
+            pts.push(p);
+        }
+    }
+    pts
+}
+
+pub fn run(args: &FuzzArgs) -> anyhow::Result<ExitCode> {
+    let source = read_source(&args.predicate)?;
+    // Fuzzing wants every finding, so it survives more traps than a planning run does.
+    let mut limits = args.limits.limits();
+    limits.max_traps_per_batch = 256;
+    let sandbox = stpr_runtime::Sandbox::with_options(stpr_runtime::SandboxOptions {
+        limits,
+        ..Default::default()
+    })?;
+    let findings;
+    let mut function = String::new();
+    let mut declared = None;
+    let mut cases = 0;
+    match sandbox.load(&source, args.object.as_deref()) {
+        Err(r) => {
+            findings = vec![Finding {
+                kind: FindingKind::LoadError,
+                count: 1,
+                input: None,
+                message: format!(
+                    "{}: {}",
+                    r.audit.outcome,
+                    r.audit.message.unwrap_or_default()
+                ),
+            }];
+        }
+        Ok(mut p) => {
+            function = p.info().function.clone();
+            declared = p.info().bbox;
+            let (f, n) = fuzz(&sandbox, &mut p, &source, args)?;
+            findings = f;
+            cases = n;
+        }
+    }
+    if args.json {
+        let r = Report {
+            predicate_file: args.predicate.display().to_string(),
+            function,
+            cases,
+            declared_box: declared,
+            findings: findings.clone(),
+        };
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+            "fuzzed {} with {cases} cases: {} finding{}",
+            args.predicate.display(),
+            findings.len(),
+            if findings.len() == 1 { "" } else { "s" }
+        );
+        for f in &findings {
+            let kind = serde_json::to_value(f.kind)?
+                .as_str()
+                .unwrap_or_default()
+                .to_owned();
+            println!(
+                "  {kind:<22} x{:<6} input {}",
+                f.count,
+                f.input.as_deref().unwrap_or("-")
+            );
+            for line in f
+                .message
+                .lines()
+                .filter(|l| !l.trim().is_empty())
+                .rev()
+                .take(1)
+            {
+                println!("      {}", line.trim());
+            }
+        }
+    }
+    Ok(if findings.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
+
+fn fuzz(
+    sandbox: &Sandbox,
+    p: &mut Predicate,
+    source: &str,
+    args: &FuzzArgs,
+) -> anyhow::Result<(Vec<Finding>, usize)> {
+    let mut findings = Vec::new();
+    let info = p.info().clone();
+    if let Some(e) = &info.bbox_error {
+        findings.push(Finding {
+            kind: FindingKind::BadBoundingBox,
+            count: 1,
+            input: None,
+            message: e.clone(),
+        });
+    }
+    let b = info.bbox.unwrap_or(DEFAULT_BOX);
+    let mut points = uniform_in_box(&b, args.cases, args.seed);
+    points.extend(edge_points(&b));
+    // Outside the declared box too, to check that it over-approximates.
+    let grown = grow(&b, 0.5);
+    let outside: Vec<[f64; 3]> = uniform_in_box(&grown, args.cases, args.seed ^ 0x5eed)
+        .into_iter()
+        .filter(|q| !inside(&b, q))
+        .collect();
+    let outside_from = points.len();
+    if info.bbox.is_some() {
+        points.extend(&outside);
+    }
+    let first = p.evaluate(&points);
+    // A fresh instance, fed the points in reverse: answers that depend on earlier
+    // calls (state kept between points) or on the instance then show up as different.
+    let reversed: Vec<[f64; 3]> = points.iter().rev().copied().collect();
+    let again = sandbox
+        .load(source, args.object.as_deref())
+        .map(|mut fresh| {
+            let mut e = fresh.evaluate(&reversed);
+            e.verdicts.reverse();
+            e.fuel.reverse();
+            e
+        });
+
+    // Group per-point problems by kind and message; keep the first input of each.
+    let mut groups: BTreeMap<(FindingKind, String), (usize, usize)> = BTreeMap::new();
+    let mut note = |kind: FindingKind, key: String, i: usize| {
+        groups.entry((kind, key)).or_insert((0, i)).0 += 1;
+    };
+    for (i, v) in first.verdicts.iter().enumerate() {
+        match v {
+            Verdict::Error(PointError::Raised) => note(FindingKind::Exception, String::new(), i),
+            Verdict::Error(PointError::NotBool) => note(FindingKind::NonBool, String::new(), i),
+            Verdict::Error(PointError::NotRun) => {}
+            Verdict::Error(e) => note(FindingKind::Limit, format!("{e:?}"), i),
+            Verdict::Forbidden if i >= outside_from => {
+                note(FindingKind::OutsideBoundingBox, String::new(), i)
+            }
+            _ => {}
+        }
+    }
+    if let Ok(second) = &again {
+        for (i, (a, b2)) in first.verdicts.iter().zip(&second.verdicts).enumerate() {
+            let limited = |v: &Verdict| matches!(v, Verdict::Error(e) if !matches!(e, PointError::Raised | PointError::NotBool));
+            if a != b2 && !limited(a) && !limited(b2) {
+                note(FindingKind::Nondeterminism, String::new(), i);
+            }
+        }
+    }
+    let ran: Vec<u64> = first
+        .verdicts
+        .iter()
+        .zip(&first.fuel)
+        .filter(|(v, _)| !matches!(v, Verdict::Error(_)))
+        .map(|(_, f)| *f)
+        .collect();
+    let median = median(&ran);
+    // An outlier costs 20x the median and at least a million fuel (about 0.1 ms).
+    let outlier_at = (median.saturating_mul(20)).max(1_000_000);
+    for (i, f) in first.fuel.iter().enumerate() {
+        if *f > outlier_at && !matches!(first.verdicts[i], Verdict::Error(_)) {
+            note(FindingKind::FuelOutlier, String::new(), i);
+        }
+    }
+
+    for ((kind, _), (count, i)) in groups {
+        let point = points[i];
+        let message = match kind {
+            FindingKind::Exception | FindingKind::NonBool | FindingKind::Limit => {
+                explain(p, sandbox, source, args, point)
+            }
+            FindingKind::Nondeterminism => format!(
+                "answered {:?} on one instance and {:?} on a fresh one",
+                first.verdicts[i],
+                again
+                    .as_ref()
+                    .map(|e| e.verdicts[i])
+                    .unwrap_or(Verdict::Error(PointError::NotRun))
+            ),
+            FindingKind::OutsideBoundingBox => format!(
+                "forbidden, but outside the declared box [{}, {}] x [{}, {}] x [{}, {}]",
+                b[0], b[1], b[2], b[3], b[4], b[5]
+            ),
+            FindingKind::FuelOutlier => format!(
+                "used {} fuel; the median point uses {median}",
+                first.fuel[i]
+            ),
+            _ => String::new(),
+        };
+        findings.push(Finding {
+            kind,
+            count,
+            input: Some(csv_row(&point)),
+            message,
+        });
+    }
+    findings.sort_by(|a, b| a.kind.cmp(&b.kind));
+    Ok((findings, points.len()))
+}
+
+/// The message for one point, from a single-point evaluation.
+fn explain(
+    p: &mut Predicate,
+    sandbox: &Sandbox,
+    source: &str,
+    args: &FuzzArgs,
+    point: [f64; 3],
+) -> String {
+    let e = p.evaluate(&[point]);
+    if let Some(m) = e.message {
+        return strip_point_prefix(&m);
+    }
+    // The instance may have been replaced; a fresh one says it just as well.
+    sandbox
+        .load(source, args.object.as_deref())
+        .ok()
+        .and_then(|mut q| q.evaluate(&[point]).message)
+        .map(|m| strip_point_prefix(&m))
+        .unwrap_or_else(|| "no message".into())
+}
+
+/// Drops the runtime's `point 0 (x, y, z): ` prefix: the finding shows its input.
+fn strip_point_prefix(m: &str) -> String {
+    if m.starts_with("point 0 ") {
+        if let Some((_, rest)) = m.split_once(": ") {
+            return rest.to_owned();
+        }
+    }
+    m.to_owned()
+}
+
+fn median(v: &[u64]) -> u64 {
+    if v.is_empty() {
+        return 0;
+    }
+    let mut s = v.to_vec();
+    s.sort_unstable();
+    s[s.len() / 2]
+}
+
+fn grow(b: &[f64; 6], frac: f64) -> [f64; 6] {
+    let mut g = *b;
+    for axis in 0..3 {
+        let span = (b[2 * axis + 1] - b[2 * axis]).max(1.0);
+        g[2 * axis] -= frac * span;
+        g[2 * axis + 1] += frac * span;
+    }
+    g
+}
+
+fn inside(b: &[f64; 6], p: &[f64; 3]) -> bool {
+    (0..3).all(|a| p[a] >= b[2 * a] && p[a] <= b[2 * a + 1])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn edge_points_cover_the_specials_and_the_box() {
+        let b = [0.0, 2.0, -1.0, 1.0, 0.0, 0.5];
+        let pts = edge_points(&b);
+        assert!(pts.iter().any(|p| p[0].is_nan()));
+        assert!(pts.iter().any(|p| p[1] == f64::NEG_INFINITY));
+        assert!(pts.iter().any(|p| p[2] == 0.0 && p[2].is_sign_negative()));
+        assert!(pts.contains(&[2.0, 1.0, 0.5]) && pts.contains(&[0.0, -1.0, 0.0]));
+        assert!(
+            pts.iter().any(|p| p[0] > 2.0 && p[0] < 2.001),
+            "just outside xmax"
+        );
+    }
+
+    #[test]
+    fn growing_keeps_the_box_inside() {
+        let b = [0.0, 2.0, -1.0, 1.0, 0.0, 0.5];
+        let g = grow(&b, 0.5);
+        assert!(g[0] < b[0] && g[1] > b[1] && g[4] < b[4] && g[5] > b[5]);
+        assert!(inside(&g, &[0.0, 0.0, 0.0]) && !inside(&b, &[2.5, 0.0, 0.2]));
+    }
+}
