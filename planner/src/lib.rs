@@ -1,1 +1,11 @@
+//! stpr-planner: the classical half of stpr.
+//!
+//! It knows nothing of wasm or LLMs. Forbidden space reaches it through the
+//! [`region::Region`] trait (classify a batch of points; maybe a bounding box), static
+//! obstacles come from SDF worlds as exact shapes, and the planners ask one question of
+//! the world: is this state (and this edge) at least the robot radius away from
+//! everything forbidden ([`validity::ClearanceChecker`]).
 
+pub mod geometry;
+pub mod shape;
+pub mod world;
