@@ -38,7 +38,9 @@ impl Aabb {
     }
 
     pub fn bounds(&self) -> [f64; 6] {
-        [self.min.x, self.max.x, self.min.y, self.max.y, self.min.z, self.max.z]
+        [
+            self.min.x, self.max.x, self.min.y, self.max.y, self.min.z, self.max.z,
+        ]
     }
 
     /// The smallest box holding every point; `None` for no points.
@@ -55,8 +57,16 @@ impl Aabb {
 
     pub fn union(&self, o: &Aabb) -> Aabb {
         Aabb {
-            min: Point::new(self.min.x.min(o.min.x), self.min.y.min(o.min.y), self.min.z.min(o.min.z)),
-            max: Point::new(self.max.x.max(o.max.x), self.max.y.max(o.max.y), self.max.z.max(o.max.z)),
+            min: Point::new(
+                self.min.x.min(o.min.x),
+                self.min.y.min(o.min.y),
+                self.min.z.min(o.min.z),
+            ),
+            max: Point::new(
+                self.max.x.max(o.max.x),
+                self.max.y.max(o.max.y),
+                self.max.z.max(o.max.z),
+            ),
         }
     }
 
@@ -150,6 +160,9 @@ mod tests {
         let t = b.transformed(&pose_xyz_rpy(0.0, 0.0, 0.0, 0.0, 0.0, FRAC_PI_2));
         let e = t.bounds();
         let want = [-2.0, 0.0, 0.0, 1.0, 0.0, 3.0];
-        assert!(e.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-12), "{e:?}");
+        assert!(
+            e.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-12),
+            "{e:?}"
+        );
     }
 }

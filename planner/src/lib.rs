@@ -6,6 +6,15 @@
 //! the world: is this state (and this edge) at least the robot radius away from
 //! everything forbidden ([`validity::ClearanceChecker`]).
 
+pub mod astar;
 pub mod geometry;
+pub mod index;
+pub mod movingai;
+pub mod region;
+pub mod rrtstar;
+pub mod sampling;
+pub mod search;
 pub mod shape;
+pub mod status;
+pub mod validity;
 pub mod world;

@@ -31,11 +31,17 @@ pub struct World {
 impl World {
     /// The box holding every collision.
     pub fn bounds(&self) -> Option<Aabb> {
-        self.collisions.iter().map(|c| c.aabb).reduce(|a, b| a.union(&b))
+        self.collisions
+            .iter()
+            .map(|c| c.aabb)
+            .reduce(|a, b| a.union(&b))
     }
 
     pub fn count(&self, kind: &str) -> usize {
-        self.collisions.iter().filter(|c| c.shape.kind() == kind).count()
+        self.collisions
+            .iter()
+            .filter(|c| c.shape.kind() == kind)
+            .count()
     }
 }
 
@@ -43,7 +49,10 @@ impl World {
 #[derive(Debug, thiserror::Error)]
 pub enum WorldError {
     #[error("cannot read world file {path}: {source}")]
-    Read { path: PathBuf, source: std::io::Error },
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("{path}: not valid XML: {message}")]
     Xml { path: PathBuf, message: String },
     #[error("{path}: {message}")]
@@ -98,7 +107,10 @@ pub fn load_world(path: &Path, model_path: &ModelPath) -> Result<World, WorldErr
     if !root.has_tag_name("sdf") {
         return Err(WorldError::Invalid {
             path: path.to_owned(),
-            message: format!("the root element is <{}>, not <sdf>", root.tag_name().name()),
+            message: format!(
+                "the root element is <{}>, not <sdf>",
+                root.tag_name().name()
+            ),
         });
     }
     let mut world = World::default();
@@ -165,7 +177,14 @@ struct Loader<'a> {
 }
 
 impl Loader<'_> {
-    fn children(&mut self, n: roxmltree::Node, pose: &Pose, scope: &str, base: &Path, file: &Path) -> Result<(), WorldError> {
+    fn children(
+        &mut self,
+        n: roxmltree::Node,
+        pose: &Pose,
+        scope: &str,
+        base: &Path,
+        file: &Path,
+    ) -> Result<(), WorldError> {
         for c in n.children().filter(|c| c.is_element()) {
             match c.tag_name().name() {
                 "model" => self.model(c, pose, scope, None, base, file)?,
@@ -176,13 +195,25 @@ impl Loader<'_> {
         Ok(())
     }
 
-    fn include(&mut self, inc: roxmltree::Node, parent: &Pose, scope: &str, base: &Path, file: &Path) -> Result<(), WorldError> {
+    fn include(
+        &mut self,
+        inc: roxmltree::Node,
+        parent: &Pose,
+        scope: &str,
+        base: &Path,
+        file: &Path,
+    ) -> Result<(), WorldError> {
         let uri = text_of(inc, "uri").unwrap_or("");
         let Some(dir) = self.model_path.resolve(uri, base) else {
             self.world.warnings.push(format!(
                 "{}: <include> of '{uri}' skipped: not found in the model path ({})",
                 file.display(),
-                self.model_path.0.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(":")
+                self.model_path
+                    .0
+                    .iter()
+                    .map(|d| d.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(":")
             ));
             return Ok(());
         };
@@ -202,7 +233,10 @@ impl Loader<'_> {
             message: e.to_string(),
         })?;
         let Some(model) = child(doc.root_element(), "model") else {
-            self.world.warnings.push(format!("{}: no <model> inside, include skipped", sdf_file.display()));
+            self.world.warnings.push(format!(
+                "{}: no <model> inside, include skipped",
+                sdf_file.display()
+            ));
             return Ok(());
         };
         // The include's <pose> and <name> replace the included model's own.
@@ -217,7 +251,15 @@ impl Loader<'_> {
         r
     }
 
-    fn model(&mut self, m: roxmltree::Node, parent: &Pose, scope: &str, name: Option<String>, base: &Path, file: &Path) -> Result<(), WorldError> {
+    fn model(
+        &mut self,
+        m: roxmltree::Node,
+        parent: &Pose,
+        scope: &str,
+        name: Option<String>,
+        base: &Path,
+        file: &Path,
+    ) -> Result<(), WorldError> {
         self.model_named(m, parent, scope, name, None, base, file)
     }
 
@@ -233,7 +275,11 @@ impl Loader<'_> {
         file: &Path,
     ) -> Result<(), WorldError> {
         let name = name.unwrap_or_else(|| m.attribute("name").unwrap_or("model").to_owned());
-        let scope = if scope.is_empty() { name } else { format!("{scope}::{name}") };
+        let scope = if scope.is_empty() {
+            name
+        } else {
+            format!("{scope}::{name}")
+        };
         let pose = match pose_override {
             Some(p) => p,
             None => parent * local_pose(m, &scope, file)?,
@@ -252,9 +298,18 @@ impl Loader<'_> {
         self.children(m, &pose, &scope, base, file)
     }
 
-    fn geometry(&mut self, g: roxmltree::Node, pose: &Pose, name: &str, base: &Path, file: &Path) -> Result<(), WorldError> {
+    fn geometry(
+        &mut self,
+        g: roxmltree::Node,
+        pose: &Pose,
+        name: &str,
+        base: &Path,
+        file: &Path,
+    ) -> Result<(), WorldError> {
         let Some(shape) = g.children().find(|c| c.is_element()) else {
-            self.world.warnings.push(format!("{name}: empty <geometry>"));
+            self.world
+                .warnings
+                .push(format!("{name}: empty <geometry>"));
             return Ok(());
         };
         let num = |tag: &str| -> Result<f64, WorldError> {
@@ -270,7 +325,11 @@ impl Loader<'_> {
         };
         let shape = match shape.tag_name().name() {
             "box" => {
-                let v = numbers(text_of(shape, "size").unwrap_or(""), &format!("<size> of {name}"), file)?;
+                let v = numbers(
+                    text_of(shape, "size").unwrap_or(""),
+                    &format!("<size> of {name}"),
+                    file,
+                )?;
                 if v.len() != 3 {
                     return Err(WorldError::Invalid {
                         path: file.to_owned(),
@@ -296,12 +355,18 @@ impl Loader<'_> {
                 let scale = match text_of(shape, "scale") {
                     Some(s) => {
                         let v = numbers(s, &format!("<scale> of {name}"), file)?;
-                        if v.len() == 3 { Vector::new(v[0], v[1], v[2]) } else { Vector::repeat(1.0) }
+                        if v.len() == 3 {
+                            Vector::new(v[0], v[1], v[2])
+                        } else {
+                            Vector::repeat(1.0)
+                        }
                     }
                     None => Vector::repeat(1.0),
                 };
                 let Some(mesh_file) = self.model_path.resolve(uri, base) else {
-                    self.world.warnings.push(format!("{name}: mesh '{uri}' not found in the model path; skipped"));
+                    self.world.warnings.push(format!(
+                        "{name}: mesh '{uri}' not found in the model path; skipped"
+                    ));
                     return Ok(());
                 };
                 match collada::mesh_bounds(&mesh_file) {
@@ -315,17 +380,23 @@ impl Loader<'_> {
                         }
                     }
                     Err(e) => {
-                        self.world.warnings.push(format!("{name}: mesh '{uri}' unreadable ({e}); skipped"));
+                        self.world
+                            .warnings
+                            .push(format!("{name}: mesh '{uri}' unreadable ({e}); skipped"));
                         return Ok(());
                     }
                 }
             }
             "plane" => {
-                self.world.warnings.push(format!("{name}: <plane> skipped (a ground plane does not block a ground robot)"));
+                self.world.warnings.push(format!(
+                    "{name}: <plane> skipped (a ground plane does not block a ground robot)"
+                ));
                 return Ok(());
             }
             other => {
-                self.world.warnings.push(format!("{name}: geometry <{other}> is not supported; skipped"));
+                self.world.warnings.push(format!(
+                    "{name}: geometry <{other}> is not supported; skipped"
+                ));
                 return Ok(());
             }
         };

@@ -1,0 +1,289 @@
+//! RRT* (Karaman & Frazzoli 2011) in continuous 2D or 3D: seedable, with a step size,
+//! goal bias, the theory's shrinking rewiring radius, iteration and time budgets, and
+//! every edge checked. It returns the best path found, or "no path within budget": a
+//! sampling planner cannot prove that no path exists.
+
+use std::collections::HashMap;
+use std::time::{Duration, Instant};
+
+use rand::Rng;
+
+use crate::geometry::{Aabb, Point, Vector};
+use crate::sampling::rng;
+use crate::status::{path_length, secs, Plan, PlanStatus, Stats};
+use crate::validity::ClearanceChecker;
+
+#[derive(Clone, Debug)]
+pub struct RrtStarConfig {
+    /// Longest edge the tree grows by (the theory's eta).
+    pub step: f64,
+    /// Probability of sampling the goal.
+    pub goal_bias: f64,
+    pub max_iterations: usize,
+    pub time_budget: Option<Duration>,
+    pub seed: u64,
+    /// Multiplies the theory's minimum gamma (OMPL's default is 1.1).
+    pub rewire_factor: f64,
+    /// 2 plans in the plane z = start.z; 3 in the bounds' full box.
+    pub dims: usize,
+}
+
+impl Default for RrtStarConfig {
+    fn default() -> Self {
+        RrtStarConfig {
+            step: 0.5,
+            goal_bias: 0.05,
+            max_iterations: 20_000,
+            time_budget: None,
+            seed: 0,
+            rewire_factor: 1.1,
+            dims: 2,
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct RrtProblem {
+    pub start: Point,
+    pub goal: Point,
+    pub goal_tolerance: f64,
+    /// The sampling space.
+    pub bounds: Aabb,
+}
+
+/// Buckets for nearest and near queries on a growing point set.
+struct Buckets {
+    cell: f64,
+    map: HashMap<(i64, i64, i64), Vec<u32>>,
+    /// 2D: every point has the same z, so only one layer of cells is searched.
+    flat: bool,
+}
+
+impl Buckets {
+    fn key(&self, p: &Point) -> (i64, i64, i64) {
+        (
+            (p.x / self.cell).floor() as i64,
+            (p.y / self.cell).floor() as i64,
+            (p.z / self.cell).floor() as i64,
+        )
+    }
+    fn insert(&mut self, p: &Point, id: u32) {
+        let k = self.key(p);
+        self.map.entry(k).or_default().push(id);
+    }
+    fn within(&self, nodes: &[Point], p: &Point, r: f64, out: &mut Vec<u32>) {
+        out.clear();
+        let reach = (r / self.cell).ceil() as i64;
+        let (x, y, z) = self.key(p);
+        let zr = if self.flat { 0 } else { reach };
+        for dx in -reach..=reach {
+            for dy in -reach..=reach {
+                for dz in -zr..=zr {
+                    if let Some(v) = self.map.get(&(x + dx, y + dy, z + dz)) {
+                        out.extend(v.iter().filter(|&&i| (nodes[i as usize] - p).norm() <= r));
+                    }
+                }
+            }
+        }
+    }
+    fn nearest(&self, nodes: &[Point], p: &Point) -> u32 {
+        let (x, y, z) = self.key(p);
+        let mut best = (f64::INFINITY, 0u32);
+        let mut ring = 0i64;
+        loop {
+            let zr = if self.flat { 0 } else { ring };
+            for dx in -ring..=ring {
+                for dy in -ring..=ring {
+                    for dz in -zr..=zr {
+                        if dx.abs().max(dy.abs()).max(dz.abs()) != ring {
+                            continue;
+                        }
+                        if let Some(v) = self.map.get(&(x + dx, y + dy, z + dz)) {
+                            for &i in v {
+                                let d = (nodes[i as usize] - p).norm_squared();
+                                if d < best.0 {
+                                    best = (d, i);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            if best.0.sqrt() <= ring as f64 * self.cell || ring > 1 << 12 {
+                return best.1;
+            }
+            ring += 1;
+        }
+    }
+}
+
+pub fn plan(problem: &RrtProblem, cfg: &RrtStarConfig, checker: &ClearanceChecker) -> PlanStatus {
+    let started = Instant::now();
+    if let Some(why) = checker.conflict(&problem.start) {
+        return PlanStatus::InvalidStart {
+            reason: format!(
+                "the start {:?} is within {} m of {why}",
+                problem.start.coords.as_slice(),
+                checker.check_radius()
+            ),
+        };
+    }
+    if let Some(why) = checker.conflict(&problem.goal) {
+        return PlanStatus::InvalidGoal {
+            reason: format!(
+                "the goal {:?} is within {} m of {why}",
+                problem.goal.coords.as_slice(),
+                checker.check_radius()
+            ),
+        };
+    }
+    let d = cfg.dims.clamp(2, 3);
+    let b = problem.bounds;
+    let z0 = problem.start.z;
+    // gamma* = 2 (1 + 1/d)^(1/d) (mu(X_free) / zeta_d)^(1/d); the free volume is taken
+    // as the bounds' (an over-estimate keeps the radius above the theory's minimum).
+    let (measure, zeta) = if d == 2 {
+        (b.size().x * b.size().y, std::f64::consts::PI)
+    } else {
+        (b.volume(), 4.0 / 3.0 * std::f64::consts::PI)
+    };
+    let df = d as f64;
+    let gamma =
+        cfg.rewire_factor * 2.0 * (1.0 + 1.0 / df).powf(1.0 / df) * (measure / zeta).powf(1.0 / df);
+
+    let mut r = rng(cfg.seed);
+    let mut nodes: Vec<Point> = vec![problem.start];
+    let mut parent: Vec<u32> = vec![u32::MAX];
+    let mut cost: Vec<f64> = vec![0.0];
+    let mut children: Vec<Vec<u32>> = vec![Vec::new()];
+    let mut buckets = Buckets {
+        cell: cfg.step.max(1e-6),
+        map: HashMap::new(),
+        flat: d == 2,
+    };
+    buckets.insert(&problem.start, 0);
+    let mut goal_nodes: Vec<u32> = Vec::new();
+    let mut near = Vec::new();
+    let mut iterations = 0;
+    let mut timed_out = false;
+
+    while iterations < cfg.max_iterations {
+        iterations += 1;
+        if iterations % 256 == 0 && cfg.time_budget.is_some_and(|t| started.elapsed() >= t) {
+            timed_out = true;
+            break;
+        }
+        let target = if r.random::<f64>() < cfg.goal_bias {
+            problem.goal
+        } else {
+            let z = if d == 2 {
+                z0
+            } else {
+                r.random_range(b.min.z..=b.max.z)
+            };
+            Point::new(
+                r.random_range(b.min.x..=b.max.x),
+                r.random_range(b.min.y..=b.max.y),
+                z,
+            )
+        };
+        let nearest = buckets.nearest(&nodes, &target) as usize;
+        let from = nodes[nearest];
+        let dir: Vector = target - from;
+        let len = dir.norm();
+        if len < 1e-12 {
+            continue;
+        }
+        let new = if len > cfg.step {
+            from + dir * (cfg.step / len)
+        } else {
+            target
+        };
+        if !checker.edge_valid(&from, &new) {
+            continue;
+        }
+        let n = nodes.len() as f64 + 1.0;
+        let radius = (gamma * (n.ln() / n).powf(1.0 / df)).min(cfg.step);
+        buckets.within(&nodes, &new, radius, &mut near);
+        // Choose the parent: cheapest first, collision-check lazily.
+        let mut candidates: Vec<(f64, u32)> = near
+            .iter()
+            .map(|&i| (cost[i as usize] + (nodes[i as usize] - new).norm(), i))
+            .collect();
+        candidates.push((cost[nearest] + (from - new).norm(), nearest as u32));
+        candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let Some(&(new_cost, p)) = candidates
+            .iter()
+            .find(|(_, i)| *i as usize == nearest || checker.edge_valid(&nodes[*i as usize], &new))
+        else {
+            continue;
+        };
+        let id = nodes.len() as u32;
+        nodes.push(new);
+        parent.push(p);
+        cost.push(new_cost);
+        children.push(Vec::new());
+        children[p as usize].push(id);
+        buckets.insert(&new, id);
+        if (new - problem.goal).norm() <= problem.goal_tolerance {
+            goal_nodes.push(id);
+        }
+        // Rewire the neighbours through the new node where that is cheaper.
+        for &i in &near {
+            let i = i as usize;
+            if i as u32 == p {
+                continue;
+            }
+            let via = new_cost + (nodes[i] - new).norm();
+            if via + 1e-12 < cost[i] && checker.edge_valid(&new, &nodes[i]) {
+                let old = parent[i] as usize;
+                children[old].retain(|&c| c as usize != i);
+                parent[i] = id;
+                children[id as usize].push(i as u32);
+                let delta = cost[i] - via;
+                let mut stack = vec![i as u32];
+                while let Some(c) = stack.pop() {
+                    cost[c as usize] -= delta;
+                    stack.extend(children[c as usize].iter().copied());
+                }
+            }
+        }
+    }
+
+    let stats = Stats {
+        expansions: iterations,
+        nodes: nodes.len(),
+        seconds: secs(started.elapsed()),
+    };
+    // The best goal node, counting the last hop to the exact goal when it is free.
+    let best = goal_nodes
+        .iter()
+        .map(|&g| {
+            let g = g as usize;
+            let hop = (problem.goal - nodes[g]).norm();
+            let exact = hop > 0.0 && checker.edge_valid(&nodes[g], &problem.goal);
+            (cost[g] + if exact { hop } else { 0.0 }, g, exact)
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0));
+    match best {
+        Some((_, g, exact)) => {
+            let mut path = vec![nodes[g]];
+            let mut cur = g;
+            while parent[cur] != u32::MAX {
+                cur = parent[cur] as usize;
+                path.push(nodes[cur]);
+            }
+            path.reverse();
+            if exact {
+                path.push(problem.goal);
+            }
+            PlanStatus::Found(Plan {
+                length: path_length(&path),
+                path,
+                stats,
+            })
+        }
+        None if timed_out => PlanStatus::Timeout { stats },
+        None => PlanStatus::NoPathWithinBudget { stats },
+    }
+}
