@@ -13,6 +13,8 @@ use crate::points::uniform_in_box;
 pub enum Suite {
     /// Sandbox throughput vs python3 vs native; fresh instances; CLI start to verdict.
     Sandbox,
+    /// A* vs the pathfinding crate, kd-tree vs grid index, RRT* vs OMPL's RRT*.
+    Planner,
 }
 
 #[derive(Args, Debug)]
@@ -30,6 +32,7 @@ pub struct BenchArgs {
 pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
     match args.suite {
         Suite::Sandbox => sandbox(args)?,
+        Suite::Planner => crate::bench_planner::run(args.rounds)?,
     }
     Ok(ExitCode::SUCCESS)
 }

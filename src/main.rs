@@ -6,8 +6,10 @@
 
 mod audit_cmd;
 mod bench_cmd;
+mod bench_planner;
 mod fuzz_cmd;
 mod points;
+mod world_cmd;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -33,6 +35,10 @@ enum Command {
     Fuzz(fuzz_cmd::FuzzArgs),
     /// Measure the sandbox (and compare it with python3 and native code).
     Bench(bench_cmd::BenchArgs),
+    /// List every collision element of a Gazebo SDF world with its world bounding box.
+    World(world_cmd::WorldArgs),
+    /// Run A* on every problem of a MovingAI scenario and check the optimal lengths.
+    Movingai(world_cmd::MovingAiArgs),
     /// The offline demo: audits and fuzzes the bundled example predicates.
     Demo(DemoArgs),
 }
@@ -108,6 +114,8 @@ fn main() -> ExitCode {
         Command::Audit(a) => audit_cmd::run(&a),
         Command::Fuzz(a) => fuzz_cmd::run(&a),
         Command::Bench(a) => bench_cmd::run(&a),
+        Command::World(a) => world_cmd::world(&a),
+        Command::Movingai(a) => world_cmd::movingai(&a),
         Command::Demo(a) => demo(&a),
     };
     match result {

@@ -10,6 +10,12 @@ use kiddo::{ImmutableKdTree, SquaredEuclidean};
 
 use crate::geometry::Point;
 
+/// The index the planners use unless told otherwise: the grid, with cells the size of
+/// the query radius (the faster of the two in `stpr bench planner`).
+pub fn default_index(points: &[Point], query_radius: f64) -> Box<dyn ObstacleIndex> {
+    Box::new(GridIndex::new(points, query_radius.max(0.01)))
+}
+
 pub trait ObstacleIndex: Send + Sync {
     /// Is any stored point strictly closer than `r` to `p`?
     fn any_within(&self, p: &Point, r: f64) -> bool;

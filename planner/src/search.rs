@@ -40,9 +40,21 @@ pub enum Outcome {
 
 #[derive(Clone, Copy)]
 struct Entry {
-    f: f64,
+    /// f = g + h, rounded to [`F_QUANTUM`]: sums of 1s and sqrt(2)s that are equal in
+    /// exact arithmetic differ in their last float bits, and without rounding those
+    /// near-ties would defeat the tie-breaking below (measured: 1.8x more expansions
+    /// on the MovingAI arena map).
+    f: i64,
     g: f64,
     node: u32,
+}
+
+/// The resolution of f for ordering; paths that differ by less may be found in either
+/// order, so a returned cost can exceed the optimum by at most this much.
+pub const F_QUANTUM: f64 = 1e-9;
+
+fn f_key(f: f64) -> i64 {
+    (f / F_QUANTUM).round() as i64
 }
 
 impl PartialEq for Entry {
@@ -60,11 +72,54 @@ impl Ord for Entry {
     fn cmp(&self, o: &Self) -> Ordering {
         // Min-heap on f. Among equal f, prefer the larger g: it is likely nearer the
         // goal, which saves expanding the whole plateau of equal-f nodes.
-        o.f.total_cmp(&self.f).then(self.g.total_cmp(&o.g))
+        o.f.cmp(&self.f).then(self.g.total_cmp(&o.g))
     }
 }
 
 const NO_PARENT: u32 = u32::MAX;
+
+/// Per-node search state, reused between searches on the same thread. A node's entry
+/// counts only when its stamp is the current search's, so a search touches (and pays
+/// for) only the nodes it reaches, not all `n`: short searches on big graphs stay cheap.
+struct Scratch {
+    stamp: Vec<u32>,
+    g: Vec<f64>,
+    parent: Vec<u32>,
+    closed: Vec<bool>,
+    current: u32,
+}
+
+impl Scratch {
+    fn begin(&mut self, n: usize) {
+        if self.stamp.len() < n {
+            self.stamp.resize(n, 0);
+            self.g.resize(n, f64::INFINITY);
+            self.parent.resize(n, NO_PARENT);
+            self.closed.resize(n, false);
+        }
+        self.current = self.current.wrapping_add(1);
+        if self.current == 0 {
+            // The stamp wrapped: old stamps could look current again.
+            self.stamp.iter_mut().for_each(|s| *s = 0);
+            self.current = 1;
+        }
+    }
+    #[inline]
+    fn touch(&mut self, i: usize) {
+        if self.stamp[i] != self.current {
+            self.stamp[i] = self.current;
+            self.g[i] = f64::INFINITY;
+            self.parent[i] = NO_PARENT;
+            self.closed[i] = false;
+        }
+    }
+}
+
+thread_local! {
+    static SCRATCH: std::cell::RefCell<Scratch> = const {
+        std::cell::RefCell::new(Scratch { stamp: Vec::new(), g: Vec::new(), parent: Vec::new(), closed: Vec::new(), current: 0 })
+    };
+}
 
 /// A* from `start` over nodes `0..n`. `successors(node, out)` pushes `(next, cost)`.
 pub fn astar(
@@ -76,28 +131,68 @@ pub fn astar(
     deadline: Option<Instant>,
 ) -> Outcome {
     assert!(n < u32::MAX as usize && start < n);
-    let mut g = vec![f64::INFINITY; n];
-    let mut parent = vec![NO_PARENT; n];
-    let mut closed = vec![false; n];
+    SCRATCH.with(|s| match s.try_borrow_mut() {
+        Ok(mut s) => search(
+            &mut s,
+            n,
+            start,
+            &mut successors,
+            &heuristic,
+            &success,
+            deadline,
+        ),
+        // Called again from inside a successor closure: use a scratch of its own.
+        Err(_) => {
+            let mut own = Scratch {
+                stamp: Vec::new(),
+                g: Vec::new(),
+                parent: Vec::new(),
+                closed: Vec::new(),
+                current: 0,
+            };
+            search(
+                &mut own,
+                n,
+                start,
+                &mut successors,
+                &heuristic,
+                &success,
+                deadline,
+            )
+        }
+    })
+}
+
+fn search(
+    s: &mut Scratch,
+    n: usize,
+    start: usize,
+    successors: &mut impl FnMut(usize, &mut Vec<(usize, f64)>),
+    heuristic: &impl Fn(usize) -> f64,
+    success: &impl Fn(usize) -> bool,
+    deadline: Option<Instant>,
+) -> Outcome {
+    s.begin(n);
     let mut open = BinaryHeap::new();
     let mut succ = Vec::with_capacity(26);
-    g[start] = 0.0;
+    s.touch(start);
+    s.g[start] = 0.0;
     open.push(Entry {
-        f: heuristic(start),
+        f: f_key(heuristic(start)),
         g: 0.0,
         node: start as u32,
     });
     let (mut expanded, mut generated) = (0usize, 1usize);
     while let Some(Entry { g: gn, node, .. }) = open.pop() {
         let node = node as usize;
-        if closed[node] || gn > g[node] {
+        if s.closed[node] || gn > s.g[node] {
             continue; // a stale entry: this node was reached more cheaply since
         }
         if success(node) {
             let mut path = vec![node];
             let mut cur = node;
-            while parent[cur] != NO_PARENT {
-                cur = parent[cur] as usize;
+            while s.parent[cur] != NO_PARENT {
+                cur = s.parent[cur] as usize;
                 path.push(cur);
             }
             path.reverse();
@@ -108,7 +203,7 @@ pub fn astar(
                 generated,
             };
         }
-        closed[node] = true;
+        s.closed[node] = true;
         expanded += 1;
         if expanded % 4096 == 0 && deadline.is_some_and(|d| Instant::now() >= d) {
             return Outcome::OutOfTime {
@@ -119,16 +214,17 @@ pub fn astar(
         succ.clear();
         successors(node, &mut succ);
         for &(next, cost) in &succ {
-            if closed[next] {
+            s.touch(next);
+            if s.closed[next] {
                 continue;
             }
             let ng = gn + cost;
-            if ng < g[next] {
-                g[next] = ng;
-                parent[next] = node as u32;
+            if ng < s.g[next] {
+                s.g[next] = ng;
+                s.parent[next] = node as u32;
                 generated += 1;
                 open.push(Entry {
-                    f: ng + heuristic(next),
+                    f: f_key(ng + heuristic(next)),
                     g: ng,
                     node: next as u32,
                 });

@@ -251,3 +251,38 @@ fn turtlebot3_house_path_between_rooms_keeps_clearance() {
         .windows(2)
         .any(|w| (w[0].y < 0.0) != (w[1].y < 0.0)));
 }
+
+#[test]
+fn rrtstar_in_3d_finds_a_valid_path_around_a_pillar() {
+    let pillar = Shape::Box {
+        pose: pose_xyz_rpy(5.0, 5.0, 1.0, 0.0, 0.0, 0.0),
+        size: Vector::new(2.0, 2.0, 2.0),
+    };
+    let mut checker = ClearanceChecker::new(0.1, 0.05)
+        .with_bounds(Aabb::from_bounds([0.0, 10.0, 0.0, 10.0, 0.0, 2.0]));
+    checker.add_shape("pillar", pillar);
+    let problem = RrtProblem {
+        start: Point::new(2.0, 5.0, 1.0),
+        goal: Point::new(8.0, 5.0, 1.0),
+        goal_tolerance: 0.3,
+        bounds: Aabb::from_bounds([0.0, 10.0, 0.0, 10.0, 0.0, 2.0]),
+    };
+    let cfg = RrtStarConfig {
+        dims: 3,
+        step: 1.0,
+        max_iterations: 4000,
+        seed: 3,
+        ..Default::default()
+    };
+    let PlanStatus::Found(plan) = rrtstar::plan(&problem, &cfg, &checker) else {
+        panic!("no 3D path")
+    };
+    assert!(
+        plan.path.iter().any(|p| (p.z - 1.0).abs() > 1e-6),
+        "it used the third dimension"
+    );
+    assert!(plan.length > 6.0 && plan.length < 8.5, "{}", plan.length);
+    for w in plan.path.windows(2) {
+        assert!(checker.edge_valid(&w[0], &w[1]));
+    }
+}

@@ -205,6 +205,13 @@ impl Loader<'_> {
     ) -> Result<(), WorldError> {
         let uri = text_of(inc, "uri").unwrap_or("");
         let Some(dir) = self.model_path.resolve(uri, base) else {
+            if uri.contains("://") && !uri.starts_with("model://") && !uri.starts_with("file://") {
+                self.world.warnings.push(format!(
+                    "{}: <include> of '{uri}' skipped: a remote URI (stpr reads worlds offline)",
+                    file.display()
+                ));
+                return Ok(());
+            }
             self.world.warnings.push(format!(
                 "{}: <include> of '{uri}' skipped: not found in the model path ({})",
                 file.display(),
