@@ -8,7 +8,12 @@ mod audit_cmd;
 mod bench_cmd;
 mod bench_planner;
 mod fuzz_cmd;
+mod generate;
+mod generate_cmd;
+mod llm;
 mod points;
+mod prompts;
+mod scenario;
 mod world_cmd;
 
 use std::path::PathBuf;
@@ -39,6 +44,13 @@ enum Command {
     World(world_cmd::WorldArgs),
     /// Run A* on every problem of a MovingAI scenario and check the optimal lengths.
     Movingai(world_cmd::MovingAiArgs),
+    /// Print the rendered prompts of a scenario.
+    Prompt(generate_cmd::PromptArgs),
+    /// Ask the LLM for a scenario's predicates, validate them in the sandbox, write them.
+    Generate(generate_cmd::GenerateArgs),
+    /// Store a reply for offline replay.
+    #[command(subcommand)]
+    Replies(RepliesCommand),
     /// The offline demo: audits and fuzzes the bundled example predicates.
     Demo(DemoArgs),
 }
@@ -80,6 +92,17 @@ impl LimitArgs {
     }
 }
 
+#[derive(Subcommand)]
+enum RepliesCommand {
+    /// Store a first-turn reply for one constraint, keyed by the prompt as rendered now.
+    Add(generate_cmd::RepliesArgs),
+}
+
+/// Where live LLM replies are cached.
+pub fn llm_cache_dir() -> Option<PathBuf> {
+    stpr_runtime::default_cache_dir().map(|d| d.join("replies"))
+}
+
 #[derive(Args)]
 struct DemoArgs {
     /// Where the demo writes its outputs.
@@ -116,6 +139,9 @@ fn main() -> ExitCode {
         Command::Bench(a) => bench_cmd::run(&a),
         Command::World(a) => world_cmd::world(&a),
         Command::Movingai(a) => world_cmd::movingai(&a),
+        Command::Prompt(a) => generate_cmd::prompt(&a),
+        Command::Generate(a) => generate_cmd::generate(&a),
+        Command::Replies(RepliesCommand::Add(a)) => generate_cmd::replies_add(&a),
         Command::Demo(a) => demo(&a),
     };
     match result {

@@ -1,0 +1,81 @@
+//! Replay: answers from stored replies, keyed by scenario and conversation hash, so the
+//! whole pipeline runs with no LLM service.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::{conversation_hash, Backend, Message, Params, Reply};
+use crate::UsageError;
+
+/// A replies file: conversation hash -> the stored reply.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct ReplyBook {
+    pub scenario: String,
+    pub replies: BTreeMap<String, StoredReply>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct StoredReply {
+    /// Which object's constraint and which attempt, for people reading the file.
+    pub object: String,
+    pub attempt: u32,
+    pub model: Option<String>,
+    pub content: String,
+}
+
+impl ReplyBook {
+    pub fn load(path: &Path) -> Result<ReplyBook, UsageError> {
+        let text = std::fs::read_to_string(path).map_err(|e| UsageError(format!("cannot read stored replies {}: {e}", path.display())))?;
+        serde_json::from_str(&text).map_err(|e| UsageError(format!("{}: not a replies file: {e}", path.display())))
+    }
+
+    pub fn load_or_default(path: &Path, scenario: &str) -> Result<ReplyBook, UsageError> {
+        if path.exists() {
+            ReplyBook::load(path)
+        } else {
+            Ok(ReplyBook { scenario: scenario.into(), replies: BTreeMap::new() })
+        }
+    }
+
+    pub fn save(&self, path: &Path) -> anyhow::Result<()> {
+        std::fs::write(path, serde_json::to_string_pretty(self)? + "\n")?;
+        Ok(())
+    }
+}
+
+pub struct ReplayBackend {
+    book: ReplyBook,
+    path: PathBuf,
+}
+
+impl ReplayBackend {
+    pub fn open(path: &Path) -> Result<ReplayBackend, UsageError> {
+        Ok(ReplayBackend { book: ReplyBook::load(path)?, path: path.to_path_buf() })
+    }
+}
+
+impl Backend for ReplayBackend {
+    fn name(&self) -> &str {
+        "replay"
+    }
+
+    fn complete(&mut self, messages: &[Message], _params: &Params) -> anyhow::Result<Reply> {
+        let key = conversation_hash(messages);
+        let stored = self.book.replies.get(&key).ok_or_else(|| {
+            UsageError(format!(
+                "no stored reply in {} for this conversation (hash {}); the prompt or templates changed since it was recorded. Record one with `stpr generate --llm openai`, or store a reply with `stpr replies add`",
+                self.path.display(),
+                &key[..16]
+            ))
+        })?;
+        Ok(Reply {
+            content: stored.content.clone(),
+            model: stored.model.clone(),
+            usage: None,
+            latency_seconds: 0.0,
+            source: "replay".into(),
+        })
+    }
+}
