@@ -25,9 +25,15 @@ pub struct Generated {
 #[derive(Clone, Debug, Serialize)]
 #[serde(tag = "result", rename_all = "snake_case")]
 pub enum Validation {
-    Ok { function: String, bbox: [f64; 6] },
+    Ok {
+        function: String,
+        bbox: [f64; 6],
+    },
     /// `stage`: request, extract, load, probe.
-    Failed { stage: String, error: String },
+    Failed {
+        stage: String,
+        error: String,
+    },
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -109,23 +115,45 @@ fn defined_functions(code: &str, prefix: &str) -> Vec<String> {
 
 /// Runs the code in the sandbox: it must load, define both functions, give a valid
 /// box, answer only bools on probe points, and forbid nothing outside its box.
-pub fn validate(sandbox: &Sandbox, code: &str, object: &str) -> Result<(String, [f64; 6]), (String, String)> {
+pub fn validate(
+    sandbox: &Sandbox,
+    code: &str,
+    object: &str,
+) -> Result<(String, [f64; 6]), (String, String)> {
     let want = format!("is_in_constraints_{object}");
     let want_box = format!("get_bounding_box_{object}");
     let defs = defined_functions(code, "is_in_constraints_");
     if !defs.contains(&want) {
-        let found = if defs.is_empty() { "none".to_owned() } else { defs.join(", ") };
-        return Err(("extract".into(), format!("the code must define {want}(x, y, z); it defines: {found}")));
+        let found = if defs.is_empty() {
+            "none".to_owned()
+        } else {
+            defs.join(", ")
+        };
+        return Err((
+            "extract".into(),
+            format!("the code must define {want}(x, y, z); it defines: {found}"),
+        ));
     }
     if !defined_functions(code, "get_bounding_box_").contains(&want_box) {
         return Err(("extract".into(), format!("the code must also define {want_box}() returning (xmin, xmax, ymin, ymax, zmin, zmax)")));
     }
-    let mut p = sandbox.load(code, Some(object)).map_err(|r| ("load".to_owned(), format!("{}: {}", r.audit.outcome, r.audit.message.unwrap_or_default())))?;
+    let mut p = sandbox.load(code, Some(object)).map_err(|r| {
+        (
+            "load".to_owned(),
+            format!(
+                "{}: {}",
+                r.audit.outcome,
+                r.audit.message.unwrap_or_default()
+            ),
+        )
+    })?;
     let info = p.info().clone();
     if let Some(e) = &info.bbox_error {
         return Err(("load".into(), format!("{want_box}() failed: {e}")));
     }
-    let b = info.bbox.ok_or_else(|| ("load".to_owned(), format!("{want_box}() is missing")))?;
+    let b = info
+        .bbox
+        .ok_or_else(|| ("load".to_owned(), format!("{want_box}() is missing")))?;
     // Probes: a 12^3 lattice in the box, and points around it in a box twice as large.
     let mut probes = Vec::new();
     let n = 12;
@@ -148,7 +176,12 @@ pub fn validate(sandbox: &Sandbox, code: &str, object: &str) -> Result<(String, 
             for k in 0..n {
                 let f = |r: (f64, f64), t: usize| r.0 + (r.1 - r.0) * (t as f64 + 0.5) / n as f64;
                 let q = [f(gx, i), f(gy, j), f(gz, k)];
-                let out = q[0] < b[0] || q[0] > b[1] || q[1] < b[2] || q[1] > b[3] || q[2] < b[4] || q[2] > b[5];
+                let out = q[0] < b[0]
+                    || q[0] > b[1]
+                    || q[1] < b[2]
+                    || q[1] > b[3]
+                    || q[2] < b[4]
+                    || q[2] > b[5];
                 if out {
                     probes.push(q);
                 }
@@ -189,7 +222,12 @@ pub struct Generator<'a> {
 impl Generator<'_> {
     /// Generates every constraint of the scenario. Per object: a validated predicate or
     /// the error that ended its attempts.
-    pub fn run(&self, s: &Scenario, world: &World, backend: &mut dyn Backend) -> anyhow::Result<(Vec<Result<Generated, String>>, Transcript)> {
+    pub fn run(
+        &self,
+        s: &Scenario,
+        world: &World,
+        backend: &mut dyn Backend,
+    ) -> anyhow::Result<(Vec<Result<Generated, String>>, Transcript)> {
         let started = Instant::now();
         let mut transcript = Transcript {
             scenario: s.name.clone(),
@@ -224,7 +262,10 @@ impl Generator<'_> {
                             model: None,
                             latency_seconds: 0.0,
                             usage: None,
-                            validation: Validation::Failed { stage: "request".into(), error: error.clone() },
+                            validation: Validation::Failed {
+                                stage: "request".into(),
+                                error: error.clone(),
+                            },
                         });
                         result = Err(error);
                         break; // a failed request is not the model's mistake: no repair turn
@@ -232,10 +273,18 @@ impl Generator<'_> {
                 };
                 let checked = extract_code(&reply.content)
                     .map_err(|e| ("extract".to_owned(), e))
-                    .and_then(|code| validate(self.sandbox, &code, &c.object).map(|(f, b)| (code, f, b)));
+                    .and_then(|code| {
+                        validate(self.sandbox, &code, &c.object).map(|(f, b)| (code, f, b))
+                    });
                 let validation = match &checked {
-                    Ok((_, f, b)) => Validation::Ok { function: f.clone(), bbox: *b },
-                    Err((stage, e)) => Validation::Failed { stage: stage.clone(), error: e.clone() },
+                    Ok((_, f, b)) => Validation::Ok {
+                        function: f.clone(),
+                        bbox: *b,
+                    },
+                    Err((stage, e)) => Validation::Failed {
+                        stage: stage.clone(),
+                        error: e.clone(),
+                    },
                 };
                 transcript.exchanges.push(Exchange {
                     object: c.object.clone(),
@@ -251,7 +300,13 @@ impl Generator<'_> {
                 });
                 match checked {
                     Ok((code, function, bbox)) => {
-                        result = Ok(Generated { object: c.object.clone(), source: code, function, bbox, attempts: attempt });
+                        result = Ok(Generated {
+                            object: c.object.clone(),
+                            source: code,
+                            function,
+                            bbox,
+                            attempts: attempt,
+                        });
                         break;
                     }
                     Err((_, e)) => {
@@ -281,7 +336,10 @@ mod tests {
     #[test]
     fn code_comes_out_of_every_kind_of_reply() {
         let f = "def is_in_constraints_a(x, y, z):\n    return x > 0";
-        assert_eq!(extract_code(&format!("Here:\n```python\n{f}\n```\nDone.")).unwrap(), f);
+        assert_eq!(
+            extract_code(&format!("Here:\n```python\n{f}\n```\nDone.")).unwrap(),
+            f
+        );
         assert_eq!(extract_code(&format!("```py\n{f}\n```")).unwrap(), f);
         assert_eq!(extract_code(&format!("```\n{f}\n```")).unwrap(), f);
         assert_eq!(extract_code(f).unwrap(), f);
@@ -296,7 +354,13 @@ mod tests {
     #[test]
     fn defined_names_are_found() {
         let code = "import math\ndef is_in_constraints_fire(x, y, z):\n    pass\n  def get_bounding_box_fire():\n    pass";
-        assert_eq!(defined_functions(code, "is_in_constraints_"), vec!["is_in_constraints_fire"]);
-        assert_eq!(defined_functions(code, "get_bounding_box_"), vec!["get_bounding_box_fire"]);
+        assert_eq!(
+            defined_functions(code, "is_in_constraints_"),
+            vec!["is_in_constraints_fire"]
+        );
+        assert_eq!(
+            defined_functions(code, "get_bounding_box_"),
+            vec!["get_bounding_box_fire"]
+        );
     }
 }

@@ -90,11 +90,19 @@ impl LlmArgs {
                     connect_timeout: Duration::from_secs_f64(self.connect_timeout_s),
                     read_timeout: Duration::from_secs_f64(self.read_timeout_s),
                     retries: self.retries,
-                    cache_dir: if self.no_cache { None } else { crate::llm_cache_dir() },
+                    cache_dir: if self.no_cache {
+                        None
+                    } else {
+                        crate::llm_cache_dir()
+                    },
                     ..ClientConfig::default()
                 })?;
                 if self.record {
-                    Box::new(Recorder { inner: live, book_path: s.replies_path(), scenario: s.id() })
+                    Box::new(Recorder {
+                        inner: live,
+                        book_path: s.replies_path(),
+                        scenario: s.id(),
+                    })
                 } else {
                     Box::new(live)
                 }
@@ -114,13 +122,22 @@ impl Backend for Recorder {
     fn name(&self) -> &str {
         "openai"
     }
-    fn complete(&mut self, messages: &[Message], params: &Params) -> anyhow::Result<crate::llm::Reply> {
+    fn complete(
+        &mut self,
+        messages: &[Message],
+        params: &Params,
+    ) -> anyhow::Result<crate::llm::Reply> {
         let r = self.inner.complete(messages, params)?;
         let mut book = ReplyBook::load_or_default(&self.book_path, &self.scenario)?;
         let attempt = messages.iter().filter(|m| m.role == "assistant").count() as u32 + 1;
         book.replies.insert(
             conversation_hash(messages),
-            StoredReply { object: String::new(), attempt, model: r.model.clone(), content: r.content.clone() },
+            StoredReply {
+                object: String::new(),
+                attempt,
+                model: r.model.clone(),
+                content: r.content.clone(),
+            },
         );
         book.save(&self.book_path)?;
         Ok(r)
@@ -130,7 +147,8 @@ impl Backend for Recorder {
 pub fn load_scenario_world(path: &Path) -> anyhow::Result<(Scenario, World)> {
     let s = Scenario::load(path)?;
     let wp = s.world_path();
-    let world = load_world(&wp, &ModelPath::for_file(&wp, &s.model_paths())).map_err(|e| UsageError(format!("{} (field `world` of {})", e, path.display())))?;
+    let world = load_world(&wp, &ModelPath::for_file(&wp, &s.model_paths()))
+        .map_err(|e| UsageError(format!("{} (field `world` of {})", e, path.display())))?;
     Ok((s, world))
 }
 
@@ -146,7 +164,10 @@ pub fn prompt(args: &PromptArgs) -> anyhow::Result<ExitCode> {
     let t = Templates::load(args.prompts.as_deref().unwrap_or(&prompts::default_dir()))?;
     for c in &s.constraints {
         let p = prompts::render(&t, &s, &world, c)?;
-        println!("=== constraint '{}' — system message\n{}\n\n=== user message\n{}\n", p.object, p.system, p.user);
+        println!(
+            "=== constraint '{}' — system message\n{}\n\n=== user message\n{}\n",
+            p.object, p.system, p.user
+        );
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -162,10 +183,20 @@ pub struct GenerateArgs {
 }
 
 /// Generates and validates a scenario's predicates (shared by generate and plan).
-pub fn generate_predicates(s: &Scenario, world: &World, llm: &LlmArgs, sandbox: &stpr_runtime::Sandbox) -> anyhow::Result<(Vec<Result<Generated, String>>, Transcript)> {
+pub fn generate_predicates(
+    s: &Scenario,
+    world: &World,
+    llm: &LlmArgs,
+    sandbox: &stpr_runtime::Sandbox,
+) -> anyhow::Result<(Vec<Result<Generated, String>>, Transcript)> {
     let templates = llm.templates()?;
     let mut backend = llm.backend(s)?;
-    let g = Generator { templates: &templates, sandbox, params: llm.params(), max_repairs: llm.max_repairs };
+    let g = Generator {
+        templates: &templates,
+        sandbox,
+        params: llm.params(),
+        max_repairs: llm.max_repairs,
+    };
     g.run(s, world, backend.as_mut())
 }
 
@@ -173,7 +204,8 @@ pub fn generate(args: &GenerateArgs) -> anyhow::Result<ExitCode> {
     let (s, world) = load_scenario_world(&args.scenario)?;
     let sandbox = stpr_runtime::Sandbox::new()?;
     let (results, transcript) = generate_predicates(&s, &world, &args.llm, &sandbox)?;
-    std::fs::create_dir_all(&args.out).map_err(|e| UsageError(format!("cannot create {}: {e}", args.out.display())))?;
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| UsageError(format!("cannot create {}: {e}", args.out.display())))?;
     let mut ok = true;
     for r in &results {
         match r {
@@ -195,7 +227,11 @@ pub fn generate(args: &GenerateArgs) -> anyhow::Result<ExitCode> {
     let tpath = args.out.join("transcript.json");
     std::fs::write(&tpath, serde_json::to_string_pretty(&transcript)?)?;
     println!("transcript -> {}", tpath.display());
-    Ok(if ok { ExitCode::SUCCESS } else { ExitCode::from(1) })
+    Ok(if ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
 }
 
 #[derive(Args, Debug)]
@@ -207,6 +243,10 @@ pub struct RepliesArgs {
     /// A file holding the reply text, as an LLM would send it.
     #[arg(long)]
     pub reply: PathBuf,
+    /// Earlier replies of the same conversation, in order: each is validated, and its
+    /// error becomes the repair turn the stored reply answers.
+    #[arg(long, value_name = "FILE")]
+    pub previous: Vec<PathBuf>,
     #[arg(long, value_name = "DIR")]
     pub prompts: Option<PathBuf>,
 }
@@ -219,13 +259,55 @@ pub fn replies_add(args: &RepliesArgs) -> anyhow::Result<ExitCode> {
         .constraints
         .iter()
         .find(|c| c.object == args.object)
-        .ok_or_else(|| UsageError(format!("{} has no constraint for object '{}'", args.scenario.display(), args.object)))?;
+        .ok_or_else(|| {
+            UsageError(format!(
+                "{} has no constraint for object '{}'",
+                args.scenario.display(),
+                args.object
+            ))
+        })?;
     let p = prompts::render(&t, &s, &world, c)?;
-    let messages = vec![Message::system(p.system), Message::user(p.user)];
-    let content = std::fs::read_to_string(&args.reply).map_err(|e| UsageError(format!("cannot read {}: {e}", args.reply.display())))?;
+    let mut messages = vec![Message::system(p.system), Message::user(p.user)];
+    let read = |f: &Path| {
+        std::fs::read_to_string(f)
+            .map_err(|e| UsageError(format!("cannot read {}: {e}", f.display())))
+    };
+    let sandbox = if args.previous.is_empty() {
+        None
+    } else {
+        Some(stpr_runtime::Sandbox::new()?)
+    };
+    for prev in &args.previous {
+        let text = read(prev)?;
+        let error = crate::generate::extract_code(&text)
+            .map_err(|e| e.to_string())
+            .and_then(|code| {
+                crate::generate::validate(sandbox.as_ref().unwrap(), &code, &c.object)
+                    .map_err(|(_, e)| e)
+            });
+        let Err(error) = error else {
+            return Err(UsageError(format!(
+                "{} passes validation, so no repair turn would follow it",
+                prev.display()
+            ))
+            .into());
+        };
+        messages.push(Message::assistant(text));
+        messages.push(Message::user(prompts::repair_message(&t, &error)?));
+    }
+    let content = read(&args.reply)?;
     let path = s.replies_path();
     let mut book = ReplyBook::load_or_default(&path, &s.id())?;
-    book.replies.insert(conversation_hash(&messages), StoredReply { object: c.object.clone(), attempt: 1, model: None, content });
+    let attempt = args.previous.len() as u32 + 1;
+    book.replies.insert(
+        conversation_hash(&messages),
+        StoredReply {
+            object: c.object.clone(),
+            attempt,
+            model: None,
+            content,
+        },
+    );
     book.save(&path)?;
     println!("stored the reply for '{}' in {}", c.object, path.display());
     Ok(ExitCode::SUCCESS)

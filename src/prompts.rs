@@ -25,8 +25,9 @@ pub fn default_dir() -> PathBuf {
 impl Templates {
     pub fn load(dir: &Path) -> Result<Templates, UsageError> {
         let read = |name: &str| {
-            std::fs::read_to_string(dir.join(name))
-                .map_err(|e| UsageError(format!("prompt template {}: {e}", dir.join(name).display())))
+            std::fs::read_to_string(dir.join(name)).map_err(|e| {
+                UsageError(format!("prompt template {}: {e}", dir.join(name).display()))
+            })
         };
         Ok(Templates {
             system: read("system.txt")?,
@@ -39,14 +40,22 @@ impl Templates {
     }
 
     /// Fills `{{name}}` placeholders; an unknown one is an error naming the template.
-    pub fn fill(&self, file: &str, template: &str, vars: &[(&str, String)]) -> Result<String, UsageError> {
+    pub fn fill(
+        &self,
+        file: &str,
+        template: &str,
+        vars: &[(&str, String)],
+    ) -> Result<String, UsageError> {
         let mut out = String::new();
         let mut rest = template;
         while let Some(start) = rest.find("{{") {
             out.push_str(&rest[..start]);
             let after = &rest[start + 2..];
             let Some(end) = after.find("}}") else {
-                return Err(UsageError(format!("{}: unclosed '{{{{'", self.dir.join(file).display())));
+                return Err(UsageError(format!(
+                    "{}: unclosed '{{{{'",
+                    self.dir.join(file).display()
+                )));
             };
             let key = after[..end].trim();
             let Some((_, value)) = vars.iter().find(|(k, _)| *k == key) else {
@@ -81,7 +90,10 @@ fn value(v: &toml::Value) -> String {
 }
 
 fn fmt_box(b: [f64; 6]) -> String {
-    format!("x {:.2}..{:.2}, y {:.2}..{:.2}, z {:.2}..{:.2}", b[0], b[1], b[2], b[3], b[4], b[5])
+    format!(
+        "x {:.2}..{:.2}, y {:.2}..{:.2}, z {:.2}..{:.2}",
+        b[0], b[1], b[2], b[3], b[4], b[5]
+    )
 }
 
 /// The named things of the world: scenario objects and rooms, then world models
@@ -90,10 +102,16 @@ pub fn environment_objects(s: &Scenario, world: &World) -> Vec<String> {
     let mut lines = Vec::new();
     for r in &s.rooms {
         let b = r.bounds;
-        lines.push(format!("- room '{}': x {:.2}..{:.2}, y {:.2}..{:.2}", r.name, b[0], b[1], b[2], b[3]));
+        lines.push(format!(
+            "- room '{}': x {:.2}..{:.2}, y {:.2}..{:.2}",
+            r.name, b[0], b[1], b[2], b[3]
+        ));
     }
     for o in &s.objects {
-        let mut l = format!("- {} at ({}, {}, {})", o.name, o.position[0], o.position[1], o.position[2]);
+        let mut l = format!(
+            "- {} at ({}, {}, {})",
+            o.name, o.position[0], o.position[1], o.position[2]
+        );
         if let Some(sz) = o.size {
             l.push_str(&format!(", size {} x {} x {}", sz[0], sz[1], sz[2]));
         }
@@ -106,8 +124,16 @@ pub fn environment_objects(s: &Scenario, world: &World) -> Vec<String> {
     let mut groups: Vec<(String, stpr_planner::geometry::Aabb, usize)> = Vec::new();
     for c in &world.collisions {
         let parts: Vec<&str> = c.name.split("::").collect();
-        let model = if parts.len() >= 4 { parts[parts.len() - 3] } else { parts[0] };
-        let key = if model.starts_with("Wall") || model.contains("wall") { "walls".to_owned() } else { model.to_owned() };
+        let model = if parts.len() >= 4 {
+            parts[parts.len() - 3]
+        } else {
+            parts[0]
+        };
+        let key = if model.starts_with("Wall") || model.contains("wall") {
+            "walls".to_owned()
+        } else {
+            model.to_owned()
+        };
         match groups.iter_mut().find(|g| g.0 == key) {
             Some(g) => {
                 g.1 = g.1.union(&c.aabb);
@@ -118,17 +144,36 @@ pub fn environment_objects(s: &Scenario, world: &World) -> Vec<String> {
     }
     for (name, b, n) in groups {
         if name == "walls" {
-            lines.push(format!("- walls ({n} boxes) spanning {}", fmt_box(b.bounds())));
+            lines.push(format!(
+                "- walls ({n} boxes) spanning {}",
+                fmt_box(b.bounds())
+            ));
         } else {
-            lines.push(format!("- {name}: box {}", fmt_box(b.bounds())));
+            lines.push(format!("- {name}: extent {}", fmt_box(b.bounds())));
         }
     }
     lines
 }
 
-pub fn render(t: &Templates, s: &Scenario, world: &World, c: &ConstraintSpec) -> Result<Prompt, UsageError> {
+pub fn render(
+    t: &Templates,
+    s: &Scenario,
+    world: &World,
+    c: &ConstraintSpec,
+) -> Result<Prompt, UsageError> {
     let system = t.fill("system.txt", &t.system, &[("role", s.role.clone())])?;
-    let facts = if s.facts.is_empty() { String::new() } else { format!("Facts:\n{}", s.facts.iter().map(|f| format!("- {f}")).collect::<Vec<_>>().join("\n")) };
+    let facts = if s.facts.is_empty() {
+        String::new()
+    } else {
+        format!(
+            "Facts:\n{}",
+            s.facts
+                .iter()
+                .map(|f| format!("- {f}"))
+                .collect::<Vec<_>>()
+                .join("\n")
+        )
+    };
     let environment = t.fill(
         "environment.txt",
         &t.environment,
@@ -155,18 +200,38 @@ pub fn render(t: &Templates, s: &Scenario, world: &World, c: &ConstraintSpec) ->
         &t.constraint,
         &[
             ("object", c.object.clone()),
-            ("params", if params.is_empty() { "(none)".into() } else { params.join("\n") }),
+            (
+                "params",
+                if params.is_empty() {
+                    "(none)".into()
+                } else {
+                    params.join("\n")
+                },
+            ),
             ("instruction", c.instruction.clone()),
         ],
     )?;
-    let signature = t.fill("signature.txt", &t.signature, &[("object", c.object.clone())])?;
+    let signature = t.fill(
+        "signature.txt",
+        &t.signature,
+        &[("object", c.object.clone())],
+    )?;
     Ok(Prompt {
         object: c.object.clone(),
         system: system.trim_end().to_owned(),
-        user: format!("{}\n\n{}\n\n{}", environment.trim_end(), constraint.trim_end(), signature.trim_end()),
+        user: format!(
+            "{}\n\n{}\n\n{}",
+            environment.trim_end(),
+            constraint.trim_end(),
+            signature.trim_end()
+        ),
     })
 }
 
 pub fn repair_message(t: &Templates, error: &str) -> Result<String, UsageError> {
-    Ok(t.fill("repair.txt", &t.repair, &[("error", error.to_owned())])?.trim_end().to_owned())
+    Ok(
+        t.fill("repair.txt", &t.repair, &[("error", error.to_owned())])?
+            .trim_end()
+            .to_owned(),
+    )
 }

@@ -93,30 +93,53 @@ fn default_resolution() -> f64 {
 
 fn is_identifier(s: &str) -> bool {
     let mut c = s.chars();
-    c.next().is_some_and(|f| f.is_ascii_lowercase() || f == '_') && c.all(|ch| ch.is_ascii_lowercase() || ch.is_ascii_digit() || ch == '_')
+    c.next().is_some_and(|f| f.is_ascii_lowercase() || f == '_')
+        && c.all(|ch| ch.is_ascii_lowercase() || ch.is_ascii_digit() || ch == '_')
 }
 
 impl Scenario {
     /// Reads and checks a scenario; every error names the file and the field.
     pub fn load(path: &Path) -> Result<Scenario, UsageError> {
-        let text = std::fs::read_to_string(path).map_err(|e| UsageError(format!("cannot read scenario {}: {e}", path.display())))?;
-        let mut s: Scenario = toml::from_str(&text).map_err(|e| UsageError(format!("{}: {}", path.display(), e.to_string().trim_end())))?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| UsageError(format!("cannot read scenario {}: {e}", path.display())))?;
+        let mut s: Scenario = toml::from_str(&text)
+            .map_err(|e| UsageError(format!("{}: {}", path.display(), e.to_string().trim_end())))?;
         s.file = path.to_path_buf();
-        let bad = |field: &str, msg: String| UsageError(format!("{}: field `{field}`: {msg}", path.display()));
+        let bad = |field: &str, msg: String| {
+            UsageError(format!("{}: field `{field}`: {msg}", path.display()))
+        };
         if !(s.robot_radius > 0.0 && s.robot_radius.is_finite()) {
-            return Err(bad("robot_radius", format!("must be a positive number of metres, got {}", s.robot_radius)));
+            return Err(bad(
+                "robot_radius",
+                format!(
+                    "must be a positive number of metres, got {}",
+                    s.robot_radius
+                ),
+            ));
         }
         if !(s.resolution > 0.0 && s.resolution.is_finite()) {
-            return Err(bad("resolution", format!("must be positive, got {}", s.resolution)));
+            return Err(bad(
+                "resolution",
+                format!("must be positive, got {}", s.resolution),
+            ));
         }
         if s.goal_tolerance < 0.0 {
-            return Err(bad("goal_tolerance", format!("must not be negative, got {}", s.goal_tolerance)));
+            return Err(bad(
+                "goal_tolerance",
+                format!("must not be negative, got {}", s.goal_tolerance),
+            ));
         }
         if !s.world_path().exists() {
-            return Err(bad("world", format!("{} does not exist", s.world_path().display())));
+            return Err(bad(
+                "world",
+                format!("{} does not exist", s.world_path().display()),
+            ));
         }
         if s.constraints.is_empty() {
-            return Err(bad("constraints", "at least one [[constraints]] entry is needed".into()));
+            return Err(bad(
+                "constraints",
+                "at least one [[constraints]] entry is needed".into(),
+            ));
         }
         for (i, c) in s.constraints.iter().enumerate() {
             if !is_identifier(&c.object) {
@@ -128,7 +151,10 @@ impl Scenario {
         }
         for (i, r) in s.rooms.iter().enumerate() {
             if r.bounds[0] > r.bounds[1] || r.bounds[2] > r.bounds[3] {
-                return Err(bad(&format!("rooms[{i}].bounds"), "must be xmin, xmax, ymin, ymax with min <= max".into()));
+                return Err(bad(
+                    &format!("rooms[{i}].bounds"),
+                    "must be xmin, xmax, ymin, ymax with min <= max".into(),
+                ));
             }
         }
         Ok(s)
@@ -150,7 +176,11 @@ impl Scenario {
         match &self.replies {
             Some(p) => self.dir().join(p),
             None => {
-                let stem = self.file.file_stem().and_then(|s| s.to_str()).unwrap_or("scenario");
+                let stem = self
+                    .file
+                    .file_stem()
+                    .and_then(|s| s.to_str())
+                    .unwrap_or("scenario");
                 self.dir().join(format!("{stem}.replies.json"))
             }
         }
@@ -162,7 +192,11 @@ impl Scenario {
 
     /// A short id for keys and file names: the file stem.
     pub fn id(&self) -> String {
-        self.file.file_stem().and_then(|s| s.to_str()).unwrap_or("scenario").to_owned()
+        self.file
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("scenario")
+            .to_owned()
     }
 }
 
@@ -202,17 +236,41 @@ instruction = "Do not fall into the hole."
     #[test]
     fn mistakes_name_the_file_and_the_field() {
         let d = tempfile::tempdir().unwrap();
-        let e = Scenario::load(&write(d.path(), &OK.replace("robot_radius = 0.2", "robot_radius = \"big\""))).unwrap_err().0;
+        let e = Scenario::load(&write(
+            d.path(),
+            &OK.replace("robot_radius = 0.2", "robot_radius = \"big\""),
+        ))
+        .unwrap_err()
+        .0;
         assert!(e.contains("s.toml") && e.contains("robot_radius"), "{e}");
-        let e = Scenario::load(&write(d.path(), &OK.replace("robot_radius = 0.2", "robot_radius = -1"))).unwrap_err().0;
+        let e = Scenario::load(&write(
+            d.path(),
+            &OK.replace("robot_radius = 0.2", "robot_radius = -1"),
+        ))
+        .unwrap_err()
+        .0;
         assert!(e.contains("field `robot_radius`"), "{e}");
-        let e = Scenario::load(&write(d.path(), &OK.replace("expected = \"solvable\"", "expected = \"maybe\""))).unwrap_err().0;
+        let e = Scenario::load(&write(
+            d.path(),
+            &OK.replace("expected = \"solvable\"", "expected = \"maybe\""),
+        ))
+        .unwrap_err()
+        .0;
         assert!(e.contains("expected") && e.contains("maybe"), "{e}");
-        let e = Scenario::load(&write(d.path(), &format!("{OK}\nspeed = 3\n"))).unwrap_err().0;
+        let e = Scenario::load(&write(d.path(), &format!("{OK}\nspeed = 3\n")))
+            .unwrap_err()
+            .0;
         assert!(e.contains("speed"), "{e}");
-        let e = Scenario::load(&write(d.path(), &OK.replace("w.sdf\"", "nope.sdf\""))).unwrap_err().0;
+        let e = Scenario::load(&write(d.path(), &OK.replace("w.sdf\"", "nope.sdf\"")))
+            .unwrap_err()
+            .0;
         assert!(e.contains("field `world`") && e.contains("nope.sdf"), "{e}");
-        let e = Scenario::load(&write(d.path(), &OK.replace("object = \"hole\"", "object = \"Big Hole\""))).unwrap_err().0;
+        let e = Scenario::load(&write(
+            d.path(),
+            &OK.replace("object = \"hole\"", "object = \"Big Hole\""),
+        ))
+        .unwrap_err()
+        .0;
         assert!(e.contains("constraints[0].object"), "{e}");
     }
 }

@@ -14,13 +14,22 @@ pub struct Message {
 
 impl Message {
     pub fn system(c: impl Into<String>) -> Message {
-        Message { role: "system".into(), content: c.into() }
+        Message {
+            role: "system".into(),
+            content: c.into(),
+        }
     }
     pub fn user(c: impl Into<String>) -> Message {
-        Message { role: "user".into(), content: c.into() }
+        Message {
+            role: "user".into(),
+            content: c.into(),
+        }
     }
     pub fn assistant(c: impl Into<String>) -> Message {
-        Message { role: "assistant".into(), content: c.into() }
+        Message {
+            role: "assistant".into(),
+            content: c.into(),
+        }
     }
 }
 

@@ -44,20 +44,40 @@ impl Default for ClientConfig {
 #[derive(Debug, thiserror::Error)]
 pub enum LlmError {
     #[error("{url} refused the request ({status}): check the API key in ${env}{detail}")]
-    Unauthorized { url: String, status: u16, env: String, detail: String },
+    Unauthorized {
+        url: String,
+        status: u16,
+        env: String,
+        detail: String,
+    },
     #[error("{url} answered {status}: {body}")]
-    Http { url: String, status: u16, body: String },
+    Http {
+        url: String,
+        status: u16,
+        body: String,
+    },
     #[error("{url} kept answering {status} after {attempts} attempts: {body}")]
-    RetriesExhausted { url: String, status: u16, attempts: u32, body: String },
+    RetriesExhausted {
+        url: String,
+        status: u16,
+        attempts: u32,
+        body: String,
+    },
     #[error("no answer from {url} within {seconds:.1} s (read timeout)")]
     Timeout { url: String, seconds: f64 },
     #[error("cannot connect to {url}: {message}")]
     Connect { url: String, message: String },
     #[error("{url} sent a reply that is not chat-completions JSON ({message}): {body}")]
-    InvalidJson { url: String, message: String, body: String },
+    InvalidJson {
+        url: String,
+        message: String,
+        body: String,
+    },
     #[error("{url} sent a reply with no choices")]
     NoChoices { url: String },
-    #[error("the reply was cut off by the token limit (max_tokens = {max_tokens}); raise --max-tokens")]
+    #[error(
+        "the reply was cut off by the token limit (max_tokens = {max_tokens}); raise --max-tokens"
+    )]
     CutOff { max_tokens: u32 },
 }
 
@@ -122,11 +142,18 @@ impl OpenAiBackend {
             .connect_timeout(cfg.connect_timeout)
             .timeout(cfg.read_timeout)
             .build()?;
-        Ok(OpenAiBackend { cfg, http, slept: Vec::new() })
+        Ok(OpenAiBackend {
+            cfg,
+            http,
+            slept: Vec::new(),
+        })
     }
 
     fn url(&self) -> String {
-        format!("{}/chat/completions", self.cfg.base_url.trim_end_matches('/'))
+        format!(
+            "{}/chat/completions",
+            self.cfg.base_url.trim_end_matches('/')
+        )
     }
 
     fn cache_key(messages: &[Message], params: &Params, url: &str) -> String {
@@ -145,7 +172,9 @@ impl OpenAiBackend {
             seed: params.seed,
             stream: false,
         };
-        let key = std::env::var(&self.cfg.api_key_env).ok().filter(|k| !k.is_empty());
+        let key = std::env::var(&self.cfg.api_key_env)
+            .ok()
+            .filter(|k| !k.is_empty());
         let mut attempt = 0;
         loop {
             attempt += 1;
@@ -165,12 +194,26 @@ impl OpenAiBackend {
                 .map(|s| Duration::from_secs_f64(s.min(300.0)));
             let text = resp.text().map_err(|e| self.transport_error(&url, e))?;
             if status == 401 || status == 403 {
-                let detail = if key.is_none() { " (it is not set)".to_owned() } else { String::new() };
-                return Err(LlmError::Unauthorized { url, status, env: self.cfg.api_key_env.clone(), detail });
+                let detail = if key.is_none() {
+                    " (it is not set)".to_owned()
+                } else {
+                    String::new()
+                };
+                return Err(LlmError::Unauthorized {
+                    url,
+                    status,
+                    env: self.cfg.api_key_env.clone(),
+                    detail,
+                });
             }
             if status == 429 || (500..600).contains(&status) {
                 if attempt > self.cfg.retries {
-                    return Err(LlmError::RetriesExhausted { url, status, attempts: attempt, body: snippet(&text) });
+                    return Err(LlmError::RetriesExhausted {
+                        url,
+                        status,
+                        attempts: attempt,
+                        body: snippet(&text),
+                    });
                 }
                 let backoff = self.cfg.backoff * 2u32.saturating_pow(attempt - 1);
                 let wait = retry_after.unwrap_or(backoff).min(Duration::from_secs(30));
@@ -179,18 +222,25 @@ impl OpenAiBackend {
                 continue;
             }
             if !(200..300).contains(&status) {
-                return Err(LlmError::Http { url, status, body: snippet(&text) });
+                return Err(LlmError::Http {
+                    url,
+                    status,
+                    body: snippet(&text),
+                });
             }
-            let parsed: Response = serde_json::from_str(&text).map_err(|e| LlmError::InvalidJson {
-                url: url.clone(),
-                message: e.to_string(),
-                body: snippet(&text),
-            })?;
+            let parsed: Response =
+                serde_json::from_str(&text).map_err(|e| LlmError::InvalidJson {
+                    url: url.clone(),
+                    message: e.to_string(),
+                    body: snippet(&text),
+                })?;
             let Some(choice) = parsed.choices.into_iter().next() else {
                 return Err(LlmError::NoChoices { url });
             };
             if choice.finish_reason.as_deref() == Some("length") {
-                return Err(LlmError::CutOff { max_tokens: params.max_tokens });
+                return Err(LlmError::CutOff {
+                    max_tokens: params.max_tokens,
+                });
             }
             return Ok(Reply {
                 content: choice.message.content.unwrap_or_default(),
@@ -204,7 +254,10 @@ impl OpenAiBackend {
 
     fn transport_error(&self, url: &str, e: reqwest::Error) -> LlmError {
         if e.is_timeout() {
-            LlmError::Timeout { url: url.to_owned(), seconds: self.cfg.read_timeout.as_secs_f64() }
+            LlmError::Timeout {
+                url: url.to_owned(),
+                seconds: self.cfg.read_timeout.as_secs_f64(),
+            }
         } else {
             // reqwest's top-level message is vague; its source says what happened.
             let mut msg = e.to_string();
@@ -213,7 +266,10 @@ impl OpenAiBackend {
                 msg = format!("{msg}: {s}");
                 src = s.source();
             }
-            LlmError::Connect { url: url.to_owned(), message: msg }
+            LlmError::Connect {
+                url: url.to_owned(),
+                message: msg,
+            }
         }
     }
 }
@@ -225,7 +281,11 @@ impl Backend for OpenAiBackend {
 
     fn complete(&mut self, messages: &[Message], params: &Params) -> anyhow::Result<Reply> {
         let url = self.url();
-        let cached = self.cfg.cache_dir.as_ref().map(|d| d.join(format!("{}.json", Self::cache_key(messages, params, &url))));
+        let cached = self
+            .cfg
+            .cache_dir
+            .as_ref()
+            .map(|d| d.join(format!("{}.json", Self::cache_key(messages, params, &url))));
         if let Some(path) = &cached {
             if let Ok(text) = std::fs::read_to_string(path) {
                 if let Ok(mut r) = serde_json::from_str::<Reply>(&text) {

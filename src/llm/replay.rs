@@ -27,15 +27,24 @@ pub struct StoredReply {
 
 impl ReplyBook {
     pub fn load(path: &Path) -> Result<ReplyBook, UsageError> {
-        let text = std::fs::read_to_string(path).map_err(|e| UsageError(format!("cannot read stored replies {}: {e}", path.display())))?;
-        serde_json::from_str(&text).map_err(|e| UsageError(format!("{}: not a replies file: {e}", path.display())))
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            UsageError(format!(
+                "cannot read stored replies {}: {e}",
+                path.display()
+            ))
+        })?;
+        serde_json::from_str(&text)
+            .map_err(|e| UsageError(format!("{}: not a replies file: {e}", path.display())))
     }
 
     pub fn load_or_default(path: &Path, scenario: &str) -> Result<ReplyBook, UsageError> {
         if path.exists() {
             ReplyBook::load(path)
         } else {
-            Ok(ReplyBook { scenario: scenario.into(), replies: BTreeMap::new() })
+            Ok(ReplyBook {
+                scenario: scenario.into(),
+                replies: BTreeMap::new(),
+            })
         }
     }
 
@@ -52,7 +61,10 @@ pub struct ReplayBackend {
 
 impl ReplayBackend {
     pub fn open(path: &Path) -> Result<ReplayBackend, UsageError> {
-        Ok(ReplayBackend { book: ReplyBook::load(path)?, path: path.to_path_buf() })
+        Ok(ReplayBackend {
+            book: ReplyBook::load(path)?,
+            path: path.to_path_buf(),
+        })
     }
 }
 
