@@ -7,10 +7,14 @@
 mod audit_cmd;
 mod bench_cmd;
 mod bench_planner;
+mod export;
 mod fuzz_cmd;
 mod generate;
 mod generate_cmd;
 mod llm;
+mod pipeline;
+mod plan_cmd;
+mod plot;
 mod points;
 mod prompts;
 mod scenario;
@@ -44,6 +48,8 @@ enum Command {
     World(world_cmd::WorldArgs),
     /// Run A* on every problem of a MovingAI scenario and check the optimal lengths.
     Movingai(world_cmd::MovingAiArgs),
+    /// Plan a scenario end to end: predicates, sampling, planning, certificate.
+    Plan(plan_cmd::PlanArgs),
     /// Print the rendered prompts of a scenario.
     Prompt(generate_cmd::PromptArgs),
     /// Ask the LLM for a scenario's predicates, validate them in the sandbox, write them.
@@ -139,6 +145,7 @@ fn main() -> ExitCode {
         Command::Bench(a) => bench_cmd::run(&a),
         Command::World(a) => world_cmd::world(&a),
         Command::Movingai(a) => world_cmd::movingai(&a),
+        Command::Plan(a) => plan_cmd::run(&a),
         Command::Prompt(a) => generate_cmd::prompt(&a),
         Command::Generate(a) => generate_cmd::generate(&a),
         Command::Replies(RepliesCommand::Add(a)) => generate_cmd::replies_add(&a),

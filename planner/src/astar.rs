@@ -187,7 +187,8 @@ pub fn plan(problem: &GridProblem, checker: &ClearanceChecker) -> PlanStatus {
                 }
             }
             let there = lat.point(nc);
-            if !checker.edge_valid(&here, &there) {
+            // Both ends are known free (the cache above); only the interior is left.
+            if !checker.edge_interior_valid(&here, &there) {
                 continue;
             }
             out.push((nid, res * (nonzero.len() as f64).sqrt()));

@@ -153,9 +153,15 @@ impl ClearanceChecker {
 
     /// Checks the edge from `a` (already valid) to `b`, `b` included.
     pub fn edge_valid(&self, a: &Point, b: &Point) -> bool {
+        self.edge_interior_valid(a, b) && self.is_valid(b)
+    }
+
+    /// Checks the samples strictly between `a` and `b` (for callers that know both ends
+    /// are valid already, such as a lattice planner with a validity cache).
+    pub fn edge_interior_valid(&self, a: &Point, b: &Point) -> bool {
         let len = (b - a).norm();
         let n = (len / self.edge_step).ceil().max(1.0) as usize;
-        (1..=n).all(|i| self.is_valid(&(a + (b - a) * (i as f64 / n as f64))))
+        (1..n).all(|i| self.is_valid(&(a + (b - a) * (i as f64 / n as f64))))
     }
 
     /// Distance from `p` to the nearest obstacle, cloud margins subtracted: what the
