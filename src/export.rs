@@ -99,9 +99,6 @@ impl Mask {
         std::fs::write(pgm.with_extension("yaml"), yaml)
     }
 
-    pub fn keepout_cells(&self) -> usize {
-        self.cells.iter().filter(|&&c| c == 0).count()
-    }
 }
 
 pub fn pcd(points: &[Point]) -> String {

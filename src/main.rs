@@ -7,6 +7,7 @@
 mod audit_cmd;
 mod bench_cmd;
 mod bench_planner;
+mod eval_cmd;
 mod export;
 mod fuzz_cmd;
 mod generate;
@@ -50,6 +51,8 @@ enum Command {
     Movingai(world_cmd::MovingAiArgs),
     /// Plan a scenario end to end: predicates, sampling, planning, certificate.
     Plan(plan_cmd::PlanArgs),
+    /// Reproduce the paper's tables over scenarios, planners, seeds and K.
+    Eval(eval_cmd::EvalArgs),
     /// Print the rendered prompts of a scenario.
     Prompt(generate_cmd::PromptArgs),
     /// Ask the LLM for a scenario's predicates, validate them in the sandbox, write them.
@@ -146,6 +149,7 @@ fn main() -> ExitCode {
         Command::World(a) => world_cmd::world(&a),
         Command::Movingai(a) => world_cmd::movingai(&a),
         Command::Plan(a) => plan_cmd::run(&a),
+        Command::Eval(a) => eval_cmd::run(&a),
         Command::Prompt(a) => generate_cmd::prompt(&a),
         Command::Generate(a) => generate_cmd::generate(&a),
         Command::Replies(RepliesCommand::Add(a)) => generate_cmd::replies_add(&a),

@@ -140,8 +140,6 @@ pub struct PlanReport {
     pub timings: Timings,
     pub audits: Vec<Audit>,
     #[serde(skip)]
-    pub static_aabbs: Vec<Aabb>,
-    #[serde(skip)]
     pub cloud_points: Vec<Vec<Point>>,
     #[serde(skip)]
     pub bounds: Option<Aabb>,
@@ -449,7 +447,6 @@ pub fn run(
         expansions,
         timings,
         audits: regions.iter().map(|r| r.predicate.audit()).collect(),
-        static_aabbs: world.collisions.iter().map(|c| c.aabb).collect(),
         cloud_points: clouds,
         bounds: Some(bounds),
     })
