@@ -24,7 +24,12 @@ pub struct EvalArgs {
     /// Points per constraint region; the first is used for Tables 1 and 3.
     #[arg(long, value_delimiter = ',', default_value = "1000,100,10000")]
     pub k: Vec<usize>,
-    #[arg(long, value_delimiter = ',', value_enum, default_value = "astar,rrtstar")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_enum,
+        default_value = "astar,rrtstar"
+    )]
     pub planners: Vec<PlannerKind>,
     #[arg(long, default_value = "eval-out")]
     pub out: PathBuf,
@@ -58,7 +63,17 @@ fn method(p: PlannerKind, vanilla: bool) -> String {
 pub fn default_scenarios() -> Vec<PathBuf> {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios");
     let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .map(|rd| rd.flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == "toml") && p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with('s'))).collect())
+        .map(|rd| {
+            rd.flatten()
+                .map(|e| e.path())
+                .filter(|p| {
+                    p.extension().is_some_and(|x| x == "toml")
+                        && p.file_name()
+                            .and_then(|n| n.to_str())
+                            .is_some_and(|n| n.starts_with('s'))
+                })
+                .collect()
+        })
         .unwrap_or_default();
     v.sort();
     v
@@ -67,7 +82,11 @@ pub fn default_scenarios() -> Vec<PathBuf> {
 fn summarise(scenario: &str, method: String, k: Option<usize>, reports: &[PlanReport]) -> Row {
     let n = reports.len().max(1) as f64;
     let mean = |f: &dyn Fn(&PlanReport) -> f64| reports.iter().map(f).sum::<f64>() / n;
-    let lengths: Vec<f64> = reports.iter().filter(|r| r.success).filter_map(|r| r.length).collect();
+    let lengths: Vec<f64> = reports
+        .iter()
+        .filter(|r| r.success)
+        .filter_map(|r| r.length)
+        .collect();
     Row {
         scenario: scenario.to_owned(),
         method,
@@ -79,13 +98,18 @@ fn summarise(scenario: &str, method: String, k: Option<usize>, reports: &[PlanRe
         mean_sampling: mean(&|r| r.timings.sampling),
         mean_planning: mean(&|r| r.timings.planning),
         mean_certification: mean(&|r| r.timings.certification),
-        mean_length: (!lengths.is_empty()).then(|| lengths.iter().sum::<f64>() / lengths.len() as f64),
+        mean_length: (!lengths.is_empty())
+            .then(|| lengths.iter().sum::<f64>() / lengths.len() as f64),
         mean_refinements: mean(&|r| r.refinements as f64),
     }
 }
 
 pub fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
-    let scenarios = if args.scenarios.is_empty() { default_scenarios() } else { args.scenarios.clone() };
+    let scenarios = if args.scenarios.is_empty() {
+        default_scenarios()
+    } else {
+        args.scenarios.clone()
+    };
     anyhow::ensure!(!scenarios.is_empty(), "no scenario files given or found");
     let k_main = args.k[0];
     let sandbox = stpr_runtime::Sandbox::new()?;
@@ -111,7 +135,11 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
                         rrt_iterations: args.rrt_iterations,
                         ..Default::default()
                     };
-                    bar.set_message(format!("{} {}", path.file_stem().and_then(|s| s.to_str()).unwrap_or(""), method(planner, opts.no_constraints)));
+                    bar.set_message(format!(
+                        "{} {}",
+                        path.file_stem().and_then(|s| s.to_str()).unwrap_or(""),
+                        method(planner, opts.no_constraints)
+                    ));
                     let ran = plan_scenario(path, &args.llm, &opts, &sandbox)?;
                     reports.push(ran.report.clone());
                     if seed == 0 && vanilla_or_k.is_none_or(|k| k == k_main) {
@@ -146,10 +174,17 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
                 .filter(|((_, v, k), _)| *v || *k == Some(k_main))
                 .map(|((p, v, _), r)| {
                     let (color, label) = color_of(*p, *v);
-                    plot::PathLine { label: label.into(), color, path: r[0].path.clone() }
+                    plot::PathLine {
+                        label: label.into(),
+                        color,
+                        path: r[0].path.clone(),
+                    }
                 })
                 .collect();
-            let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("scenario");
+            let stem = path
+                .file_stem()
+                .and_then(|s| s.to_str())
+                .unwrap_or("scenario");
             let fig = figure_for(&ran, &statics, &stpr_points, lines);
             plot::draw(&fig, &args.out.join(format!("{stem}.png")))?;
             plot::draw(&fig, &args.out.join(format!("{stem}.svg")))?;
@@ -164,9 +199,14 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
     std::fs::write(args.out.join("k_density.csv"), csv(&density))?;
     std::fs::write(
         args.out.join("eval.json"),
-        serde_json::to_string_pretty(&serde_json::json!({"runs": args.runs, "k": args.k, "table1": table1, "k_density": density, "reports": all_reports}))?,
+        serde_json::to_string_pretty(
+            &serde_json::json!({"runs": args.runs, "k": args.k, "table1": table1, "k_density": density, "reports": all_reports}),
+        )?,
     )?;
-    println!("\nwrote {}/tables.md, table1.csv, k_density.csv, eval.json and one plot per scenario", args.out.display());
+    println!(
+        "\nwrote {}/tables.md, table1.csv, k_density.csv, eval.json and one plot per scenario",
+        args.out.display()
+    );
     Ok(ExitCode::SUCCESS)
 }
 
@@ -176,29 +216,75 @@ fn fmt_len(l: Option<f64>) -> String {
 
 pub fn markdown(table1: &[Row], density: &[Row], runs: u64, k: usize) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "### Table 1: success ratio, total runtime (s) and path length (m), {runs} runs, K = {k}\n");
-    let _ = writeln!(s, "| scenario | method | success | total runtime | path length |");
+    let _ = writeln!(
+        s,
+        "### Table 1: success ratio, total runtime (s) and path length (m), {runs} runs, K = {k}\n"
+    );
+    let _ = writeln!(
+        s,
+        "| scenario | method | success | total runtime | path length |"
+    );
     let _ = writeln!(s, "| --- | --- | --- | --- | --- |");
     for r in table1 {
-        let _ = writeln!(s, "| {} | {} | {}/{} | {:.3} | {} |", r.scenario, r.method, r.successes, r.runs, r.mean_total_seconds, fmt_len(r.mean_length));
+        let _ = writeln!(
+            s,
+            "| {} | {} | {}/{} | {:.3} | {} |",
+            r.scenario,
+            r.method,
+            r.successes,
+            r.runs,
+            r.mean_total_seconds,
+            fmt_len(r.mean_length)
+        );
     }
     let _ = writeln!(s, "\n### Table 3: STPR runtime breakdown (s), K = {k}\n");
-    let _ = writeln!(s, "| scenario | method | prompting | sampling | planning | certification | total |");
+    let _ = writeln!(
+        s,
+        "| scenario | method | prompting | sampling | planning | certification | total |"
+    );
     let _ = writeln!(s, "| --- | --- | --- | --- | --- | --- | --- |");
     for r in table1.iter().filter(|r| r.method.starts_with("STPR")) {
         let _ = writeln!(
             s,
             "| {} | {} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} |",
-            r.scenario, r.method, r.mean_prompting, r.mean_sampling, r.mean_planning, r.mean_certification, r.mean_total_seconds
+            r.scenario,
+            r.method,
+            r.mean_prompting,
+            r.mean_sampling,
+            r.mean_planning,
+            r.mean_certification,
+            r.mean_total_seconds
         );
     }
-    let _ = writeln!(s, "\n### Point-cloud density: success and runtime against K ({runs} runs)\n");
-    let _ = writeln!(s, "| scenario | method | K | success | total runtime | refinements (mean) |");
+    let _ = writeln!(
+        s,
+        "\n### Point-cloud density: success and runtime against K ({runs} runs)\n"
+    );
+    let _ = writeln!(
+        s,
+        "| scenario | method | K | success | total runtime | refinements (mean) |"
+    );
     let _ = writeln!(s, "| --- | --- | --- | --- | --- | --- |");
     let mut d = density.to_vec();
-    d.sort_by(|a, b| (a.scenario.clone(), a.method.clone(), a.k).cmp(&(b.scenario.clone(), b.method.clone(), b.k)));
+    d.sort_by(|a, b| {
+        (a.scenario.clone(), a.method.clone(), a.k).cmp(&(
+            b.scenario.clone(),
+            b.method.clone(),
+            b.k,
+        ))
+    });
     for r in &d {
-        let _ = writeln!(s, "| {} | {} | {} | {}/{} | {:.3} | {:.2} |", r.scenario, r.method, r.k.unwrap_or(0), r.successes, r.runs, r.mean_total_seconds, r.mean_refinements);
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {}/{} | {:.3} | {:.2} |",
+            r.scenario,
+            r.method,
+            r.k.unwrap_or(0),
+            r.successes,
+            r.runs,
+            r.mean_total_seconds,
+            r.mean_refinements
+        );
     }
     s
 }

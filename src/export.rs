@@ -98,7 +98,6 @@ impl Mask {
         );
         std::fs::write(pgm.with_extension("yaml"), yaml)
     }
-
 }
 
 pub fn pcd(points: &[Point]) -> String {

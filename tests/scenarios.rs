@@ -1,0 +1,206 @@
+//! End-to-end tests of `stpr plan` on the scenarios: the binary as a user runs it.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn stpr(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_stpr"))
+        .args(args)
+        .env(
+            "STPR_CACHE_DIR",
+            Path::new(env!("CARGO_TARGET_TMPDIR")).join("stpr-cache"),
+        )
+        .output()
+        .unwrap()
+}
+
+fn scen(name: &str) -> String {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios")
+        .join(name)
+        .display()
+        .to_string()
+}
+
+fn plan_json(name: &str, extra: &[&str]) -> (Option<i32>, serde_json::Value) {
+    let mut args = vec!["plan", name, "--json"];
+    args.extend_from_slice(extra);
+    let o = stpr(&args);
+    let j = serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
+        panic!(
+            "{e}: {}{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        )
+    });
+    (o.status.code(), j)
+}
+
+#[test]
+fn s1_and_s3_report_that_no_valid_path_exists() {
+    let (code, j) = plan_json(&scen("s1_camera.toml"), &[]);
+    assert_eq!(code, Some(3));
+    assert_eq!(j["status"], "infeasible", "{}", j["message"]);
+    assert_eq!(j["success"], true);
+    assert!(j["path"].as_array().unwrap().is_empty());
+    // S3: the goal itself is in the kitchen, so it is refused before any search.
+    let (code, j) = plan_json(&scen("s3_raccoon.toml"), &[]);
+    assert_eq!(code, Some(3));
+    assert_eq!(j["status"], "invalid_goal");
+    assert!(j["message"].as_str().unwrap().contains("kitchen"));
+    // RRT* cannot prove it, but it must not report a path either.
+    let (code, j) = plan_json(&scen("s1_camera.toml"), &["--planner", "rrtstar"]);
+    assert_eq!(code, Some(3));
+    assert_ne!(j["status"], "found");
+}
+
+#[test]
+fn s2_and_s4_are_found_and_certified() {
+    for s in ["s2_hole.toml", "s4_fireplace.toml"] {
+        let (code, j) = plan_json(&scen(s), &[]);
+        assert_eq!(code, Some(0), "{s}: {}", j["message"]);
+        assert_eq!(j["status"], "found");
+        assert_eq!(j["certificate"]["ok"], true);
+        assert!(j["certificate"]["checked_points"].as_u64().unwrap() > 1000);
+        assert_eq!(j["success"], true);
+        let path = j["path"].as_array().unwrap();
+        assert!(path.len() > 10 && path[0].as_array().unwrap().len() == 3);
+        assert!(j["length"].as_f64().unwrap() > 5.0);
+        for t in [
+            "prompting",
+            "sampling",
+            "planning",
+            "certification",
+            "total",
+        ] {
+            assert!(j["timings"][t].as_f64().is_some(), "timing {t}");
+        }
+        let audit = &j["audits"][0];
+        assert!(audit["function"]
+            .as_str()
+            .unwrap()
+            .starts_with("is_in_constraints_"));
+        assert_eq!(audit["outcome"], "ok");
+        assert!(audit["points"].as_u64().unwrap() > 1000);
+        assert_eq!(j["clouds"][0]["points"], 1000);
+    }
+    // The detour of S4 is much longer than the straight line through the hot door.
+    let (_, j) = plan_json(&scen("s4_fireplace.toml"), &[]);
+    assert!(j["length"].as_f64().unwrap() > 10.0);
+    let (code, j) = plan_json(
+        &scen("s2_hole.toml"),
+        &["--planner", "rrtstar", "--seed", "1"],
+    );
+    assert_eq!(code, Some(0), "{}", j["message"]);
+    assert_eq!(j["certificate"]["ok"], true);
+}
+
+#[test]
+fn vanilla_astar_violates_and_the_certificate_says_so() {
+    for (s, object) in [("s2_hole.toml", "hole"), ("s4_fireplace.toml", "fireplace")] {
+        let (code, j) = plan_json(&scen(s), &["--no-constraints"]);
+        assert_eq!(code, Some(4), "{s}");
+        assert_eq!(j["status"], "found");
+        assert_eq!(j["vanilla"], true);
+        assert_eq!(j["certificate"]["ok"], false);
+        assert_eq!(j["success"], false);
+        assert_eq!(j["certificate"]["violations"][0]["object"], object);
+        assert!(j["message"]
+            .as_str()
+            .unwrap()
+            .contains(&format!("forbidden points of '{object}'")));
+    }
+}
+
+#[test]
+fn sparse_clouds_are_refined_until_the_certificate_holds() {
+    // With K = 20 the hole's cloud has gaps; whatever is returned must still be certified.
+    let (code, j) = plan_json(&scen("s2_hole.toml"), &["--k", "20", "--seed", "3"]);
+    assert_eq!(code, Some(0), "{}", j["message"]);
+    assert_eq!(j["certificate"]["ok"], true);
+    assert!(
+        j["refinements"].as_u64().unwrap() >= 1,
+        "K = 20 should need a refinement: {}",
+        j["refinements"]
+    );
+    assert!(j["clouds"][0]["added_by_refinement"].as_u64().unwrap() > 0);
+}
+
+#[test]
+fn the_turtlebot3_house_works_as_a_scenario_world() {
+    let (code, j) = plan_json(&scen("tb3_house_wet_floor.toml"), &[]);
+    assert_eq!(code, Some(3));
+    assert_eq!(j["status"], "infeasible");
+    assert_eq!(j["static_shapes"], 108);
+    let (code, j) = plan_json(&scen("tb3_house_wet_floor.toml"), &["--no-constraints"]);
+    assert_eq!(code, Some(4));
+    assert_eq!(j["certificate"]["violations"][0]["object"], "wet_floor");
+}
+
+#[test]
+fn a_scenario_with_a_mistake_names_the_file_and_the_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(scen("s2_hole.toml")).unwrap();
+    let bad = dir.path().join("broken.toml");
+    std::fs::write(
+        &bad,
+        text.replace("robot_radius = 0.22", "robot_radius = -0.22"),
+    )
+    .unwrap();
+    let o = stpr(&["plan", bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("broken.toml") && e.contains("robot_radius"),
+        "{e}"
+    );
+    std::fs::write(&bad, text.replace("goal = [", "gaol = [")).unwrap();
+    let e = String::from_utf8_lossy(&stpr(&["plan", bad.to_str().unwrap()]).stderr).into_owned();
+    assert!(
+        e.contains("broken.toml") && (e.contains("gaol") || e.contains("goal")),
+        "{e}"
+    );
+}
+
+#[test]
+fn exports_and_plots_are_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let plot = dir.path().join("p.svg");
+    let o = stpr(&[
+        "plan",
+        &scen("s4_fireplace.toml"),
+        "--out",
+        out.to_str().unwrap(),
+        "--plot",
+        plot.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0));
+    let png = std::fs::read(out.join("plot.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    assert!(std::fs::read_to_string(&plot).unwrap().contains("<svg"));
+    let yaml = std::fs::read_to_string(out.join("path.yaml")).unwrap();
+    assert!(
+        yaml.starts_with("header:\n  frame_id: map\nposes:\n") && yaml.contains("orientation:")
+    );
+    let path: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("path.json")).unwrap()).unwrap();
+    assert!(path["poses"].as_array().unwrap().len() > 10);
+    let pgm = std::fs::read(out.join("keepout.pgm")).unwrap();
+    assert!(pgm.starts_with(b"P5\n"));
+    // The keepout mask marks the hot zone (0) and leaves most of the house free (254).
+    let body = &pgm[pgm.len() - 242 * 162..];
+    let keepout = body.iter().filter(|&&b| b == 0).count();
+    assert!(
+        keepout > 500 && keepout < body.len() / 10,
+        "{keepout} keepout cells"
+    );
+    assert!(std::fs::read_to_string(out.join("keepout.yaml"))
+        .unwrap()
+        .contains("image: keepout.pgm"));
+    let pcd = std::fs::read_to_string(out.join("constraints.pcd")).unwrap();
+    assert!(pcd.contains("POINTS 1000\n"));
+    assert!(std::fs::read_to_string(out.join("static.ply"))
+        .unwrap()
+        .starts_with("ply\n"));
+}
