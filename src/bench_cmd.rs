@@ -15,6 +15,9 @@ pub enum Suite {
     Sandbox,
     /// A* vs the pathfinding crate, kd-tree vs grid index, RRT* vs OMPL's RRT*.
     Planner,
+    /// Sampling + planning + certification per scenario at K = 1000 (no LLM), beside
+    /// the paper's Table 3.
+    Scenarios,
 }
 
 #[derive(Args, Debug)]
@@ -33,8 +36,58 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
     match args.suite {
         Suite::Sandbox => sandbox(args)?,
         Suite::Planner => crate::bench_planner::run(args.rounds)?,
+        Suite::Scenarios => scenarios(args.rounds)?,
     }
     Ok(ExitCode::SUCCESS)
+}
+
+fn scenarios(rounds: usize) -> anyhow::Result<()> {
+    use crate::pipeline::{PlanOptions, PlannerKind};
+    // The paper's Table 3, sampling + planning (STPR-A*, STPR-RRT*), seconds.
+    let paper = [
+        ("s1_camera", 0.13 + 1.20, 0.13 + 1.66),
+        ("s2_hole", 0.05 + 0.59, 0.05 + 0.04),
+        ("s3_raccoon", 0.03 + 1.11, 0.03 + 1.78),
+        ("s4_fireplace", 0.98 + 0.90, 0.98 + 0.02),
+    ];
+    let sandbox = stpr_runtime::Sandbox::new()?;
+    let llm = crate::generate_cmd::LlmArgs::replay_defaults();
+    println!("## stpr bench scenarios: sampling + planning + certification at K = 1000, median of {rounds} seeds (predicates from replay, prompting excluded)\n");
+    println!("| scenario | outcome | STPR-A* | paper STPR-A* | STPR-RRT* (20,000 it.) | paper STPR-RRT* |");
+    println!("| --- | --- | --- | --- | --- | --- |");
+    for (stem, paper_a, paper_r) in paper {
+        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("scenarios")
+            .join(format!("{stem}.toml"));
+        let mut times = [Vec::new(), Vec::new()];
+        let mut outcome = String::new();
+        for (i, planner) in [PlannerKind::Astar, PlannerKind::Rrtstar]
+            .into_iter()
+            .enumerate()
+        {
+            for seed in 0..rounds.max(1) as u64 {
+                let opts = PlanOptions {
+                    planner,
+                    k: 1000,
+                    seed,
+                    ..Default::default()
+                };
+                let ran = crate::plan_cmd::plan_scenario(&path, &llm, &opts, &sandbox)?;
+                let t = &ran.report.timings;
+                times[i].push(t.sampling + t.planning + t.certification);
+                if i == 0 {
+                    outcome = ran.report.status.clone();
+                }
+            }
+        }
+        let [a, r] = times;
+        println!(
+            "| {stem} | {outcome} | {:.3} s | {paper_a:.2} s | {:.3} s | {paper_r:.2} s |",
+            median(a),
+            median(r)
+        );
+    }
+    Ok(())
 }
 
 fn fireplace_path() -> PathBuf {

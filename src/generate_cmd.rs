@@ -66,6 +66,17 @@ pub struct LlmArgs {
 }
 
 impl LlmArgs {
+    /// The command line's defaults: replay, the paper's sampling parameters.
+    pub fn replay_defaults() -> LlmArgs {
+        use clap::Parser;
+        #[derive(Parser)]
+        struct Only {
+            #[command(flatten)]
+            llm: LlmArgs,
+        }
+        Only::parse_from(["stpr"]).llm
+    }
+
     pub fn params(&self) -> Params {
         Params {
             model: self.model.clone(),

@@ -170,25 +170,36 @@ fn main() -> ExitCode {
 
 fn demo(args: &DemoArgs) -> anyhow::Result<ExitCode> {
     std::fs::create_dir_all(&args.out)?;
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/predicates");
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    println!("== stpr demo: S1-S4 and a TurtleBot3-house scenario, end to end and offline");
+    println!("   (the LLM's replies are replayed from scenarios/*.replies.json; see the README)\n");
+    let mut scenarios = eval_cmd::default_scenarios();
+    scenarios.push(root.join("scenarios/tb3_house_wet_floor.toml"));
+    eval_cmd::run(&eval_cmd::EvalArgs {
+        scenarios,
+        runs: 1,
+        k: vec![1000],
+        planners: vec![pipeline::PlannerKind::Astar, pipeline::PlannerKind::Rrtstar],
+        out: args.out.clone(),
+        rrt_iterations: 20_000,
+        llm: generate_cmd::LlmArgs::replay_defaults(),
+    })?;
+    let dir = root.join("examples/predicates");
     println!(
-        "== stpr demo: sandboxed audits of the bundled predicates ({})",
+        "\n== the sandbox: an audit and a fuzz run of bundled predicates ({})",
         dir.display()
     );
-    for name in ["fireplace", "camera", "flaky"] {
-        let path = dir.join(format!("{name}.py"));
-        println!("\n-- stpr audit {}", path.display());
-        audit_cmd::run(&audit_cmd::AuditArgs::for_demo(
-            path,
-            args.out.join(format!("{name}.verdicts")),
-            args.out.join("audit.jsonl"),
-        ))?;
-    }
-    for name in ["bad_bbox", "flaky"] {
-        let path = dir.join(format!("{name}.py"));
-        println!("\n-- stpr fuzz {}", path.display());
-        fuzz_cmd::run(&fuzz_cmd::FuzzArgs::for_demo(path))?;
-    }
-    println!("\nwrote {}", args.out.display());
+    println!("\n-- stpr audit examples/predicates/fireplace.py");
+    audit_cmd::run(&audit_cmd::AuditArgs::for_demo(
+        dir.join("fireplace.py"),
+        args.out.join("fireplace.verdicts"),
+        args.out.join("audit.jsonl"),
+    ))?;
+    println!("\n-- stpr fuzz examples/predicates/flaky.py");
+    fuzz_cmd::run(&fuzz_cmd::FuzzArgs::for_demo(dir.join("flaky.py")))?;
+    println!(
+        "\nwrote {}: one plot per scenario (PNG and SVG), tables.md, CSV and JSON",
+        args.out.display()
+    );
     Ok(ExitCode::SUCCESS)
 }

@@ -119,6 +119,7 @@ pub struct CloudReport {
 #[derive(Clone, Debug, Serialize)]
 pub struct PlanReport {
     pub scenario: String,
+    pub description: String,
     pub planner: PlannerKind,
     pub vanilla: bool,
     pub k: usize,
@@ -428,6 +429,7 @@ pub fn run(
     let plan = status.plan();
     Ok(PlanReport {
         scenario: s.name.clone(),
+        description: s.description.clone(),
         planner: opts.planner,
         vanilla: opts.no_constraints,
         k: opts.k,
