@@ -82,11 +82,9 @@ pub fn default_scenarios() -> Vec<PathBuf> {
 fn summarise(scenario: &str, method: String, k: Option<usize>, reports: &[PlanReport]) -> Row {
     let n = reports.len().max(1) as f64;
     let mean = |f: &dyn Fn(&PlanReport) -> f64| reports.iter().map(f).sum::<f64>() / n;
-    let lengths: Vec<f64> = reports
-        .iter()
-        .filter(|r| r.success)
-        .filter_map(|r| r.length)
-        .collect();
+    // Lengths of every returned path; rows where none was valid mark them invalid (the
+    // paper's dagger).
+    let lengths: Vec<f64> = reports.iter().filter_map(|r| r.length).collect();
     Row {
         scenario: scenario.to_owned(),
         method,
@@ -210,8 +208,12 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn fmt_len(l: Option<f64>) -> String {
-    l.map(|l| format!("{l:.2}")).unwrap_or_else(|| "-".into())
+fn fmt_len(r: &Row) -> String {
+    match r.mean_length {
+        Some(l) if r.successes == 0 => format!("{l:.2}†"),
+        Some(l) => format!("{l:.2}"),
+        None => "∞ (no path)".into(),
+    }
 }
 
 pub fn markdown(table1: &[Row], density: &[Row], runs: u64, k: usize) -> String {
@@ -234,7 +236,7 @@ pub fn markdown(table1: &[Row], density: &[Row], runs: u64, k: usize) -> String 
             r.successes,
             r.runs,
             r.mean_total_seconds,
-            fmt_len(r.mean_length)
+            fmt_len(r)
         );
     }
     let _ = writeln!(s, "\n### Table 3: STPR runtime breakdown (s), K = {k}\n");
