@@ -228,18 +228,22 @@ pub fn run(
     let h = s.planning_height;
     let r = s.robot_radius;
     let edge_step = s.resolution.min(r);
-    let mut checker = ClearanceChecker::new(r, edge_step).with_bounds(Aabb::from_bounds([
-        bounds.min.x,
-        bounds.max.x,
-        bounds.min.y,
-        bounds.max.y,
-        bounds.min.z.min(h),
-        bounds.max.z.max(h),
-    ]));
-    for c in &world.collisions {
-        checker.add_shape(c.name.clone(), c.shape.clone());
-    }
-    let band = checker.check_radius();
+    // The static world, exact; each planning round adds the clouds as they are then.
+    let static_checker = || {
+        let mut ck = ClearanceChecker::new(r, edge_step).with_bounds(Aabb::from_bounds([
+            bounds.min.x,
+            bounds.max.x,
+            bounds.min.y,
+            bounds.max.y,
+            bounds.min.z.min(h),
+            bounds.max.z.max(h),
+        ]));
+        for c in &world.collisions {
+            ck.add_shape(c.name.clone(), c.shape.clone());
+        }
+        ck
+    };
+    let band = ClearanceChecker::new(r, edge_step).check_radius();
 
     // Sandboxed regions, one fresh instance per predicate.
     let mut regions = Vec::new();
@@ -303,17 +307,7 @@ pub fn run(
     let mut refinements = 0;
     let mut expansions = 0;
     let (status, certificate) = loop {
-        let mut ck = ClearanceChecker::new(r, edge_step).with_bounds(Aabb::from_bounds([
-            bounds.min.x,
-            bounds.max.x,
-            bounds.min.y,
-            bounds.max.y,
-            bounds.min.z.min(h),
-            bounds.max.z.max(h),
-        ]));
-        for c in &world.collisions {
-            ck.add_shape(c.name.clone(), c.shape.clone());
-        }
+        let mut ck = static_checker();
         for (i, pts) in clouds.iter().enumerate() {
             ck.add_cloud(Cloud {
                 name: regions[i].name.clone(),

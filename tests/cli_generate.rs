@@ -1,26 +1,9 @@
 //! `stpr prompt` and `stpr generate` with the offline replay backend.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+use common::*;
 
-fn stpr(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_stpr"))
-        .args(args)
-        .env(
-            "STPR_CACHE_DIR",
-            Path::new(env!("CARGO_TARGET_TMPDIR")).join("stpr-cache"),
-        )
-        .output()
-        .unwrap()
-}
-
-fn scen(name: &str) -> String {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("scenarios")
-        .join(name)
-        .display()
-        .to_string()
-}
+use std::path::PathBuf;
 
 #[test]
 fn prompt_renders_the_four_parts() {

@@ -1,22 +1,7 @@
 //! End-to-end tests of `stpr world` and `stpr movingai`.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
-
-fn stpr(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_stpr"))
-        .args(args)
-        .output()
-        .expect("stpr runs")
-}
-
-fn shared(rel: &str) -> String {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data")
-        .join(rel)
-        .display()
-        .to_string()
-}
+mod common;
+use common::*;
 
 #[test]
 fn world_lists_every_collision_with_its_box() {

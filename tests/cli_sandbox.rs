@@ -1,34 +1,9 @@
 //! End-to-end tests of `stpr audit` and `stpr fuzz`: the binary as a user runs it.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+use common::*;
 
-fn stpr(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_stpr"))
-        .args(args)
-        .env(
-            "STPR_CACHE_DIR",
-            Path::new(env!("CARGO_TARGET_TMPDIR")).join("stpr-cache"),
-        )
-        .output()
-        .expect("stpr runs")
-}
-
-fn example(name: &str) -> String {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("examples/predicates")
-        .join(name)
-        .display()
-        .to_string()
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
+use std::process::Output;
 
 fn json(o: &Output) -> serde_json::Value {
     serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("not JSON ({e}): {}", text(o)))

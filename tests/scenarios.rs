@@ -1,26 +1,7 @@
 //! End-to-end tests of `stpr plan` on the scenarios: the binary as a user runs it.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn stpr(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_stpr"))
-        .args(args)
-        .env(
-            "STPR_CACHE_DIR",
-            Path::new(env!("CARGO_TARGET_TMPDIR")).join("stpr-cache"),
-        )
-        .output()
-        .unwrap()
-}
-
-fn scen(name: &str) -> String {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("scenarios")
-        .join(name)
-        .display()
-        .to_string()
-}
+mod common;
+use common::*;
 
 fn plan_json(name: &str, extra: &[&str]) -> (Option<i32>, serde_json::Value) {
     let mut args = vec!["plan", name, "--json"];

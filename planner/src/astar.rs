@@ -8,7 +8,7 @@ use serde::Serialize;
 
 use crate::geometry::{Aabb, Point, Vector};
 use crate::search::{astar, Outcome};
-use crate::status::{path_length, secs, Plan, PlanStatus, Stats};
+use crate::status::{check_endpoints, path_length, secs, Plan, PlanStatus, Stats};
 use crate::validity::ClearanceChecker;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -78,23 +78,8 @@ impl Lattice {
 /// Plans on the lattice through the start. See the module docs for the guarantees.
 pub fn plan(problem: &GridProblem, checker: &ClearanceChecker) -> PlanStatus {
     let started = Instant::now();
-    if let Some(why) = checker.conflict(&problem.start) {
-        return PlanStatus::InvalidStart {
-            reason: format!(
-                "the start {:?} is within {} m of {why}",
-                problem.start.coords.as_slice(),
-                checker.check_radius()
-            ),
-        };
-    }
-    if let Some(why) = checker.conflict(&problem.goal) {
-        return PlanStatus::InvalidGoal {
-            reason: format!(
-                "the goal {:?} is within {} m of {why}",
-                problem.goal.coords.as_slice(),
-                checker.check_radius()
-            ),
-        };
+    if let Some(refused) = check_endpoints(checker, &problem.start, &problem.goal) {
+        return refused;
     }
     let res = problem.resolution;
     let b = &problem.bounds;

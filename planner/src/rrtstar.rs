@@ -10,7 +10,7 @@ use rand::Rng;
 
 use crate::geometry::{Aabb, Point, Vector};
 use crate::sampling::rng;
-use crate::status::{path_length, secs, Plan, PlanStatus, Stats};
+use crate::status::{check_endpoints, path_length, secs, Plan, PlanStatus, Stats};
 use crate::validity::ClearanceChecker;
 
 #[derive(Clone, Debug)]
@@ -119,23 +119,8 @@ impl Buckets {
 
 pub fn plan(problem: &RrtProblem, cfg: &RrtStarConfig, checker: &ClearanceChecker) -> PlanStatus {
     let started = Instant::now();
-    if let Some(why) = checker.conflict(&problem.start) {
-        return PlanStatus::InvalidStart {
-            reason: format!(
-                "the start {:?} is within {} m of {why}",
-                problem.start.coords.as_slice(),
-                checker.check_radius()
-            ),
-        };
-    }
-    if let Some(why) = checker.conflict(&problem.goal) {
-        return PlanStatus::InvalidGoal {
-            reason: format!(
-                "the goal {:?} is within {} m of {why}",
-                problem.goal.coords.as_slice(),
-                checker.check_radius()
-            ),
-        };
+    if let Some(refused) = check_endpoints(checker, &problem.start, &problem.goal) {
+        return refused;
     }
     let d = cfg.dims.clamp(2, 3);
     let b = problem.bounds;

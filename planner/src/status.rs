@@ -69,6 +69,30 @@ impl PlanStatus {
     }
 }
 
+/// The answer for a start or goal too close to something forbidden, naming it; `None`
+/// when both are valid. Planners call this before searching.
+pub fn check_endpoints(
+    checker: &crate::validity::ClearanceChecker,
+    start: &Point,
+    goal: &Point,
+) -> Option<PlanStatus> {
+    let why = |what: &str, p: &Point, obstacle: &str| {
+        format!(
+            "the {what} {:?} is within {} m of {obstacle}",
+            p.coords.as_slice(),
+            checker.check_radius()
+        )
+    };
+    if let Some(o) = checker.conflict(start) {
+        return Some(PlanStatus::InvalidStart {
+            reason: why("start", start, o),
+        });
+    }
+    checker.conflict(goal).map(|o| PlanStatus::InvalidGoal {
+        reason: why("goal", goal, o),
+    })
+}
+
 pub fn path_length(path: &[Point]) -> f64 {
     path.windows(2).map(|w| (w[1] - w[0]).norm()).sum()
 }
