@@ -141,6 +141,13 @@ pub fn read_source(path: &std::path::Path) -> anyhow::Result<String> {
 }
 
 fn main() -> ExitCode {
+    // Die quietly when the reader of our output goes away (`stpr plan ... | head`), as
+    // Unix tools do, instead of panicking on a broken pipe.
+    #[cfg(unix)]
+    // SAFETY: restoring the default disposition of SIGPIPE before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Audit(a) => audit_cmd::run(&a),
