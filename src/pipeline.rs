@@ -11,7 +11,7 @@ use stpr_planner::geometry::{Aabb, Point};
 use stpr_planner::index::default_index;
 use stpr_planner::region::Region;
 use stpr_planner::rrtstar::{self, RrtProblem, RrtStarConfig};
-use stpr_planner::sampling::rejection_sample;
+use stpr_planner::sampling::{rejection_sample, LatticeSampler};
 use stpr_planner::status::PlanStatus;
 use stpr_planner::validity::{ClearanceChecker, Cloud, Coverage};
 use stpr_planner::world::World;
@@ -37,6 +37,10 @@ pub struct PlanOptions {
     /// still certified against the constraints, to show what it violates).
     pub no_constraints: bool,
     pub rrt_iterations: usize,
+    /// Sample constraint regions on a lattice of this spacing instead of K random
+    /// points; the clearance check then adds the lattice's covering radius (see the
+    /// planner's validity module for what that guarantees).
+    pub lattice: Option<f64>,
     /// Refinement rounds: certificate counterexamples added to the clouds, replanned.
     pub max_refinements: u32,
 }
@@ -49,6 +53,7 @@ impl Default for PlanOptions {
             seed: 0,
             no_constraints: false,
             rrt_iterations: 20_000,
+            lattice: None,
             max_refinements: 8,
         }
     }
@@ -66,13 +71,20 @@ impl Region for SandboxRegion {
         &self.name
     }
     fn classify(&mut self, points: &[Point]) -> Vec<bool> {
-        let raw: Vec<[f64; 3]> = points.iter().map(|p| [p.x, p.y, p.z]).collect();
-        self.predicate
-            .evaluate(&raw)
-            .verdicts
-            .iter()
-            .map(|v| v.is_forbidden_or_error())
-            .collect()
+        // The sandbox's batch limits (fuel, deadline) are per call: big requests (a
+        // lattice over a whole house) go in slices so that each gets its own budget.
+        let mut out = Vec::with_capacity(points.len());
+        for slice in points.chunks(32_768) {
+            let raw: Vec<[f64; 3]> = slice.iter().map(|p| [p.x, p.y, p.z]).collect();
+            out.extend(
+                self.predicate
+                    .evaluate(&raw)
+                    .verdicts
+                    .iter()
+                    .map(|v| v.is_forbidden_or_error()),
+            );
+        }
+        out
     }
     fn bounding_box(&self) -> Option<Aabb> {
         Some(self.bbox)
@@ -140,6 +152,8 @@ pub struct PlanReport {
     pub expansions: usize,
     pub timings: Timings,
     pub audits: Vec<Audit>,
+    /// Predicates that could not answer some points (counted as forbidden), and why.
+    pub warnings: Vec<String>,
     #[serde(skip)]
     pub cloud_points: Vec<Vec<Point>>,
     #[serde(skip)]
@@ -281,6 +295,13 @@ pub fn run(
                     tried: 0,
                     budget_exhausted: false,
                 }
+            } else if let Some(spacing) = opts.lattice {
+                let l = LatticeSampler { spacing };
+                stpr_planner::sampling::RegionSample {
+                    tried: l.nodes(&clipped).len(),
+                    points: l.sample(reg, &clipped),
+                    budget_exhausted: false,
+                }
             } else {
                 rejection_sample(
                     reg,
@@ -312,7 +333,12 @@ pub fn run(
             ck.add_cloud(Cloud {
                 name: regions[i].name.clone(),
                 index: default_index(pts, ck.check_radius()),
-                coverage: Coverage::Random,
+                coverage: match opts.lattice {
+                    Some(spacing) => Coverage::Covered {
+                        radius: LatticeSampler { spacing }.covering_radius(),
+                    },
+                    None => Coverage::Random,
+                },
             });
         }
         let t = Instant::now();
@@ -442,6 +468,21 @@ pub fn run(
         clouds: cloud_reports,
         expansions,
         timings,
+        warnings: regions
+            .iter()
+            .map(|r| r.predicate.audit())
+            .filter(|a| a.errors > 0 || a.outcome != stpr_runtime::Outcome::Ok)
+            .map(|a| {
+                format!(
+                    "{}: {} of {} points had no answer and were counted as forbidden ({}: {})",
+                    a.function,
+                    a.errors,
+                    a.points,
+                    a.outcome,
+                    a.message.clone().unwrap_or_default()
+                )
+            })
+            .collect(),
         audits: regions.iter().map(|r| r.predicate.audit()).collect(),
         cloud_points: clouds,
         bounds: Some(bounds),

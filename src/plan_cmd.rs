@@ -29,6 +29,10 @@ pub struct PlanArgs {
     /// still certified against them).
     #[arg(long)]
     pub no_constraints: bool,
+    /// Sample constraints on a lattice of this spacing (m) instead of K random points;
+    /// the clearance check adds its covering radius.
+    #[arg(long, value_name = "SPACING")]
+    pub lattice: Option<f64>,
     #[command(flatten)]
     pub llm: LlmArgs,
     #[arg(long)]
@@ -129,11 +133,20 @@ pub fn figure_for<'a>(
 
 pub fn run(args: &PlanArgs) -> anyhow::Result<ExitCode> {
     let sandbox = stpr_runtime::Sandbox::new()?;
+    if let Some(s) = args.lattice {
+        if !(s > 0.0 && s.is_finite()) {
+            return Err(crate::UsageError(format!(
+                "--lattice must be a positive spacing in metres, got {s}"
+            ))
+            .into());
+        }
+    }
     let opts = PlanOptions {
         planner: args.planner,
         k: args.k,
         seed: args.seed,
         no_constraints: args.no_constraints,
+        lattice: args.lattice,
         ..Default::default()
     };
     let ran = match plan_scenario(&args.scenario, &args.llm, &opts, &sandbox) {
@@ -242,6 +255,9 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<ExitCode> {
         }
         if let Some(m) = &r.message {
             println!("  {m}");
+        }
+        for w in &r.warnings {
+            println!("  warning: {w}");
         }
         println!(
             "  clouds: {}; refinements {}; expected {:?}: {}",

@@ -185,3 +185,17 @@ fn exports_and_plots_are_written() {
         .unwrap()
         .starts_with("ply\n"));
 }
+
+#[test]
+fn lattice_sampling_plans_with_its_covering_margin() {
+    let (code, j) = plan_json(&scen("s2_hole.toml"), &["--lattice", "0.05"]);
+    assert_eq!(code, Some(0), "{}", j["message"]);
+    assert_eq!(j["certificate"]["ok"], true);
+    // A 5 cm lattice over the hole's opening: about pi 0.5^2 / 0.05^2 = 314 nodes per layer.
+    let pts = j["clouds"][0]["points"].as_u64().unwrap();
+    assert!(pts > 1000, "{pts} lattice points");
+    assert!(j["warnings"].as_array().unwrap().is_empty());
+    let o = stpr(&["plan", &scen("s2_hole.toml"), "--lattice", "-1"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("--lattice"));
+}
