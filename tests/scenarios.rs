@@ -195,7 +195,7 @@ fn lattice_sampling_plans_with_its_covering_margin() {
     let pts = j["clouds"][0]["points"].as_u64().unwrap();
     assert!(pts > 1000, "{pts} lattice points");
     assert!(j["warnings"].as_array().unwrap().is_empty());
-    let o = stpr(&["plan", &scen("s2_hole.toml"), "--lattice", "-1"]);
+    let o = stpr(&["plan", &scen("s2_hole.toml"), "--lattice=0"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).contains("--lattice"));
 }
