@@ -1,25 +1,29 @@
+//! Loads a predicate file, evaluates it on a grid of points, prints what it cost.
+//! `cargo run --release -p stpr-runtime --example smoke -- PREDICATE.py` (N=points).
+
 use std::time::Instant;
+
 fn main() -> anyhow::Result<()> {
+    let file = std::env::args()
+        .nth(1)
+        .ok_or_else(|| anyhow::anyhow!("usage: smoke PREDICATE.py"))?;
     let t = Instant::now();
-    let sb = stpr_runtime::Sandbox::new()?;
-    println!("sandbox: {:?} {:?}", t.elapsed(), sb.origin());
-    let src = std::fs::read_to_string(std::env::args().nth(1).unwrap())?;
-    let t = Instant::now();
-    let p = sb.load(&src, None);
-    println!("load: {:?}", t.elapsed());
-    let mut p = match p {
+    let sandbox = stpr_runtime::Sandbox::new()?;
+    println!("sandbox: {:?} ({:?})", t.elapsed(), sandbox.origin());
+    let source = std::fs::read_to_string(&file)?;
+    let mut predicate = match sandbox.load(&source, None) {
         Ok(p) => p,
-        Err(r) => {
-            println!("{r}\n{:#?}", r.audit);
+        Err(rejected) => {
+            println!("{rejected}");
             return Ok(());
         }
     };
-    println!("{:?}", p.info());
+    println!("{:?}", predicate.info());
     let n: usize = std::env::var("N")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(10000);
-    let pts: Vec<[f64; 3]> = (0..n)
+        .unwrap_or(10_000);
+    let points: Vec<[f64; 3]> = (0..n)
         .map(|i| {
             [
                 (i % 100) as f64 * 0.05 - 2.0,
@@ -29,21 +33,14 @@ fn main() -> anyhow::Result<()> {
         })
         .collect();
     let t = Instant::now();
-    let e = p.evaluate(&pts);
+    let e = predicate.evaluate(&points);
     let dt = t.elapsed();
     println!(
-        "eval: {:?} ({:.0} ns/pt) outcome {} msg {:?}",
-        dt,
-        dt.as_nanos() as f64 / pts.len() as f64,
-        e.outcome,
-        e.message
+        "{} points in {dt:?} ({:.0} ns/point), outcome {}",
+        n,
+        dt.as_nanos() as f64 / n.max(1) as f64,
+        e.outcome
     );
-    println!(
-        "forbidden {} errors {}",
-        e.count(|v| *v == stpr_runtime::Verdict::Forbidden),
-        e.count(|v| matches!(v, stpr_runtime::Verdict::Error(_)))
-    );
-    println!("{:#?}", p.audit());
-    println!("output: {:?}", p.output());
+    println!("{:#?}", predicate.audit());
     Ok(())
 }
