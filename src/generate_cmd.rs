@@ -141,10 +141,21 @@ impl Backend for Recorder {
         let r = self.inner.complete(messages, params)?;
         let mut book = ReplyBook::load_or_default(&self.book_path, &self.scenario)?;
         let attempt = messages.iter().filter(|m| m.role == "assistant").count() as u32 + 1;
+        // The label is for people reading the file; the stock signature template names
+        // the object ("Rename <OBJ> to NAME."), a user's template may not.
+        let object = messages
+            .get(1)
+            .and_then(|m| m.content.split("Rename <OBJ> to ").nth(1))
+            .and_then(|rest| {
+                rest.split(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+                    .next()
+            })
+            .unwrap_or("")
+            .to_owned();
         book.replies.insert(
             conversation_hash(messages),
             StoredReply {
-                object: String::new(),
+                object,
                 attempt,
                 model: r.model.clone(),
                 content: r.content.clone(),

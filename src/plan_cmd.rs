@@ -33,6 +33,9 @@ pub struct PlanArgs {
     /// the clearance check adds its covering radius.
     #[arg(long, value_name = "SPACING")]
     pub lattice: Option<f64>,
+    /// RRT*'s iteration budget (it returns its best path when the budget is spent).
+    #[arg(long, default_value_t = 20_000)]
+    pub rrt_iterations: usize,
     #[command(flatten)]
     pub llm: LlmArgs,
     #[arg(long)]
@@ -147,6 +150,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<ExitCode> {
         seed: args.seed,
         no_constraints: args.no_constraints,
         lattice: args.lattice,
+        rrt_iterations: args.rrt_iterations,
         ..Default::default()
     };
     let ran = match plan_scenario(&args.scenario, &args.llm, &opts, &sandbox) {

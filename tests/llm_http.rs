@@ -220,6 +220,38 @@ fn a_good_fenced_reply_is_validated_and_recorded() {
 }
 
 #[test]
+fn record_stores_live_replies_for_replay() {
+    let s = serve(vec![Answer::Reply(GOOD.to_owned())]);
+    let r = generate(&s, &["--record"]);
+    assert_validated(&r, 1);
+    let book: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(r.dir.path().join("s.replies.json")).unwrap(),
+    )
+    .unwrap();
+    let stored: Vec<&serde_json::Value> = book["replies"].as_object().unwrap().values().collect();
+    assert_eq!(stored.len(), 1);
+    assert_eq!(stored[0]["object"], "crate");
+    assert_eq!(stored[0]["content"], GOOD);
+    // Replaying it needs no server at all.
+    let out = r.dir.path().join("again");
+    let o = Command::new(env!("CARGO_BIN_EXE_stpr"))
+        .args([
+            "generate",
+            r.dir.path().join("s.toml").to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .env(
+            "STPR_CACHE_DIR",
+            Path::new(env!("CARGO_TARGET_TMPDIR")).join("stpr-cache"),
+        )
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(out.join("crate.py").exists());
+}
+
+#[test]
 fn unfenced_code_and_two_blocks_are_accepted() {
     let s = serve(vec![Answer::Reply(GOOD.to_owned())]);
     assert_validated(&generate(&s, &[]), 1);
