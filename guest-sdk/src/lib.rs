@@ -320,13 +320,14 @@ fn load(vm: &VirtualMachine, src: &str, obj: &str) -> Result<(Loaded, String), S
     };
     let object = &pred_name[PREDICATE_PREFIX.len()..];
     let bbox_name = format!("{BBOX_PREFIX}{object}");
-    let bbox = boxes
-        .into_iter()
-        .find(|b| b.0 == bbox_name)
-        .map(|b| b.1);
+    let bbox = boxes.into_iter().find(|b| b.0 == bbox_name).map(|b| b.1);
     let text = format!(
         "{pred_name}\n{}",
-        if bbox.is_some() { bbox_name.as_str() } else { "" }
+        if bbox.is_some() {
+            bbox_name.as_str()
+        } else {
+            ""
+        }
     );
     Ok((Loaded { predicate, bbox }, text))
 }
@@ -358,19 +359,18 @@ pub unsafe extern "C" fn stpr_bbox(out: u32) -> i32 {
 }
 
 fn read_bbox(vm: &VirtualMachine, func: &PyObjectRef) -> Result<[f64; 6], String> {
-    let value = func
-        .call((), vm)
-        .map_err(|e| format_exception(vm, &e))?;
-    let items: Vec<PyObjectRef> = if let Some(t) = value.downcast_ref::<rustpython_vm::builtins::PyTuple>() {
-        t.as_slice().to_vec()
-    } else if let Some(l) = value.downcast_ref::<rustpython_vm::builtins::PyList>() {
-        l.borrow_vec().to_vec()
-    } else {
-        return Err(format!(
-            "the bounding box must be a tuple (xmin, xmax, ymin, ymax, zmin, zmax), got {}",
-            value.class().name()
-        ));
-    };
+    let value = func.call((), vm).map_err(|e| format_exception(vm, &e))?;
+    let items: Vec<PyObjectRef> =
+        if let Some(t) = value.downcast_ref::<rustpython_vm::builtins::PyTuple>() {
+            t.as_slice().to_vec()
+        } else if let Some(l) = value.downcast_ref::<rustpython_vm::builtins::PyList>() {
+            l.borrow_vec().to_vec()
+        } else {
+            return Err(format!(
+                "the bounding box must be a tuple (xmin, xmax, ymin, ymax, zmin, zmax), got {}",
+                value.class().name()
+            ));
+        };
     if items.len() != 6 {
         return Err(format!(
             "the bounding box must have 6 numbers (xmin, xmax, ymin, ymax, zmin, zmax), got {}",
@@ -485,9 +485,12 @@ fn judge(
             };
             (
                 Verdict::NotBool,
-                Some(format!(
+                Some(
+                    format!(
                     "returned {type_name} {shown}, not bool (True = forbidden, False = allowed)"
-                ).replace("  ", " ")),
+                )
+                    .replace("  ", " "),
+                ),
             )
         }
         Err(exc) => (Verdict::Raised, Some(format_exception(vm, &exc))),
