@@ -4,7 +4,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Args;
-use stpr_planner::geometry::Point;
+use stpr_planner::geometry::{Aabb, Point};
+use stpr_planner::region::Region;
 use stpr_planner::region::ShapeRegion;
 use stpr_planner::sampling::rejection_sample;
 use stpr_planner::world::World;
@@ -81,6 +82,8 @@ pub struct Ran {
     pub scenario: Scenario,
     pub world: World,
     pub report: PlanReport,
+    /// The validated predicates the run used.
+    pub generated: Vec<crate::generate::Generated>,
 }
 
 /// Generates the predicates (replay by default) and runs the pipeline.
@@ -104,6 +107,7 @@ pub fn plan_scenario(
         scenario: s,
         world,
         report,
+        generated: ok,
     })
 }
 
@@ -200,23 +204,26 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<ExitCode> {
         std::fs::write(dir.join("constraints.pcd"), export::pcd(&constraint_pts))?;
         std::fs::write(dir.join("constraints.ply"), export::ply(&constraint_pts))?;
         // The keepout mask from the exact predicates at every cell centre.
-        let (s2, world2) = load_scenario_world(&args.scenario)?;
-        let (generated, _) = generate_predicates(&s2, &world2, &args.llm, &sandbox)?;
-        let mut preds: Vec<_> = generated
-            .into_iter()
-            .flatten()
-            .filter_map(|g| sandbox.load(&g.source, Some(&g.object)).ok())
-            .collect();
+        let mut regions = Vec::new();
+        for g in &ran.generated {
+            let predicate = sandbox
+                .load(&g.source, Some(&g.object))
+                .map_err(|e| anyhow::anyhow!("{}: {e}", g.object))?;
+            regions.push(pipeline::SandboxRegion {
+                name: g.object.clone(),
+                predicate,
+                bbox: Aabb::from_bounds(g.bbox),
+            });
+        }
         let mask = export::Mask::build(
             &r.bounds.unwrap(),
-            s2.resolution,
-            s2.planning_height,
+            ran.scenario.resolution,
+            ran.scenario.planning_height,
             &mut |pts: &[Point]| {
-                let raw: Vec<[f64; 3]> = pts.iter().map(|p| [p.x, p.y, p.z]).collect();
-                let mut f = vec![false; raw.len()];
-                for p in preds.iter_mut() {
-                    for (i, v) in p.evaluate(&raw).verdicts.iter().enumerate() {
-                        f[i] |= v.is_forbidden_or_error();
+                let mut f = vec![false; pts.len()];
+                for reg in regions.iter_mut() {
+                    for (i, v) in reg.classify(pts).into_iter().enumerate() {
+                        f[i] |= v;
                     }
                 }
                 f
