@@ -56,6 +56,9 @@ pub struct Row {
     pub mean_refinements: f64,
 }
 
+/// Planner, vanilla or not, and K (`None` for vanilla runs, which sample nothing).
+type Config = (PlannerKind, bool, Option<usize>);
+
 fn method(p: PlannerKind, vanilla: bool) -> String {
     color_of(p, vanilla).1.to_owned()
 }
@@ -119,7 +122,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
     let mut density = Vec::new();
     let mut all_reports = Vec::new();
     for path in &scenarios {
-        let mut by_config: Vec<((PlannerKind, bool, Option<usize>), Vec<PlanReport>)> = Vec::new();
+        let mut by_config: Vec<(Config, Vec<PlanReport>)> = Vec::new();
         let mut last_ran = None;
         for &planner in &args.planners {
             for vanilla_or_k in std::iter::once(None).chain(args.k.iter().map(|k| Some(*k))) {

@@ -320,7 +320,7 @@ fn fuzz(
             message,
         });
     }
-    findings.sort_by(|a, b| a.kind.cmp(&b.kind));
+    findings.sort_by_key(|f| f.kind);
     Ok((findings, points.len()))
 }
 

@@ -170,7 +170,7 @@ fn point_hook(mut caller: Caller<'_, HostState>, i: u32) -> Result<()> {
 fn memory(caller: &mut Caller<'_, HostState>) -> Result<Memory> {
     match caller.get_export("memory") {
         Some(Extern::Memory(m)) => Ok(m),
-        _ => return Err(Error::msg("the guest exports no memory")),
+        _ => Err(Error::msg("the guest exports no memory")),
     }
 }
 

@@ -15,10 +15,10 @@ use crate::verdict::{PointError, Verdict};
 /// Points handed to the guest per call: bounds the guest-side buffers.
 const CHUNK: usize = 4096;
 
-/// A predicate that did not load: why, and its audit.
+/// A predicate that did not load: why, and its audit (boxed: an `Err` stays small).
 #[derive(Debug, Clone)]
 pub struct Rejected {
-    pub audit: Audit,
+    pub audit: Box<Audit>,
 }
 
 impl std::fmt::Display for Rejected {
@@ -133,7 +133,9 @@ impl Predicate {
             Err((outcome, message)) => {
                 audit.outcome = outcome;
                 audit.message = Some(message);
-                Err(Rejected { audit })
+                Err(Rejected {
+                    audit: Box::new(audit),
+                })
             }
         }
     }

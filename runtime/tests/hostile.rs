@@ -460,10 +460,7 @@ fn a_deadline_stops_a_slow_batch() {
         started.elapsed()
     );
     assert_eq!(e.outcome, Outcome::Deadline);
-    assert!(e
-        .verdicts
-        .iter()
-        .any(|v| *v == Verdict::Error(PointError::Deadline)));
+    assert!(e.verdicts.contains(&Verdict::Error(PointError::Deadline)));
     assert!(!e.verdicts.contains(&Verdict::Forbidden));
     assert!(msg(&e.message).contains("deadline"));
 }
