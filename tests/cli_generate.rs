@@ -3,8 +3,6 @@
 mod common;
 use common::*;
 
-use std::path::PathBuf;
-
 #[test]
 fn prompt_renders_the_four_parts() {
     let o = stpr(&["prompt", &scen("s4_fireplace.toml")]);
@@ -34,16 +32,7 @@ fn prompt_renders_the_four_parts() {
 #[test]
 fn user_templates_are_used_and_checked() {
     let dir = tempfile::tempdir().unwrap();
-    let src = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("prompts");
-    for f in [
-        "system.txt",
-        "environment.txt",
-        "constraint.txt",
-        "signature.txt",
-        "repair.txt",
-    ] {
-        std::fs::copy(src.join(f), dir.path().join(f)).unwrap();
-    }
+    copy_prompts(dir.path());
     std::fs::write(dir.path().join("system.txt"), "ROBOT ROLE: {{role}}\n").unwrap();
     let o = stpr(&[
         "prompt",
@@ -103,16 +92,7 @@ fn replay_generates_every_scenario_offline_with_repairs_recorded() {
 #[test]
 fn a_changed_prompt_misses_the_replay_with_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
-    let src = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("prompts");
-    for f in [
-        "system.txt",
-        "environment.txt",
-        "constraint.txt",
-        "signature.txt",
-        "repair.txt",
-    ] {
-        std::fs::copy(src.join(f), dir.path().join(f)).unwrap();
-    }
+    copy_prompts(dir.path());
     std::fs::write(dir.path().join("system.txt"), "{{role}} Be brief.\n").unwrap();
     let out = dir.path().join("out");
     let o = stpr(&[

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 
 use crate::geometry::{Aabb, Point, Vector};
-use crate::search::{astar, Outcome};
+use crate::search::{astar, Outcome, OCTILE_MOVES};
 use crate::status::{check_endpoints, path_length, secs, Plan, PlanStatus, Stats};
 use crate::validity::ClearanceChecker;
 
@@ -118,19 +118,7 @@ pub fn plan(problem: &GridProblem, checker: &ClearanceChecker) -> PlanStatus {
         v[id] == 1
     };
     let offsets: Vec<[i64; 3]> = match problem.connectivity {
-        Connectivity::Eight => [
-            (1, 0),
-            (-1, 0),
-            (0, 1),
-            (0, -1),
-            (1, 1),
-            (1, -1),
-            (-1, 1),
-            (-1, -1),
-        ]
-        .iter()
-        .map(|&(x, y)| [x, y, 0])
-        .collect(),
+        Connectivity::Eight => OCTILE_MOVES.iter().map(|&(x, y)| [x, y, 0]).collect(),
         Connectivity::TwentySix => {
             let mut v = Vec::new();
             for x in -1..=1 {

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use crate::search::{astar, Outcome};
+use crate::search::{astar, Outcome, OCTILE_MOVES};
 
 pub struct GridMap {
     pub width: usize,
@@ -108,16 +108,7 @@ impl GridMap {
     /// Octile neighbours; a diagonal needs both orthogonal cells free (no corner cutting).
     pub fn successors(&self, id: usize, out: &mut Vec<(usize, f64)>) {
         let (x, y) = ((id % self.width) as i64, (id / self.width) as i64);
-        for (dx, dy) in [
-            (1, 0),
-            (-1, 0),
-            (0, 1),
-            (0, -1),
-            (1, 1),
-            (1, -1),
-            (-1, 1),
-            (-1, -1),
-        ] {
+        for (dx, dy) in OCTILE_MOVES {
             let (nx, ny) = (x + dx, y + dy);
             if !self.passable(nx, ny) {
                 continue;

@@ -78,6 +78,18 @@ impl Ord for Entry {
 
 const NO_PARENT: u32 = u32::MAX;
 
+/// The eight moves of an 8-connected grid, orthogonal first.
+pub const OCTILE_MOVES: [(i64, i64); 8] = [
+    (1, 0),
+    (-1, 0),
+    (0, 1),
+    (0, -1),
+    (1, 1),
+    (1, -1),
+    (-1, 1),
+    (-1, -1),
+];
+
 /// Per-node search state, reused between searches on the same thread. A node's entry
 /// counts only when its stamp is the current search's, so a search touches (and pays
 /// for) only the nodes it reaches, not all `n`: short searches on big graphs stay cheap.

@@ -43,3 +43,17 @@ pub fn example(name: &str) -> String {
 pub fn shared(rel: &str) -> String {
     repo(&format!("../shared/data/{rel}"))
 }
+
+/// A copy of the stock prompt templates in `dir`, to edit in a test.
+pub fn copy_prompts(dir: &Path) {
+    let src = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("prompts");
+    for f in [
+        "system.txt",
+        "environment.txt",
+        "constraint.txt",
+        "signature.txt",
+        "repair.txt",
+    ] {
+        std::fs::copy(src.join(f), dir.join(f)).unwrap();
+    }
+}
