@@ -447,6 +447,7 @@ pub fn run(
         Expected::Unsolvable => name != "found",
     };
     let plan = status.plan();
+    let audits: Vec<Audit> = regions.iter().map(|r| r.predicate.audit()).collect();
     Ok(PlanReport {
         scenario: s.name.clone(),
         description: s.description.clone(),
@@ -468,9 +469,8 @@ pub fn run(
         clouds: cloud_reports,
         expansions,
         timings,
-        warnings: regions
+        warnings: audits
             .iter()
-            .map(|r| r.predicate.audit())
             .filter(|a| a.errors > 0 || a.outcome != stpr_runtime::Outcome::Ok)
             .map(|a| {
                 format!(
@@ -483,7 +483,7 @@ pub fn run(
                 )
             })
             .collect(),
-        audits: regions.iter().map(|r| r.predicate.audit()).collect(),
+        audits,
         cloud_points: clouds,
         bounds: Some(bounds),
     })

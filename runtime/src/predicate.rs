@@ -88,10 +88,6 @@ pub struct Predicate {
     fuel_samples: Vec<u64>,
 }
 
-enum Failure {
-    Limit(PointError, String),
-}
-
 impl Predicate {
     pub(crate) fn load(
         sandbox: Sandbox,
@@ -270,7 +266,7 @@ impl Predicate {
                         fuel[i + k] = t.used.get(k).copied().unwrap_or(0);
                     }
                     batch_left = t.batch_left;
-                    let Failure::Limit(kind, msg) = t.failure;
+                    let (kind, msg) = (t.kind, t.message);
                     let at = i + t.failed_at;
                     self.audit.output_dropped_bytes += live.store.data().output_dropped;
                     self.live = None; // a trapped instance is dead: never reuse it
@@ -378,7 +374,8 @@ struct ChunkTrap {
     batch_left: u64,
     failed_at: usize,
     failed_fuel: u64,
-    failure: Failure,
+    kind: PointError,
+    message: String,
     /// The failure stops the whole batch (its fuel or deadline), not just one point.
     batch_wide: bool,
 }
@@ -414,7 +411,8 @@ fn run_chunk(
             batch_left,
             failed_at: 0,
             failed_fuel: 0,
-            failure: Failure::Limit(PointError::Trap, format!("host error: {e:#}")),
+            kind: PointError::Trap,
+            message: format!("host error: {e:#}"),
             batch_wide: true,
         });
     }
@@ -465,7 +463,8 @@ fn run_chunk(
                 batch_left,
                 failed_at,
                 failed_fuel,
-                failure: Failure::Limit(kind, msg),
+                kind,
+                message: msg,
                 batch_wide,
             })
         }
@@ -550,20 +549,13 @@ fn instantiate_and_load(
 ) -> Result<(Live, LoadInfo), (Outcome, String)> {
     let inner = &sandbox.inner;
     let limits = &inner.limits;
-    let mut store = Store::new(
-        &inner.engine,
-        HostState::new(limits.memory_bytes, limits.output_bytes),
-    );
-    store.limiter(|s| &mut s.memory);
-    let ticks = (limits.deadline.as_micros() / EPOCH_TICK.as_micros()).max(1) as u64;
-    store.set_epoch_deadline(ticks);
+    let mut store = inner
+        .fresh_store()
+        .map_err(|e| (Outcome::Trap, format!("{e:#}")))?;
     let fail = |e: wasmtime::Error, store: &Store<HostState>| -> (Outcome, String) {
         let (kind, msg) = classify(&e, store.data());
         (outcome_of(kind), format!("while loading: {msg}"))
     };
-    if let Err(e) = store.set_fuel(limits.fuel_load) {
-        return Err((Outcome::Trap, format!("{e:#}")));
-    }
     audit.instances += 1;
     let instance = inner
         .pre

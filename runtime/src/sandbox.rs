@@ -57,6 +57,23 @@ pub(crate) struct Inner {
     _ticker: Ticker,
 }
 
+impl Inner {
+    /// A store for one fresh instance: memory cap, load fuel, and the deadline armed.
+    pub(crate) fn fresh_store(&self) -> wasmtime::Result<wasmtime::Store<HostState>> {
+        let limits = &self.limits;
+        let mut store = wasmtime::Store::new(
+            &self.engine,
+            HostState::new(limits.memory_bytes, limits.output_bytes),
+        );
+        store.limiter(|s| &mut s.memory);
+        store.set_epoch_deadline(
+            (limits.deadline.as_micros() / EPOCH_TICK.as_micros()).max(1) as u64,
+        );
+        store.set_fuel(limits.fuel_load)?;
+        Ok(store)
+    }
+}
+
 /// A compiled guest ready to run predicates. Cheap to clone; shareable across threads.
 #[derive(Clone)]
 pub struct Sandbox {
@@ -141,16 +158,7 @@ impl Sandbox {
     /// benchmarks: it is the fixed cost every predicate pays before its source loads.
     pub fn time_fresh_instance(&self) -> Result<Duration> {
         let started = Instant::now();
-        let mut store = wasmtime::Store::new(
-            &self.inner.engine,
-            HostState::new(
-                self.inner.limits.memory_bytes,
-                self.inner.limits.output_bytes,
-            ),
-        );
-        store.limiter(|s| &mut s.memory);
-        store.set_fuel(self.inner.limits.fuel_load)?;
-        store.set_epoch_deadline(u64::MAX / 2);
+        let mut store = self.inner.fresh_store()?;
         let instance = self.inner.pre.instantiate(&mut store)?;
         std::hint::black_box(instance);
         Ok(started.elapsed())
