@@ -7,7 +7,7 @@ use serde::Serialize;
 use stpr_planner::world::World;
 use stpr_runtime::{PointError, Sandbox, Verdict};
 
-use crate::llm::{conversation_hash, Backend, Message, Params, Usage};
+use crate::llm::{conversation_hash, Backend, LlmConfig, Message, Params, Usage};
 use crate::prompts::{render, repair_message, Templates};
 use crate::scenario::Scenario;
 
@@ -327,6 +327,25 @@ impl Generator<'_> {
         transcript.prompting_seconds = started.elapsed().as_secs_f64();
         Ok((out, transcript))
     }
+}
+
+/// Generates and validates a scenario's predicates with the configured LLM: per
+/// constraint, a validated predicate or the error that ended its attempts.
+pub fn generate_predicates(
+    s: &Scenario,
+    world: &World,
+    llm: &LlmConfig,
+    sandbox: &Sandbox,
+) -> anyhow::Result<(Vec<Result<Generated, String>>, Transcript)> {
+    let templates = llm.templates()?;
+    let mut backend = llm.backend(s)?;
+    let g = Generator {
+        templates: &templates,
+        sandbox,
+        params: llm.params(),
+        max_repairs: llm.max_repairs,
+    };
+    g.run(s, world, backend.as_mut())
 }
 
 #[cfg(test)]

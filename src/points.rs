@@ -5,7 +5,7 @@ use std::path::Path;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::UsageError;
+use crate::InputError;
 
 /// Used when the predicate declares no bounding box and none is given: a 20 m x 20 m
 /// floor, 2 m high, centred on the origin (rooms of the paper's house fit inside).
@@ -60,7 +60,7 @@ pub fn uniform_in_box(b: &[f64; 6], n: usize, seed: u64) -> Vec<[f64; 3]> {
 /// `#` comments are skipped; `nan` and `inf` are accepted (fuzz findings use them).
 pub fn read_csv(path: &Path) -> anyhow::Result<Vec<[f64; 3]>> {
     let text = std::fs::read_to_string(path)
-        .map_err(|e| UsageError(format!("cannot read points file {}: {e}", path.display())))?;
+        .map_err(|e| InputError(format!("cannot read points file {}: {e}", path.display())))?;
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate() {
         let line = line.trim();
@@ -72,7 +72,7 @@ pub fn read_csv(path: &Path) -> anyhow::Result<Vec<[f64; 3]>> {
         match parsed {
             Ok(v) if v.len() == 3 => out.push([v[0], v[1], v[2]]),
             Ok(v) => {
-                return Err(UsageError(format!(
+                return Err(InputError(format!(
                     "{}:{}: expected 3 values x,y,z, found {}",
                     path.display(),
                     i + 1,
@@ -82,7 +82,7 @@ pub fn read_csv(path: &Path) -> anyhow::Result<Vec<[f64; 3]>> {
             }
             Err(_) if out.is_empty() && i == 0 => {} // header
             Err(_) => {
-                return Err(UsageError(format!(
+                return Err(InputError(format!(
                     "{}:{}: '{line}' is not three numbers x,y,z",
                     path.display(),
                     i + 1

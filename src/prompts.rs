@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use stpr_planner::world::World;
 
 use crate::scenario::{ConstraintSpec, Scenario};
-use crate::UsageError;
+use crate::InputError;
 
 /// The templates, read from a directory (`prompts/` by default).
 #[derive(Clone, Debug)]
@@ -23,10 +23,10 @@ pub fn default_dir() -> PathBuf {
 }
 
 impl Templates {
-    pub fn load(dir: &Path) -> Result<Templates, UsageError> {
+    pub fn load(dir: &Path) -> Result<Templates, InputError> {
         let read = |name: &str| {
             std::fs::read_to_string(dir.join(name)).map_err(|e| {
-                UsageError(format!("prompt template {}: {e}", dir.join(name).display()))
+                InputError(format!("prompt template {}: {e}", dir.join(name).display()))
             })
         };
         Ok(Templates {
@@ -45,14 +45,14 @@ impl Templates {
         file: &str,
         template: &str,
         vars: &[(&str, String)],
-    ) -> Result<String, UsageError> {
+    ) -> Result<String, InputError> {
         let mut out = String::new();
         let mut rest = template;
         while let Some(start) = rest.find("{{") {
             out.push_str(&rest[..start]);
             let after = &rest[start + 2..];
             let Some(end) = after.find("}}") else {
-                return Err(UsageError(format!(
+                return Err(InputError(format!(
                     "{}: unclosed '{{{{'",
                     self.dir.join(file).display()
                 )));
@@ -60,7 +60,7 @@ impl Templates {
             let key = after[..end].trim();
             let Some((_, value)) = vars.iter().find(|(k, _)| *k == key) else {
                 let known: Vec<&str> = vars.iter().map(|(k, _)| *k).collect();
-                return Err(UsageError(format!(
+                return Err(InputError(format!(
                     "{}: unknown placeholder {{{{{key}}}}} (this template knows: {})",
                     self.dir.join(file).display(),
                     known.join(", ")
@@ -160,7 +160,7 @@ pub fn render(
     s: &Scenario,
     world: &World,
     c: &ConstraintSpec,
-) -> Result<Prompt, UsageError> {
+) -> Result<Prompt, InputError> {
     let system = t.fill("system.txt", &t.system, &[("role", s.role.clone())])?;
     let facts = if s.facts.is_empty() {
         String::new()
@@ -228,7 +228,7 @@ pub fn render(
     })
 }
 
-pub fn repair_message(t: &Templates, error: &str) -> Result<String, UsageError> {
+pub fn repair_message(t: &Templates, error: &str) -> Result<String, InputError> {
     Ok(
         t.fill("repair.txt", &t.repair, &[("error", error.to_owned())])?
             .trim_end()

@@ -4,8 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
+use stpr_planner::world::{load_world, ModelPath, World};
 
-use crate::UsageError;
+use crate::InputError;
 
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -99,14 +100,14 @@ fn is_identifier(s: &str) -> bool {
 
 impl Scenario {
     /// Reads and checks a scenario; every error names the file and the field.
-    pub fn load(path: &Path) -> Result<Scenario, UsageError> {
+    pub fn load(path: &Path) -> Result<Scenario, InputError> {
         let text = std::fs::read_to_string(path)
-            .map_err(|e| UsageError(format!("cannot read scenario {}: {e}", path.display())))?;
+            .map_err(|e| InputError(format!("cannot read scenario {}: {e}", path.display())))?;
         let mut s: Scenario = toml::from_str(&text)
-            .map_err(|e| UsageError(format!("{}: {}", path.display(), e.to_string().trim_end())))?;
+            .map_err(|e| InputError(format!("{}: {}", path.display(), e.to_string().trim_end())))?;
         s.file = path.to_path_buf();
         let bad = |field: &str, msg: String| {
-            UsageError(format!("{}: field `{field}`: {msg}", path.display()))
+            InputError(format!("{}: field `{field}`: {msg}", path.display()))
         };
         if !(s.robot_radius > 0.0 && s.robot_radius.is_finite()) {
             return Err(bad(
@@ -158,6 +159,16 @@ impl Scenario {
             }
         }
         Ok(s)
+    }
+
+    /// Loads the scenario and its SDF world; a world that does not load is an
+    /// [`InputError`] naming the scenario's `world` field.
+    pub fn load_with_world(path: &Path) -> Result<(Scenario, World), InputError> {
+        let s = Scenario::load(path)?;
+        let wp = s.world_path();
+        let world = load_world(&wp, &ModelPath::for_file(&wp, &s.model_paths()))
+            .map_err(|e| InputError(format!("{} (field `world` of {})", e, path.display())))?;
+        Ok((s, world))
     }
 
     pub fn dir(&self) -> &Path {

@@ -29,10 +29,14 @@ fn s1_and_s3_report_that_no_valid_path_exists() {
     assert_eq!(code, Some(3));
     assert_eq!(j["status"], "invalid_goal");
     assert!(j["message"].as_str().unwrap().contains("kitchen"));
-    // RRT* cannot prove it, but it must not report a path either.
+    // RRT* cannot prove it, so it must say that it found nothing, not that nothing
+    // exists; and it must not report a path either.
     let (code, j) = plan_json(&scen("s1_camera.toml"), &["--planner", "rrtstar"]);
-    assert_eq!(code, Some(3));
-    assert_ne!(j["status"], "found");
+    assert_eq!(code, Some(5), "{}", j["message"]);
+    assert_eq!(j["status"], "no_path_within_budget");
+    assert!(j["message"].as_str().unwrap().contains("proves nothing"));
+    assert!(j["path"].as_array().unwrap().is_empty());
+    assert_eq!(j["success"], true, "the paper counts a reported absence as success");
 }
 
 #[test]
@@ -81,7 +85,7 @@ fn vanilla_astar_violates_and_the_certificate_says_so() {
     for (s, object) in [("s2_hole.toml", "hole"), ("s4_fireplace.toml", "fireplace")] {
         let (code, j) = plan_json(&scen(s), &["--no-constraints"]);
         assert_eq!(code, Some(4), "{s}");
-        assert_eq!(j["status"], "found");
+        assert_eq!(j["status"], "uncertified");
         assert_eq!(j["vanilla"], true);
         assert_eq!(j["certificate"]["ok"], false);
         assert_eq!(j["success"], false);
@@ -108,6 +112,36 @@ fn sparse_clouds_are_refined_until_the_certificate_holds() {
 }
 
 #[test]
+fn a_path_whose_certificate_still_fails_is_uncertified_not_found() {
+    // The same sparse cloud with no refinement allowed: the first path fails its
+    // certificate, and an STPR run must say so with its own status and exit code.
+    let (code, j) = plan_json(
+        &scen("s2_hole.toml"),
+        &["--k", "20", "--seed", "3", "--max-refinements", "0"],
+    );
+    assert_eq!(code, Some(4), "{}", j["message"]);
+    assert_eq!(j["status"], "uncertified");
+    assert_eq!(j["vanilla"], false);
+    assert_eq!(j["success"], false);
+    assert_eq!(j["certificate"]["ok"], false);
+    assert!(!j["path"].as_array().unwrap().is_empty(), "reported with its path");
+    assert!(j["message"].as_str().unwrap().contains("certificate failed"));
+    // The human-readable line says the same word.
+    let o = stpr(&[
+        "plan",
+        &scen("s2_hole.toml"),
+        "--k",
+        "20",
+        "--seed",
+        "3",
+        "--max-refinements",
+        "0",
+    ]);
+    assert_eq!(o.status.code(), Some(4));
+    assert!(text(&o).contains("uncertified"), "{}", text(&o));
+}
+
+#[test]
 fn the_turtlebot3_house_works_as_a_scenario_world() {
     let (code, j) = plan_json(&scen("tb3_house_wet_floor.toml"), &[]);
     assert_eq!(code, Some(3));
@@ -115,6 +149,7 @@ fn the_turtlebot3_house_works_as_a_scenario_world() {
     assert_eq!(j["static_shapes"], 108);
     let (code, j) = plan_json(&scen("tb3_house_wet_floor.toml"), &["--no-constraints"]);
     assert_eq!(code, Some(4));
+    assert_eq!(j["status"], "uncertified");
     assert_eq!(j["certificate"]["violations"][0]["object"], "wet_floor");
 }
 

@@ -7,6 +7,7 @@
 //! everything forbidden ([`validity::ClearanceChecker`]).
 
 pub mod astar;
+pub mod certificate;
 pub mod geometry;
 pub mod index;
 pub mod movingai;

@@ -1,7 +1,11 @@
 //! Talking to an LLM: the chat-completions wire format, a live client, and replay.
 
+mod config;
 pub mod openai;
+mod recorder;
 pub mod replay;
+
+pub use config::{LlmConfig, LlmKind};
 
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};

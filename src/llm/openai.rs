@@ -29,11 +29,11 @@ pub struct ClientConfig {
 impl Default for ClientConfig {
     fn default() -> Self {
         ClientConfig {
-            base_url: "http://127.0.0.1:8000/v1".into(),
-            api_key_env: "OPENAI_API_KEY".into(),
-            connect_timeout: Duration::from_secs(10),
-            read_timeout: Duration::from_secs(120),
-            retries: 3,
+            base_url: crate::defaults::LLM_BASE_URL.into(),
+            api_key_env: crate::defaults::LLM_API_KEY_ENV.into(),
+            connect_timeout: Duration::from_secs_f64(crate::defaults::LLM_CONNECT_TIMEOUT_S),
+            read_timeout: Duration::from_secs_f64(crate::defaults::LLM_READ_TIMEOUT_S),
+            retries: crate::defaults::LLM_RETRIES,
             backoff: Duration::from_millis(500),
             cache_dir: crate::llm_cache_dir(),
         }

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::{conversation_hash, Backend, Message, Params, Reply};
-use crate::UsageError;
+use crate::InputError;
 
 /// A replies file: conversation hash -> the stored reply.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
@@ -26,18 +26,18 @@ pub struct StoredReply {
 }
 
 impl ReplyBook {
-    pub fn load(path: &Path) -> Result<ReplyBook, UsageError> {
+    pub fn load(path: &Path) -> Result<ReplyBook, InputError> {
         let text = std::fs::read_to_string(path).map_err(|e| {
-            UsageError(format!(
+            InputError(format!(
                 "cannot read stored replies {}: {e}",
                 path.display()
             ))
         })?;
         serde_json::from_str(&text)
-            .map_err(|e| UsageError(format!("{}: not a replies file: {e}", path.display())))
+            .map_err(|e| InputError(format!("{}: not a replies file: {e}", path.display())))
     }
 
-    pub fn load_or_default(path: &Path, scenario: &str) -> Result<ReplyBook, UsageError> {
+    pub fn load_or_default(path: &Path, scenario: &str) -> Result<ReplyBook, InputError> {
         if path.exists() {
             ReplyBook::load(path)
         } else {
@@ -60,7 +60,7 @@ pub struct ReplayBackend {
 }
 
 impl ReplayBackend {
-    pub fn open(path: &Path) -> Result<ReplayBackend, UsageError> {
+    pub fn open(path: &Path) -> Result<ReplayBackend, InputError> {
         Ok(ReplayBackend {
             book: ReplyBook::load(path)?,
             path: path.to_path_buf(),
@@ -76,7 +76,7 @@ impl Backend for ReplayBackend {
     fn complete(&mut self, messages: &[Message], _params: &Params) -> anyhow::Result<Reply> {
         let key = conversation_hash(messages);
         let stored = self.book.replies.get(&key).ok_or_else(|| {
-            UsageError(format!(
+            InputError(format!(
                 "no stored reply in {} for this conversation (hash {}); the prompt or templates changed since it was recorded. Record one with `stpr generate --llm openai`, or store a reply with `stpr replies add`",
                 self.path.display(),
                 &key[..16]

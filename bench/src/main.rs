@@ -1,13 +1,15 @@
-//! `stpr bench`: numbers measured side by side in one run (this machine is noisy, so
-//! compare the rows with each other rather than with numbers from another day).
+//! stpr's benchmarks, out of the product: `cargo run --release -p stpr-bench -- SUITE`.
+//! Numbers are measured side by side in one run (this machine is noisy, so compare
+//! the rows with each other rather than with numbers from another day).
+
+mod planner;
 
 use std::path::PathBuf;
 use std::process::{Command, ExitCode};
 use std::time::Instant;
 
-use clap::{Args, ValueEnum};
-
-use crate::points::uniform_in_box;
+use clap::{Parser, ValueEnum};
+use stpr::points::uniform_in_box;
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub enum Suite {
@@ -20,7 +22,8 @@ pub enum Suite {
     Scenarios,
 }
 
-#[derive(Args, Debug)]
+#[derive(Parser, Debug)]
+#[command(name = "stpr-bench", about = "stpr's benchmarks (build the stpr binary first: cargo build --release)")]
 pub struct BenchArgs {
     #[arg(value_enum, default_value = "sandbox")]
     suite: Suite,
@@ -32,17 +35,24 @@ pub struct BenchArgs {
     rounds: usize,
 }
 
-pub fn run(args: &BenchArgs) -> anyhow::Result<ExitCode> {
-    match args.suite {
-        Suite::Sandbox => sandbox(args)?,
-        Suite::Planner => crate::bench_planner::run(args.rounds)?,
-        Suite::Scenarios => scenarios(args.rounds)?,
+fn main() -> ExitCode {
+    let args = BenchArgs::parse();
+    let result = match args.suite {
+        Suite::Sandbox => sandbox(&args),
+        Suite::Planner => planner::run(args.rounds),
+        Suite::Scenarios => scenarios(args.rounds),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("stpr-bench: error: {e:#}");
+            ExitCode::from(1)
+        }
     }
-    Ok(ExitCode::SUCCESS)
 }
 
 fn scenarios(rounds: usize) -> anyhow::Result<()> {
-    use crate::pipeline::{PlanOptions, PlannerKind};
+    use stpr::pipeline::{plan_scenario, PlanOptions, PlannerKind};
     // The paper's Table 3, sampling + planning (STPR-A*, STPR-RRT*), seconds.
     let paper = [
         ("s1_camera", 0.13 + 1.20, 0.13 + 1.66),
@@ -51,14 +61,12 @@ fn scenarios(rounds: usize) -> anyhow::Result<()> {
         ("s4_fireplace", 0.98 + 0.90, 0.98 + 0.02),
     ];
     let sandbox = stpr_runtime::Sandbox::new()?;
-    let llm = crate::generate_cmd::LlmArgs::replay_defaults();
+    let llm = stpr::llm::LlmConfig::default();
     println!("## stpr bench scenarios: sampling + planning + certification at K = 1000, median of {rounds} seeds (predicates from replay, prompting excluded)\n");
     println!("| scenario | outcome | STPR-A* | paper STPR-A* | STPR-RRT* (20,000 it.) | paper STPR-RRT* |");
     println!("| --- | --- | --- | --- | --- | --- |");
     for (stem, paper_a, paper_r) in paper {
-        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-            .join("scenarios")
-            .join(format!("{stem}.toml"));
+        let path = stpr::repo_path(&format!("scenarios/{stem}.toml"));
         let mut times = [Vec::new(), Vec::new()];
         let mut outcome = String::new();
         for (i, planner) in [PlannerKind::Astar, PlannerKind::Rrtstar]
@@ -72,11 +80,11 @@ fn scenarios(rounds: usize) -> anyhow::Result<()> {
                     seed,
                     ..Default::default()
                 };
-                let ran = crate::plan_cmd::plan_scenario(&path, &llm, &opts, &sandbox)?;
+                let ran = plan_scenario(&path, &llm, &opts, &sandbox)?;
                 let t = &ran.report.timings;
                 times[i].push(t.sampling + t.planning + t.certification);
                 if i == 0 {
-                    outcome = ran.report.status.clone();
+                    outcome = ran.report.status.to_string();
                 }
             }
         }
@@ -91,7 +99,18 @@ fn scenarios(rounds: usize) -> anyhow::Result<()> {
 }
 
 fn fireplace_path() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/predicates/fireplace.py")
+    stpr::repo_path("examples/predicates/fireplace.py")
+}
+
+/// The `stpr` binary beside this one (both in the same cargo target directory).
+fn stpr_exe() -> anyhow::Result<PathBuf> {
+    let exe = std::env::current_exe()?.with_file_name("stpr");
+    anyhow::ensure!(
+        exe.exists(),
+        "{} is missing: build it first (cargo build --release)",
+        exe.display()
+    );
+    Ok(exe)
 }
 
 /// The fireplace predicate written natively, for the floor of the comparison.
@@ -163,7 +182,7 @@ fn sandbox(args: &BenchArgs) -> anyhow::Result<()> {
     }
 
     // CLI start to first verdict, module cached.
-    let exe = std::env::current_exe()?;
+    let exe = stpr_exe()?;
     let mut cli = Vec::new();
     for _ in 0..10 {
         let t = Instant::now();

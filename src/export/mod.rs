@@ -2,6 +2,14 @@
 //! the forbidden space as a Nav2 keepout filter mask (PGM + map YAML), and the point
 //! clouds (PCD and PLY).
 
+pub mod plot;
+mod run;
+
+pub use run::{
+    color_of, figure_for, path_line, plot_run, static_cloud, write_outputs,
+    STATIC_POINTS_PER_OBJECT,
+};
+
 use std::fmt::Write as _;
 use std::path::Path;
 

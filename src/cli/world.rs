@@ -7,7 +7,7 @@ use clap::Args;
 use stpr_planner::movingai::{self, GridMap};
 use stpr_planner::world::{load_world, ModelPath};
 
-use crate::UsageError;
+use stpr::InputError;
 
 #[derive(Args, Debug)]
 pub struct WorldArgs {
@@ -22,7 +22,7 @@ pub struct WorldArgs {
 
 pub fn world(args: &WorldArgs) -> anyhow::Result<ExitCode> {
     let mp = ModelPath::for_file(&args.file, &args.model_path);
-    let w = load_world(&args.file, &mp).map_err(|e| UsageError(e.to_string()))?;
+    let w = load_world(&args.file, &mp).map_err(|e| InputError(e.to_string()))?;
     if args.json {
         let v = serde_json::json!({
             "world": w.name,
@@ -80,8 +80,8 @@ pub struct MovingAiArgs {
 }
 
 pub fn movingai(args: &MovingAiArgs) -> anyhow::Result<ExitCode> {
-    let map = GridMap::load(&args.map).map_err(UsageError)?;
-    let problems = movingai::load_scenario(&args.scen).map_err(UsageError)?;
+    let map = GridMap::load(&args.map).map_err(InputError)?;
+    let problems = movingai::load_scenario(&args.scen).map_err(InputError)?;
     let solved = movingai::run(&map, &problems);
     let good = solved.iter().filter(|s| s.optimal).count();
     if args.json {

@@ -15,7 +15,7 @@ use stpr_planner::validity::ClearanceChecker;
 use stpr_planner::world::{load_world, ModelPath};
 
 fn shared() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data")
+    stpr::repo_path("../shared/data")
 }
 
 pub fn run(rounds: usize) -> anyhow::Result<()> {

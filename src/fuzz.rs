@@ -1,51 +1,43 @@
-//! `stpr fuzz`: random and edge-case points, and every way a predicate can misbehave
+//! `stpr fuzz`'s work: random and edge-case points, and every way a predicate can misbehave
 //! on them, each with an input that reproduces it.
 
 use std::collections::BTreeMap;
-use std::path::PathBuf;
-use std::process::ExitCode;
 
-use clap::Args;
 use serde::Serialize;
-use stpr_runtime::{PointError, Predicate, Sandbox, Verdict};
+use stpr_runtime::{Limits, PointError, Predicate, Sandbox, SandboxOptions, Verdict};
 
+use crate::defaults;
 use crate::points::{csv_row, uniform_in_box, DEFAULT_BOX};
-use crate::{read_source, LimitArgs};
 
-#[derive(Args, Clone, Debug)]
-pub struct FuzzArgs {
-    /// The predicate's Python source.
-    pub predicate: PathBuf,
+/// What to fuzz and how much.
+#[derive(Clone, Debug)]
+pub struct FuzzConfig {
     /// Random points (the edge points come on top).
-    #[arg(long, default_value_t = 2000)]
     pub cases: usize,
-    #[arg(long, default_value_t = 0)]
+    /// Seed of the point sampler.
     pub seed: u64,
-    /// Pick is_in_constraints_<OBJECT> when the file defines several.
-    #[arg(long)]
+    /// Pick `is_in_constraints_<object>` when the file defines several.
     pub object: Option<String>,
-    #[command(flatten)]
-    pub limits: LimitArgs,
-    /// Print the findings as one JSON object.
-    #[arg(long)]
-    pub json: bool,
 }
 
-impl FuzzArgs {
-    pub fn for_demo(predicate: PathBuf) -> FuzzArgs {
-        FuzzArgs {
-            predicate,
-            cases: 2000,
-            seed: 0,
+impl Default for FuzzConfig {
+    fn default() -> Self {
+        FuzzConfig {
+            cases: defaults::FUZZ_CASES,
+            seed: defaults::SEED,
             object: None,
-            limits: LimitArgs {
-                fuel: None,
-                memory_mb: None,
-                deadline_ms: None,
-            },
-            json: false,
         }
     }
+}
+
+/// A sandbox with the given limits that survives more traps per batch than a
+/// planning run's: fuzzing wants every finding.
+pub fn fuzz_sandbox(mut limits: Limits) -> anyhow::Result<Sandbox> {
+    limits.max_traps_per_batch = defaults::FUZZ_MAX_TRAPS;
+    Sandbox::with_options(SandboxOptions {
+        limits,
+        ..Default::default()
+    })
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
@@ -77,13 +69,19 @@ pub struct Finding {
     pub message: String,
 }
 
-#[derive(Serialize)]
-struct Report {
-    predicate_file: String,
-    function: String,
-    cases: usize,
-    declared_box: Option<[f64; 6]>,
-    findings: Vec<Finding>,
+/// Everything a fuzz run found, as `stpr fuzz --json` prints it.
+#[derive(Clone, Debug, Serialize)]
+pub struct FuzzReport {
+    /// The predicate file.
+    pub predicate_file: String,
+    /// The function fuzzed (empty when the source did not load).
+    pub function: String,
+    /// Points evaluated.
+    pub cases: usize,
+    /// The predicate's own box, if it declared a valid one.
+    pub declared_box: Option<[f64; 6]>,
+    /// Every finding, by kind.
+    pub findings: Vec<Finding>,
 }
 
 /// Edge points: non-finite and extreme coordinates, signed zeros, and the corners,
@@ -128,22 +126,18 @@ pub fn edge_points(b: &[f64; 6]) -> Vec<[f64; 3]> {
     pts
 }
 
-pub fn run(args: &FuzzArgs) -> anyhow::Result<ExitCode> {
-    let source = read_source(&args.predicate)?;
-    // Fuzzing wants every finding, so it survives more traps than a planning run does.
-    let mut limits = args.limits.limits();
-    limits.max_traps_per_batch = 256;
-    let sandbox = stpr_runtime::Sandbox::with_options(stpr_runtime::SandboxOptions {
-        limits,
-        ..Default::default()
-    })?;
-    let findings;
-    let mut function = String::new();
-    let mut declared = None;
-    let mut cases = 0;
-    match sandbox.load(&source, args.object.as_deref()) {
+/// Loads `source` and fuzzes it (see the module documentation).
+pub fn fuzz_source(sandbox: &Sandbox, file: &str, source: &str, cfg: &FuzzConfig) -> FuzzReport {
+    let mut report = FuzzReport {
+        predicate_file: file.to_owned(),
+        function: String::new(),
+        cases: 0,
+        declared_box: None,
+        findings: vec![],
+    };
+    match sandbox.load(source, cfg.object.as_deref()) {
         Err(r) => {
-            findings = vec![Finding {
+            report.findings = vec![Finding {
                 kind: FindingKind::LoadError,
                 count: 1,
                 input: None,
@@ -155,63 +149,38 @@ pub fn run(args: &FuzzArgs) -> anyhow::Result<ExitCode> {
             }];
         }
         Ok(mut p) => {
-            function = p.info().function.clone();
-            declared = p.info().bbox;
-            let (f, n) = fuzz(&sandbox, &mut p, &source, args)?;
-            findings = f;
-            cases = n;
+            report.function = p.info().function.clone();
+            report.declared_box = p.info().bbox;
+            let (f, n) = fuzz(sandbox, &mut p, source, cfg);
+            report.findings = f;
+            report.cases = n;
         }
     }
-    if args.json {
-        let r = Report {
-            predicate_file: args.predicate.display().to_string(),
-            function,
-            cases,
-            declared_box: declared,
-            findings: findings.clone(),
-        };
-        println!("{}", serde_json::to_string_pretty(&r)?);
-    } else {
-        println!(
-            "fuzzed {} with {cases} cases: {} finding{}",
-            args.predicate.display(),
-            findings.len(),
-            if findings.len() == 1 { "" } else { "s" }
-        );
-        for f in &findings {
-            let kind = serde_json::to_value(f.kind)?
-                .as_str()
-                .unwrap_or_default()
-                .to_owned();
-            println!(
-                "  {kind:<22} x{:<6} input {}",
-                f.count,
-                f.input.as_deref().unwrap_or("-")
-            );
-            for line in f
-                .message
-                .lines()
-                .filter(|l| !l.trim().is_empty())
-                .rev()
-                .take(1)
-            {
-                println!("      {}", line.trim());
-            }
+    report
+}
+
+impl FindingKind {
+    /// The snake_case name, as in JSON.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            FindingKind::LoadError => "load_error",
+            FindingKind::BadBoundingBox => "bad_bounding_box",
+            FindingKind::Exception => "exception",
+            FindingKind::NonBool => "non_bool",
+            FindingKind::Limit => "limit",
+            FindingKind::Nondeterminism => "nondeterminism",
+            FindingKind::OutsideBoundingBox => "outside_bounding_box",
+            FindingKind::FuelOutlier => "fuel_outlier",
         }
     }
-    Ok(if findings.is_empty() {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    })
 }
 
 fn fuzz(
     sandbox: &Sandbox,
     p: &mut Predicate,
     source: &str,
-    args: &FuzzArgs,
-) -> anyhow::Result<(Vec<Finding>, usize)> {
+    args: &FuzzConfig,
+) -> (Vec<Finding>, usize) {
     let mut findings = Vec::new();
     let info = p.info().clone();
     if let Some(e) = &info.bbox_error {
@@ -321,7 +290,7 @@ fn fuzz(
         });
     }
     findings.sort_by_key(|f| f.kind);
-    Ok((findings, points.len()))
+    (findings, points.len())
 }
 
 /// The message for one point, from a single-point evaluation.
@@ -329,7 +298,7 @@ fn explain(
     p: &mut Predicate,
     sandbox: &Sandbox,
     source: &str,
-    args: &FuzzArgs,
+    args: &FuzzConfig,
     point: [f64; 3],
 ) -> String {
     let e = p.evaluate(&[point]);

@@ -1,70 +1,100 @@
-//! `stpr eval`: the paper's Table 1 (success, runtime, path length), Table 3 (runtime
-//! breakdown) and the K-density table, as markdown, CSV and JSON.
+//! `stpr eval`'s work: the paper's Table 1 (success, runtime, path length), Table 3
+//! (runtime breakdown) and the K-density table, as markdown, CSV and JSON, with one
+//! plot per scenario.
 
 use std::fmt::Write as _;
-use std::path::PathBuf;
-use std::process::ExitCode;
+use std::path::{Path, PathBuf};
 
-use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
+use stpr_runtime::Sandbox;
 
-use crate::generate_cmd::LlmArgs;
-use crate::pipeline::{PlanOptions, PlanReport, PlannerKind};
-use crate::plan_cmd::{color_of, figure_for, plan_scenario, static_cloud};
-use crate::plot;
+use crate::defaults;
+use crate::export::{self, plot};
+use crate::llm::LlmConfig;
+use crate::pipeline::{plan_scenario, PlanOptions, PlanReport, PlannerKind};
 
-#[derive(Args, Debug)]
-pub struct EvalArgs {
-    /// Scenario files (default: scenarios/s*.toml).
+/// What to evaluate.
+#[derive(Clone, Debug)]
+pub struct EvalConfig {
+    /// Scenario files (empty: the bundled S1-S4).
     pub scenarios: Vec<PathBuf>,
-    /// Runs per configuration (seeds 0..N).
-    #[arg(long, default_value_t = 10)]
+    /// Runs per configuration (seeds 0..N); at least 1.
     pub runs: u64,
-    /// Points per constraint region; the first is used for Tables 1 and 3.
-    #[arg(long, value_delimiter = ',', default_value = "1000,100,10000")]
+    /// Points per region; the first is used for Tables 1 and 3. Not empty.
     pub k: Vec<usize>,
-    #[arg(
-        long,
-        value_delimiter = ',',
-        value_enum,
-        default_value = "astar,rrtstar"
-    )]
+    /// The planners, each run vanilla and STPR.
     pub planners: Vec<PlannerKind>,
-    #[arg(long, default_value = "eval-out")]
+    /// Where tables and plots go.
     pub out: PathBuf,
     /// RRT* iterations per run.
-    #[arg(long, default_value_t = 20_000)]
     pub rrt_iterations: usize,
-    #[command(flatten)]
-    pub llm: LlmArgs,
+    /// The LLM side.
+    pub llm: LlmConfig,
 }
 
-#[derive(Serialize, Clone)]
+impl Default for EvalConfig {
+    fn default() -> Self {
+        EvalConfig {
+            scenarios: vec![],
+            runs: defaults::EVAL_RUNS,
+            k: defaults::EVAL_K.to_vec(),
+            planners: PlannerKind::ALL.to_vec(),
+            out: PathBuf::from(defaults::EVAL_OUT),
+            rrt_iterations: defaults::RRT_ITERATIONS,
+            llm: LlmConfig::default(),
+        }
+    }
+}
+
+/// What an evaluation produced.
+pub struct EvalResult {
+    /// Table 1 and 3 rows (vanilla and the first K).
+    pub table1: Vec<Row>,
+    /// The K-density rows (STPR only, every K).
+    pub density: Vec<Row>,
+    /// Every run's report.
+    pub reports: Vec<PlanReport>,
+    /// The three tables as markdown.
+    pub markdown: String,
+    /// The files written.
+    pub written: Vec<PathBuf>,
+}
+
+/// One row of the tables: a scenario, a method and K over all runs.
+#[derive(Serialize, Clone, Debug)]
 pub struct Row {
+    /// The scenario's name.
     pub scenario: String,
+    /// "STPR-A*", "vanilla RRT*", ...
     pub method: String,
+    /// Points per region (`None` for vanilla runs, which sample nothing).
     pub k: Option<usize>,
+    /// Runs summarised.
     pub runs: u64,
+    /// Runs that succeeded ([`crate::outcome::PlanOutcome::success`]).
     pub successes: u64,
+    /// Mean seconds, every stage.
     pub mean_total_seconds: f64,
+    /// Mean seconds of prompting.
     pub mean_prompting: f64,
+    /// Mean seconds of sampling.
     pub mean_sampling: f64,
+    /// Mean seconds of planning.
     pub mean_planning: f64,
+    /// Mean seconds of certification.
     pub mean_certification: f64,
+    /// Mean length of the returned paths (`None` when none was).
     pub mean_length: Option<f64>,
+    /// Mean refinement rounds.
     pub mean_refinements: f64,
 }
 
 /// Planner, vanilla or not, and K (`None` for vanilla runs, which sample nothing).
 type Config = (PlannerKind, bool, Option<usize>);
 
-fn method(p: PlannerKind, vanilla: bool) -> String {
-    color_of(p, vanilla).1.to_owned()
-}
-
+/// The bundled paper scenarios S1-S4 (`scenarios/s*.toml`), sorted.
 pub fn default_scenarios() -> Vec<PathBuf> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let dir = crate::repo_path("scenarios");
     let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)
         .map(|rd| {
             rd.flatten()
@@ -93,7 +123,7 @@ fn summarise(scenario: &str, method: String, k: Option<usize>, reports: &[PlanRe
         method,
         k,
         runs: reports.len() as u64,
-        successes: reports.iter().filter(|r| r.success).count() as u64,
+        successes: reports.iter().filter(|r| r.status.success(r.expected)).count() as u64,
         mean_total_seconds: mean(&|r| r.timings.total),
         mean_prompting: mean(&|r| r.timings.prompting),
         mean_sampling: mean(&|r| r.timings.sampling),
@@ -105,55 +135,57 @@ fn summarise(scenario: &str, method: String, k: Option<usize>, reports: &[PlanRe
     }
 }
 
-pub fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
-    let scenarios = if args.scenarios.is_empty() {
+/// Runs every scenario x planner x (vanilla, each K) x seed, writes the tables, CSV,
+/// JSON and one plot per scenario into `cfg.out`, and calls `progress` with a label
+/// before each run (`total` runs in all).
+pub fn run_eval(
+    cfg: &EvalConfig,
+    sandbox: &Sandbox,
+    progress: &mut dyn FnMut(&str, u64),
+) -> anyhow::Result<EvalResult> {
+    let scenarios = if cfg.scenarios.is_empty() {
         default_scenarios()
     } else {
-        args.scenarios.clone()
+        cfg.scenarios.clone()
     };
     anyhow::ensure!(!scenarios.is_empty(), "no scenario files given or found");
-    let k_main = args.k[0];
-    let sandbox = stpr_runtime::Sandbox::new()?;
-    std::fs::create_dir_all(&args.out)?;
-    let configs_per_seed = args.planners.len() * (1 + args.k.len());
-    let bar = ProgressBar::new(scenarios.len() as u64 * args.runs * configs_per_seed as u64);
-    bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} {msg} [{elapsed}]").unwrap());
+    anyhow::ensure!(cfg.runs > 0, "at least one run is needed");
+    let k_main = *cfg.k.first().ok_or_else(|| anyhow::anyhow!("at least one K is needed"))?;
+    std::fs::create_dir_all(&cfg.out)?;
+    let total = total_runs(cfg, scenarios.len());
     let mut table1 = Vec::new();
     let mut density = Vec::new();
     let mut all_reports = Vec::new();
+    let mut written = Vec::new();
     for path in &scenarios {
         let mut by_config: Vec<(Config, Vec<PlanReport>)> = Vec::new();
-        let mut last_ran = None;
-        for &planner in &args.planners {
-            for vanilla_or_k in std::iter::once(None).chain(args.k.iter().map(|k| Some(*k))) {
+        let mut first_run = None;
+        for &planner in &cfg.planners {
+            for vanilla_or_k in std::iter::once(None).chain(cfg.k.iter().map(|k| Some(*k))) {
                 let mut reports = Vec::new();
-                for seed in 0..args.runs {
+                for seed in 0..cfg.runs {
                     let opts = PlanOptions {
                         planner,
                         k: vanilla_or_k.unwrap_or(k_main),
                         seed,
                         no_constraints: vanilla_or_k.is_none(),
-                        rrt_iterations: args.rrt_iterations,
+                        rrt_iterations: cfg.rrt_iterations,
                         ..Default::default()
                     };
-                    bar.set_message(format!(
-                        "{} {}",
-                        path.file_stem().and_then(|s| s.to_str()).unwrap_or(""),
-                        method(planner, opts.no_constraints)
-                    ));
-                    let ran = plan_scenario(path, &args.llm, &opts, &sandbox)?;
-                    reports.push(ran.report.clone());
-                    if seed == 0 && vanilla_or_k.is_none_or(|k| k == k_main) {
-                        last_ran = Some(ran);
+                    let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("");
+                    progress(&format!("{stem} {}", planner.method(opts.no_constraints)), total);
+                    let run = plan_scenario(path, &cfg.llm, &opts, sandbox)?;
+                    reports.push(run.report.clone());
+                    if seed == 0 && first_run.is_none() {
+                        first_run = Some(run);
                     }
-                    bar.inc(1);
                 }
                 by_config.push(((planner, vanilla_or_k.is_none(), vanilla_or_k), reports));
             }
         }
         let scen_name = by_config[0].1[0].scenario.clone();
         for ((planner, vanilla, k), reports) in &by_config {
-            let row = summarise(&scen_name, method(*planner, *vanilla), *k, reports);
+            let row = summarise(&scen_name, planner.method(*vanilla).into(), *k, reports);
             if *vanilla || *k == Some(k_main) {
                 table1.push(row.clone());
             }
@@ -162,53 +194,77 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
             }
             all_reports.extend(reports.iter().cloned());
         }
-        // The paper's figure: all four methods' first-seed paths on one plot.
-        if let Some(ran) = last_ran {
-            let statics = static_cloud(&ran.world, 150);
-            let stpr_points: Vec<_> = by_config
-                .iter()
-                .find(|((_, v, k), _)| !*v && *k == Some(k_main))
-                .map(|(_, r)| r[0].cloud_points.iter().flatten().copied().collect())
-                .unwrap_or_default();
-            let lines = by_config
-                .iter()
-                .filter(|((_, v, k), _)| *v || *k == Some(k_main))
-                .map(|((p, v, _), r)| {
-                    let (color, label) = color_of(*p, *v);
-                    plot::PathLine {
-                        label: label.into(),
-                        color,
-                        path: r[0].path.clone(),
-                    }
-                })
-                .collect();
-            let stem = path
-                .file_stem()
-                .and_then(|s| s.to_str())
-                .unwrap_or("scenario");
-            let fig = figure_for(&ran, &statics, &stpr_points, lines);
-            plot::draw(&fig, &args.out.join(format!("{stem}.png")))?;
-            plot::draw(&fig, &args.out.join(format!("{stem}.svg")))?;
+        if let Some(run) = first_run {
+            written.extend(plot_scenario(&cfg.out, path, &run, &by_config, k_main)?);
         }
     }
-    bar.finish_and_clear();
 
-    let md = markdown(&table1, &density, args.runs, k_main);
-    print!("{md}");
-    std::fs::write(args.out.join("tables.md"), &md)?;
-    std::fs::write(args.out.join("table1.csv"), csv(&table1))?;
-    std::fs::write(args.out.join("k_density.csv"), csv(&density))?;
-    std::fs::write(
-        args.out.join("eval.json"),
-        serde_json::to_string_pretty(
-            &serde_json::json!({"runs": args.runs, "k": args.k, "table1": table1, "k_density": density, "reports": all_reports}),
-        )?,
-    )?;
-    println!(
-        "\nwrote {}/tables.md, table1.csv, k_density.csv, eval.json and one plot per scenario",
-        args.out.display()
-    );
-    Ok(ExitCode::SUCCESS)
+    let md = markdown(&table1, &density, cfg.runs, k_main);
+    let files = [
+        ("tables.md", md.clone()),
+        ("table1.csv", csv(&table1)),
+        ("k_density.csv", csv(&density)),
+        (
+            "eval.json",
+            serde_json::to_string_pretty(
+                &serde_json::json!({"runs": cfg.runs, "k": cfg.k, "table1": table1, "k_density": density, "reports": all_reports}),
+            )?,
+        ),
+    ];
+    for (name, text) in files {
+        let p = cfg.out.join(name);
+        std::fs::write(&p, text)?;
+        written.push(p);
+    }
+    Ok(EvalResult {
+        table1,
+        density,
+        reports: all_reports,
+        markdown: md,
+        written,
+    })
+}
+
+/// Runs an evaluation makes in all.
+pub fn total_runs(cfg: &EvalConfig, scenarios: usize) -> u64 {
+    scenarios as u64 * cfg.runs * (cfg.planners.len() * (1 + cfg.k.len())) as u64
+}
+
+/// The paper's figure: every method's first-seed path on one plot (PNG and SVG).
+fn plot_scenario(
+    out: &Path,
+    path: &Path,
+    run: &crate::pipeline::PlanRun,
+    by_config: &[(Config, Vec<PlanReport>)],
+    k_main: usize,
+) -> anyhow::Result<Vec<PathBuf>> {
+    let statics = export::static_cloud(&run.world, export::STATIC_POINTS_PER_OBJECT);
+    let stpr_points: Vec<_> = by_config
+        .iter()
+        .find(|((_, v, k), _)| !*v && *k == Some(k_main))
+        .map(|(_, r)| r[0].cloud_points.iter().flatten().copied().collect())
+        .unwrap_or_default();
+    let lines = by_config
+        .iter()
+        .filter(|((_, v, k), _)| *v || *k == Some(k_main))
+        .map(|((p, v, _), r)| plot::PathLine {
+            label: p.method(*v).into(),
+            color: export::color_of(*p, *v),
+            path: r[0].path.clone(),
+        })
+        .collect();
+    let stem = path
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("scenario");
+    let fig = export::figure_for(run, &statics, &stpr_points, lines);
+    let mut written = Vec::new();
+    for ext in ["png", "svg"] {
+        let p = out.join(format!("{stem}.{ext}"));
+        plot::draw(&fig, &p)?;
+        written.push(p);
+    }
+    Ok(written)
 }
 
 fn fmt_len(r: &Row) -> String {
@@ -219,6 +275,7 @@ fn fmt_len(r: &Row) -> String {
     }
 }
 
+/// Tables 1 and 3 and the K-density table as markdown.
 pub fn markdown(table1: &[Row], density: &[Row], runs: u64, k: usize) -> String {
     let mut s = String::new();
     let _ = writeln!(
