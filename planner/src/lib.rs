@@ -16,5 +16,6 @@ pub mod sampling;
 pub mod search;
 pub mod shape;
 pub mod status;
+pub mod trimesh;
 pub mod validity;
 pub mod world;

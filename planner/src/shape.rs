@@ -1,8 +1,11 @@
 //! Collision geometry with exact distances, so that static obstacles need no sampling.
 
-use serde::Serialize;
+use std::sync::Arc;
+
+use serde::{Serialize, Serializer};
 
 use crate::geometry::{Aabb, Point, Pose, Vector};
+use crate::trimesh::TriangleMesh;
 
 /// A collision shape in world coordinates.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -10,27 +13,53 @@ use crate::geometry::{Aabb, Point, Pose, Vector};
 pub enum Shape {
     /// A box of `size` centred at `pose`.
     Box {
+        /// Centre and orientation.
         pose: Pose,
+        /// Full edge lengths along the local axes.
         size: Vector,
     },
     /// A cylinder along its local z axis, centred at `pose`.
     Cylinder {
+        /// Centre and orientation (the axis is the local z).
         pose: Pose,
+        /// Radius of the disc.
         radius: f64,
+        /// Length along the axis.
         length: f64,
     },
+    /// A ball.
     Sphere {
+        /// Centre.
         center: Point,
+        /// Radius.
         radius: f64,
     },
-    /// A mesh, known by its world bounding box (which contains it, so distances to the
-    /// box are never larger than to the mesh: conservative).
+    /// A triangle mesh in world coordinates, with exact distances (see
+    /// [`TriangleMesh`]); serialized as its box and triangle count.
     Mesh {
+        /// World bounding box, for display and extents.
         aabb: Aabb,
+        /// The triangles, shared between copies of the world.
+        #[serde(rename = "triangles", serialize_with = "triangle_count")]
+        mesh: Arc<TriangleMesh>,
     },
 }
 
+fn triangle_count<S: Serializer>(m: &Arc<TriangleMesh>, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_u64(m.triangle_count() as u64)
+}
+
 impl Shape {
+    /// A mesh from world-frame triangles (errors name the problem; see [`TriangleMesh::new`]).
+    pub fn mesh(vertices: Vec<Point>, triangles: Vec<[u32; 3]>) -> Result<Shape, String> {
+        let mesh = TriangleMesh::new(vertices, triangles)?;
+        Ok(Shape::Mesh {
+            aabb: mesh.aabb(),
+            mesh: Arc::new(mesh),
+        })
+    }
+
+    /// The geometry name as SDF spells it: `box`, `cylinder`, `sphere`, `mesh`.
     pub fn kind(&self) -> &'static str {
         match self {
             Shape::Box { .. } => "box",
@@ -40,6 +69,27 @@ impl Shape {
         }
     }
 
+    /// Triangles of a mesh; `None` for the exact primitives.
+    pub fn triangle_count(&self) -> Option<usize> {
+        match self {
+            Shape::Mesh { mesh, .. } => Some(mesh.triangle_count()),
+            _ => None,
+        }
+    }
+
+    /// A mesh replaced by its bounding box (how meshes were modelled before triangles:
+    /// kept for comparisons); other shapes unchanged.
+    pub fn as_bounding_box(&self) -> Shape {
+        match self {
+            Shape::Mesh { aabb, .. } => Shape::Box {
+                pose: Pose::translation(aabb.center().x, aabb.center().y, aabb.center().z),
+                size: aabb.size(),
+            },
+            other => other.clone(),
+        }
+    }
+
+    /// World bounding box (exact for every kind but a rotated box's corners).
     pub fn aabb(&self) -> Aabb {
         match self {
             Shape::Box { pose, size } => {
@@ -63,11 +113,12 @@ impl Shape {
                 center - Vector::repeat(*radius),
                 center + Vector::repeat(*radius),
             ),
-            Shape::Mesh { aabb } => *aabb,
+            Shape::Mesh { aabb, .. } => *aabb,
         }
     }
 
-    /// Euclidean distance from `p` to the solid (0 inside).
+    /// Euclidean distance from `p` to the solid (0 inside; for meshes, inside a closed
+    /// component, see [`TriangleMesh::distance`]).
     pub fn distance(&self, p: &Point) -> f64 {
         match self {
             Shape::Box { pose, size } => {
@@ -86,7 +137,7 @@ impl Shape {
                 radial.hypot(axial)
             }
             Shape::Sphere { center, radius } => ((p - center).norm() - radius).max(0.0),
-            Shape::Mesh { aabb } => aabb.distance(p),
+            Shape::Mesh { mesh, .. } => mesh.distance(p),
         }
     }
 }

@@ -1,5 +1,5 @@
-//! The bounding box of a COLLADA (.dae) mesh: every vertex of every instanced geometry,
-//! through the node transforms of the visual scene, in metres (`<unit meter>`), Z up.
+//! COLLADA (.dae) meshes: every triangle of every instanced geometry, through the node
+//! transforms of the visual scene, in metres (`<unit meter>`), Z up.
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -8,8 +8,30 @@ use nalgebra::{Matrix4, Rotation3, Unit};
 
 use crate::geometry::{Aabb, Point, Vector};
 
+/// Triangles in the mesh's own (model) frame, before the SDF `<scale>` and pose.
+#[derive(Clone, Debug, Default)]
+pub struct RawMesh {
+    /// Corner positions.
+    pub vertices: Vec<Point>,
+    /// Corner indices into `vertices`, three per triangle.
+    pub triangles: Vec<[u32; 3]>,
+}
+
 /// The mesh's box in its own (model) frame, before the SDF `<scale>` and pose.
 pub fn mesh_bounds(path: &Path) -> Result<Aabb, String> {
+    let m = crate::world::mesh_file::read_mesh(path)?;
+    Aabb::from_points(m.vertices.iter())
+        .ok_or_else(|| format!("{}: the scene instances no vertices", path.display()))
+}
+
+/// Every instanced triangle of a COLLADA file, through the node transforms of the
+/// visual scene, in metres (`<unit meter>`), Z up.
+///
+/// Reads `<triangles>`, `<polylist>`, `<polygons>` (fan-triangulated; the `<h>` holes of a `<ph>`
+/// are ignored, which only adds area), `<tristrips>` and `<trifans>`. We keep our parser
+/// rather than mesh-loader's: mesh-loader 0.1 ignores `<up_axis>`, and these FBX
+/// exports need the unit and node matrices right.
+pub fn read_collada(path: &Path) -> Result<RawMesh, String> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     let doc = roxmltree::Document::parse(&text)
@@ -37,33 +59,38 @@ pub fn mesh_bounds(path: &Path) -> Result<Aabb, String> {
     };
     let root_tf = Matrix4::new_scaling(unit) * to_z_up;
 
-    let geometries = geometry_vertices(&doc);
+    let geometries = geometry_meshes(&doc, path)?;
     if geometries.is_empty() {
-        return Err(format!("{}: no mesh vertices found", path.display()));
+        return Err(format!("{}: no mesh geometry found", path.display()));
     }
-    let mut points: Vec<Point> = Vec::new();
-    let scenes: Vec<_> = doc
-        .descendants()
-        .filter(|n| n.has_tag_name("visual_scene"))
-        .collect();
+    let mut out = RawMesh::default();
     let mut instanced = false;
-    for scene in scenes {
+    for scene in doc.descendants().filter(|n| n.has_tag_name("visual_scene")) {
         for node in scene.children().filter(|n| n.has_tag_name("node")) {
-            walk(node, &root_tf, &geometries, &mut points, &mut instanced);
+            walk(node, &root_tf, &geometries, &mut out, &mut instanced);
         }
     }
     if !instanced {
         // No scene graph: take the geometries as they are.
-        for verts in geometries.values() {
-            points.extend(
-                verts
-                    .iter()
-                    .map(|v| Point::from((root_tf * v.to_homogeneous()).xyz())),
-            );
+        for g in geometries.values() {
+            append(&mut out, g, &root_tf);
         }
     }
-    Aabb::from_points(points.iter())
-        .ok_or_else(|| format!("{}: the scene instances no vertices", path.display()))
+    if out.triangles.is_empty() {
+        return Err(format!("{}: the scene instances no triangles", path.display()));
+    }
+    Ok(out)
+}
+
+fn append(out: &mut RawMesh, g: &RawMesh, tf: &Matrix4<f64>) {
+    let base = out.vertices.len() as u32;
+    out.vertices.extend(
+        g.vertices
+            .iter()
+            .map(|v| Point::from((tf * v.to_homogeneous()).xyz())),
+    );
+    out.triangles
+        .extend(g.triangles.iter().map(|t| t.map(|i| i + base)));
 }
 
 fn child<'a>(n: roxmltree::Node<'a, 'a>, tag: &str) -> Option<roxmltree::Node<'a, 'a>> {
@@ -76,8 +103,8 @@ fn floats(s: &str) -> Vec<f64> {
         .collect()
 }
 
-/// geometry id -> positions.
-fn geometry_vertices(doc: &roxmltree::Document) -> HashMap<String, Vec<Point>> {
+/// geometry id -> its positions and triangles.
+fn geometry_meshes(doc: &roxmltree::Document, path: &Path) -> Result<HashMap<String, RawMesh>, String> {
     let mut out = HashMap::new();
     for geom in doc.descendants().filter(|n| n.has_tag_name("geometry")) {
         let Some(id) = geom.attribute("id") else {
@@ -113,13 +140,114 @@ fn geometry_vertices(doc: &roxmltree::Document) -> HashMap<String, Vec<Point>> {
             .and_then(|f| f.text())
             .map(floats)
             .unwrap_or_default();
-        let pts: Vec<Point> = values
+        let vertices: Vec<Point> = values
             .chunks_exact(stride)
             .map(|c| Point::new(c[0], c[1], c[2]))
             .collect();
-        out.insert(id.to_owned(), pts);
+        let mut triangles = Vec::new();
+        for prim in mesh.children().filter(|c| c.is_element()) {
+            let kind = prim.tag_name().name();
+            if !matches!(kind, "triangles" | "polylist" | "polygons" | "tristrips" | "trifans") {
+                continue;
+            }
+            // Each corner is one index per input; the VERTEX input's offset picks ours.
+            let inputs: Vec<_> = prim.children().filter(|c| c.has_tag_name("input")).collect();
+            let width = inputs
+                .iter()
+                .filter_map(|i| i.attribute("offset")?.parse::<usize>().ok())
+                .max()
+                .map_or(1, |m| m + 1);
+            let Some(vertex_offset) = inputs
+                .iter()
+                .find(|i| i.attribute("semantic") == Some("VERTEX"))
+                .and_then(|i| i.attribute("offset")?.parse::<usize>().ok())
+            else {
+                return Err(format!(
+                    "{}: geometry '{id}': <{kind}> has no VERTEX input",
+                    path.display()
+                ));
+            };
+            let corners = |p: roxmltree::Node| -> Vec<u32> {
+                p.text()
+                    .unwrap_or("")
+                    .split_ascii_whitespace()
+                    .filter_map(|t| t.parse::<u32>().ok())
+                    .collect::<Vec<_>>()
+                    .chunks_exact(width)
+                    .map(|c| c[vertex_offset])
+                    .collect()
+            };
+            let ps: Vec<Vec<u32>> = prim
+                .descendants()
+                .filter(|c| c.has_tag_name("p"))
+                .map(corners)
+                .collect();
+            let start = triangles.len();
+            match kind {
+                "triangles" => {
+                    for p in &ps {
+                        triangles.extend(p.chunks_exact(3).map(|c| [c[0], c[1], c[2]]));
+                    }
+                }
+                "polylist" => {
+                    let counts: Vec<usize> = child(prim, "vcount")
+                        .and_then(|v| v.text())
+                        .unwrap_or("")
+                        .split_ascii_whitespace()
+                        .filter_map(|t| t.parse().ok())
+                        .collect();
+                    let all: Vec<u32> = ps.concat();
+                    let mut at = 0;
+                    for n in counts {
+                        if at + n > all.len() {
+                            return Err(format!(
+                                "{}: geometry '{id}': <vcount> asks for more corners than <p> has",
+                                path.display()
+                            ));
+                        }
+                        fan(&all[at..at + n], &mut triangles);
+                        at += n;
+                    }
+                }
+                "polygons" | "trifans" => {
+                    for p in &ps {
+                        fan(p, &mut triangles);
+                    }
+                }
+                _ => {
+                    for p in &ps {
+                        for i in 2..p.len() {
+                            // Every other strip triangle flips to keep one winding.
+                            triangles.push(if i % 2 == 0 {
+                                [p[i - 2], p[i - 1], p[i]]
+                            } else {
+                                [p[i - 1], p[i - 2], p[i]]
+                            });
+                        }
+                    }
+                }
+            }
+            if let Some(t) = triangles[start..]
+                .iter()
+                .find(|t| t.iter().any(|&i| i as usize >= vertices.len()))
+            {
+                return Err(format!(
+                    "{}: geometry '{id}': <{kind}> index {} is past its {} positions",
+                    path.display(),
+                    t.iter().max().unwrap(),
+                    vertices.len()
+                ));
+            }
+        }
+        out.insert(id.to_owned(), RawMesh { vertices, triangles });
     }
-    out
+    Ok(out)
+}
+
+fn fan(poly: &[u32], out: &mut Vec<[u32; 3]>) {
+    for i in 2..poly.len() {
+        out.push([poly[0], poly[i - 1], poly[i]]);
+    }
 }
 
 fn node_transform(node: roxmltree::Node) -> Matrix4<f64> {
@@ -151,8 +279,8 @@ fn node_transform(node: roxmltree::Node) -> Matrix4<f64> {
 fn walk(
     node: roxmltree::Node,
     parent: &Matrix4<f64>,
-    geometries: &HashMap<String, Vec<Point>>,
-    out: &mut Vec<Point>,
+    geometries: &HashMap<String, RawMesh>,
+    out: &mut RawMesh,
     instanced: &mut bool,
 ) {
     let tf = parent * node_transform(node);
@@ -163,13 +291,9 @@ fn walk(
         let Some(url) = inst.attribute("url") else {
             continue;
         };
-        if let Some(verts) = geometries.get(url.trim_start_matches('#')) {
+        if let Some(g) = geometries.get(url.trim_start_matches('#')) {
             *instanced = true;
-            out.extend(
-                verts
-                    .iter()
-                    .map(|v| Point::from((tf * v.to_homogeneous()).xyz())),
-            );
+            append(out, g, &tf);
         }
     }
     for c in node.children().filter(|c| c.has_tag_name("node")) {

@@ -1,7 +1,9 @@
-//! Worlds: the static obstacles, read from Gazebo SDF files.
+//! Worlds: the static obstacles, read from Gazebo SDF files and their mesh files.
 
 mod collada;
+mod mesh_file;
 mod sdf;
 
-pub use collada::mesh_bounds;
+pub use collada::{mesh_bounds, read_collada, RawMesh};
+pub use mesh_file::read_mesh;
 pub use sdf::{load_world, Collision, ModelPath, World, WorldError};

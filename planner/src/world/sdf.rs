@@ -6,7 +6,7 @@ use serde::Serialize;
 
 use crate::geometry::{pose_xyz_rpy, Aabb, Point, Pose, Vector};
 use crate::shape::Shape;
-use crate::world::collada;
+use crate::world::mesh_file;
 
 /// One collision element of the world.
 #[derive(Clone, Debug, Serialize)]
@@ -376,16 +376,17 @@ impl Loader<'_> {
                     ));
                     return Ok(());
                 };
-                match collada::mesh_bounds(&mesh_file) {
-                    Ok(local) => {
-                        let scaled = Aabb::new(
-                            Point::from(local.min.coords.component_mul(&scale)),
-                            Point::from(local.max.coords.component_mul(&scale)),
-                        );
-                        Shape::Mesh {
-                            aabb: scaled.transformed(pose),
-                        }
-                    }
+                let built = mesh_file::read_mesh(&mesh_file).and_then(|raw| {
+                    let world: Vec<Point> = raw
+                        .vertices
+                        .iter()
+                        .map(|v| pose * Point::from(v.coords.component_mul(&scale)))
+                        .collect();
+                    Shape::mesh(world, raw.triangles)
+                        .map_err(|e| format!("{}: {e}", mesh_file.display()))
+                });
+                match built {
+                    Ok(shape) => shape,
                     Err(e) => {
                         self.world
                             .warnings
