@@ -22,6 +22,8 @@ pub trait ObstacleIndex: Send + Sync {
     /// Distance to the nearest stored point (`None` when empty).
     fn nearest_distance(&self, p: &Point) -> Option<f64>;
     fn len(&self) -> usize;
+    /// The stored points (the checker flattens them for a cylindrical body).
+    fn points(&self) -> Vec<Point>;
     fn is_empty(&self) -> bool {
         self.len() == 0
     }
@@ -31,7 +33,7 @@ pub trait ObstacleIndex: Send + Sync {
 /// which lattice clouds have; the immutable one is built once and handles them).
 pub struct KdIndex {
     tree: Option<ImmutableKdTree<f64, 3>>,
-    n: usize,
+    points: Vec<Point>,
 }
 
 impl KdIndex {
@@ -39,7 +41,7 @@ impl KdIndex {
         let raw: Vec<[f64; 3]> = points.iter().map(|p| [p.x, p.y, p.z]).collect();
         KdIndex {
             tree: (!raw.is_empty()).then(|| ImmutableKdTree::new_from_slice(&raw)),
-            n: raw.len(),
+            points: points.to_vec(),
         }
     }
 }
@@ -57,7 +59,10 @@ impl ObstacleIndex for KdIndex {
         )
     }
     fn len(&self) -> usize {
-        self.n
+        self.points.len()
+    }
+    fn points(&self) -> Vec<Point> {
+        self.points.clone()
     }
 }
 
@@ -145,6 +150,10 @@ impl ObstacleIndex for GridIndex {
 
     fn len(&self) -> usize {
         self.n
+    }
+
+    fn points(&self) -> Vec<Point> {
+        self.cells.values().flatten().copied().collect()
     }
 }
 

@@ -7,6 +7,8 @@
 //! everything forbidden ([`validity::ClearanceChecker`]).
 
 pub mod astar;
+pub mod body;
+mod footprint;
 pub mod geometry;
 pub mod index;
 pub mod movingai;

@@ -2,16 +2,24 @@
 //!
 //! # What is guaranteed
 //! Every state the planners keep, and every point of every edge between two of them,
-//! is at least the robot radius `R` from:
-//! * **static shapes** (box, cylinder, sphere: exact distances; mesh: its bounding box,
-//!   which contains it): states and edge samples spaced `δ` apart are checked against
-//!   `R + δ/2`; distance is 1-Lipschitz, and every point of an edge is within `δ/2` of
-//!   a sample, so the whole edge keeps `R`.
+//! keeps the robot radius `R` as its [`Body`] measures it — 3D distance for the sphere,
+//! horizontal distance to whatever lies in the height band `[z_min, z_max]` for the
+//! cylinder — from:
+//! * **static shapes** (box, cylinder, sphere, triangle mesh: exact distances, with a
+//!   closed mesh component's inside at 0; under the cylinder a tilted cylinder is a
+//!   circumscribed 32-gon prism, which contains it): states and edge samples spaced `δ`
+//!   apart are checked against `R + δ/2`. Both measures are distances to a fixed set
+//!   (the shape, or the plane projection of its part in the band), hence 1-Lipschitz
+//!   along an edge, and every point of an edge is within `δ/2` of a sample, so the
+//!   whole edge keeps `R`.
 //! * **lattice-sampled regions** (spacing `s`): the same, with a further margin
 //!   `s·√3/2`, so the robot keeps `R` from every point within `s·√3/2` of a forbidden
 //!   lattice node — that is, from the whole region when every forbidden point has a
 //!   forbidden lattice node that near (true for regions whose features are at least a
-//!   lattice cell thick; a thinner sliver can fall between nodes).
+//!   lattice cell thick; a thinner sliver can fall between nodes). Under the cylinder
+//!   only nodes inside the band count, by horizontal distance (no larger than the 3D
+//!   one, so the margin still covers): sample the region in a box clipped to
+//!   [`ClearanceChecker::z_band`].
 //! * **randomly sampled regions**: only from the samples (the paper's rule). The final
 //!   path certificate re-checks paths against the exact predicates.
 
@@ -19,8 +27,10 @@ use std::collections::HashMap;
 
 use serde::Serialize;
 
+use crate::body::Body;
+use crate::footprint::Footprint;
 use crate::geometry::{Aabb, Point};
-use crate::index::ObstacleIndex;
+use crate::index::{default_index, ObstacleIndex};
 use crate::shape::Shape;
 
 /// How a cloud's points relate to the region they were drawn from.
@@ -41,9 +51,12 @@ pub struct Cloud {
 
 /// The validity checker the planners ask: is this state, this edge, far enough away?
 pub struct ClearanceChecker {
+    body: Body,
     radius: f64,
     edge_step: f64,
     shapes: Vec<(String, Shape)>,
+    /// Cylinder body only: each shape's blocked set in the plane (parallel to `shapes`).
+    footprints: Vec<Footprint>,
     bins: HashMap<(i64, i64), Vec<usize>>,
     bin_size: f64,
     clouds: Vec<Cloud>,
@@ -54,6 +67,16 @@ impl ClearanceChecker {
     /// `radius` is the robot's; edges are checked every `edge_step` (at most `radius`
     /// when the radius is positive).
     pub fn new(radius: f64, edge_step: f64) -> ClearanceChecker {
+        ClearanceChecker::with_body(Body::Sphere { radius }, edge_step)
+    }
+
+    /// A checker for `body` (a sphere behaves exactly as [`ClearanceChecker::new`]).
+    /// Panics on a body that fails [`Body::validate`] or a non-positive `edge_step`.
+    pub fn with_body(body: Body, edge_step: f64) -> ClearanceChecker {
+        if let Err(e) = body.validate() {
+            panic!("{e}");
+        }
+        let radius = body.radius();
         assert!(
             radius >= 0.0 && edge_step > 0.0,
             "radius >= 0 and edge_step > 0"
@@ -64,14 +87,34 @@ impl ClearanceChecker {
             edge_step
         };
         ClearanceChecker {
+            body,
             radius,
             edge_step,
             shapes: Vec::new(),
+            footprints: Vec::new(),
             bins: HashMap::new(),
             bin_size: 0.5,
             clouds: Vec::new(),
             bounds: None,
         }
+    }
+
+    /// The body states are checked for.
+    pub fn body(&self) -> Body {
+        self.body
+    }
+
+    /// The heights where a constraint region can block a state at `planning_height`
+    /// ([`Body::z_band`] with this checker's largest reach: the check radius plus the
+    /// widest cloud covering radius added so far). Region sampling boxes can be
+    /// clipped to it.
+    pub fn z_band(&self, planning_height: f64) -> (f64, f64) {
+        let reach = self
+            .clouds
+            .iter()
+            .map(|c| self.cloud_radius(c))
+            .fold(self.check_radius(), f64::max);
+        self.body.z_band(planning_height, reach)
     }
 
     pub fn radius(&self) -> f64 {
@@ -97,18 +140,59 @@ impl ClearanceChecker {
         let i = self.shapes.len();
         // Bin by the box inflated by the check radius: a shape within reach of p is in
         // p's bin, so the state check needs only that bin.
-        let b = shape.aabb().inflate(self.check_radius());
-        let k = |v: f64| (v / self.bin_size).floor() as i64;
-        for x in k(b.min.x)..=k(b.max.x) {
-            for y in k(b.min.y)..=k(b.max.y) {
-                self.bins.entry((x, y)).or_default().push(i);
+        let reach = match self.body {
+            Body::Sphere { .. } => Some(shape.aabb()),
+            Body::Cylinder { z_min, z_max, .. } => {
+                let f = Footprint::of(&shape, z_min, z_max);
+                let b = f.plane_box(0.0);
+                self.footprints.push(f);
+                b
+            }
+        };
+        if let Some(b) = reach {
+            let b = b.inflate(self.check_radius());
+            let k = |v: f64| (v / self.bin_size).floor() as i64;
+            for x in k(b.min.x)..=k(b.max.x) {
+                for y in k(b.min.y)..=k(b.max.y) {
+                    self.bins.entry((x, y)).or_default().push(i);
+                }
             }
         }
         self.shapes.push((name.into(), shape));
     }
 
-    pub fn add_cloud(&mut self, cloud: Cloud) {
+    /// Adds forbidden points. For a cylinder body only the points inside its height
+    /// band count, by horizontal distance: the cloud is re-indexed flattened to z = 0
+    /// (with [`default_index`]).
+    pub fn add_cloud(&mut self, mut cloud: Cloud) {
+        if let Body::Cylinder { z_min, z_max, .. } = self.body {
+            let flat: Vec<Point> = cloud
+                .index
+                .points()
+                .into_iter()
+                .filter(|p| p.z >= z_min && p.z <= z_max)
+                .map(|p| Point::new(p.x, p.y, 0.0))
+                .collect();
+            cloud.index = default_index(&flat, self.cloud_radius(&cloud));
+        }
         self.clouds.push(cloud);
+    }
+
+    /// The point clouds are queried at: the state itself for the sphere, its plane
+    /// position for the cylinder (clouds are flattened, see [`Self::add_cloud`]).
+    fn cloud_query(&self, p: &Point) -> Point {
+        match self.body {
+            Body::Sphere { .. } => *p,
+            Body::Cylinder { .. } => Point::new(p.x, p.y, 0.0),
+        }
+    }
+
+    /// Distance from `p` to shape `i` as the body sees it, exact below `cap`.
+    fn shape_distance(&self, i: usize, p: &Point, cap: f64) -> f64 {
+        match self.body {
+            Body::Sphere { .. } => self.shapes[i].1.distance(p),
+            Body::Cylinder { .. } => self.footprints[i].distance(p, cap),
+        }
     }
 
     pub fn shapes(&self) -> &[(String, Shape)] {
@@ -136,14 +220,15 @@ impl ClearanceChecker {
         );
         if let Some(list) = self.bins.get(&key) {
             for &i in list {
-                if self.shapes[i].1.distance(p) < r {
+                if self.shape_distance(i, p, r) < r {
                     return Some(&self.shapes[i].0);
                 }
             }
         }
+        let q = self.cloud_query(p);
         self.clouds
             .iter()
-            .find(|c| c.index.any_within(p, self.cloud_radius(c)))
+            .find(|c| c.index.any_within(&q, self.cloud_radius(c)))
             .map(|c| c.name.as_str())
     }
 
@@ -166,17 +251,17 @@ impl ClearanceChecker {
 
     /// Distance from `p` to the nearest obstacle, cloud margins subtracted: what the
     /// robot's centre really keeps (clouds under [`Coverage::Random`] count their samples).
+    /// For a cylinder body it is the horizontal distance to what lies in its band.
     pub fn clearance(&self, p: &Point) -> f64 {
-        let shapes = self
-            .shapes
-            .iter()
-            .map(|(_, s)| s.distance(p))
+        let shapes = (0..self.shapes.len())
+            .map(|i| self.shape_distance(i, p, f64::INFINITY))
             .fold(f64::INFINITY, f64::min);
+        let q = self.cloud_query(p);
         let clouds = self
             .clouds
             .iter()
             .filter_map(|c| {
-                let d = c.index.nearest_distance(p)?;
+                let d = c.index.nearest_distance(&q)?;
                 Some(match c.coverage {
                     Coverage::Covered { radius } => d - radius,
                     Coverage::Random => d,
