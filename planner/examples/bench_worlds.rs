@@ -48,7 +48,9 @@ fn checker(world: &World, body: Body, as_boxes: bool) -> (ClearanceChecker, f64)
 }
 
 fn row(world: &str, leg: &str, model: &str, load: f64, build: f64, s: &PlanStatus, t: f64) {
-    let len = s.plan().map_or("-".to_owned(), |p| format!("{:.2}", p.length));
+    let len = s
+        .plan()
+        .map_or("-".to_owned(), |p| format!("{:.2}", p.length));
     println!(
         "| {world} | {leg} | {model} | {load:.3} | {build:.4} | {t:.3} | {} | {len} |",
         s.name()
@@ -71,28 +73,50 @@ fn plan(c: &ClearanceChecker, world: &World, a: (f64, f64), b: (f64, f64)) -> (P
 }
 
 fn main() {
-    println!("| world | leg | model | world load s | checker build s | plan s | status | length m |");
+    println!(
+        "| world | leg | model | world load s | checker build s | plan s | status | length m |"
+    );
     println!("|---|---|---|---|---|---|---|---|");
     let file = data("turtlebot3_house/turtlebot3_gazebo/worlds/turtlebot3_house.world");
     let t = Instant::now();
     let tb3 = load_world(&file, &ModelPath::for_file(&file, &[])).unwrap();
     let load = t.elapsed().as_secs_f64();
     let models = [
-        ("before: mesh AABB, sphere R 0.20", Body::Sphere { radius: 0.2 }, true),
-        ("after: triangles, sphere R 0.20", Body::Sphere { radius: 0.2 }, false),
+        (
+            "before: mesh AABB, sphere R 0.20",
+            Body::Sphere { radius: 0.2 },
+            true,
+        ),
+        (
+            "after: triangles, sphere R 0.20",
+            Body::Sphere { radius: 0.2 },
+            false,
+        ),
         ("after: triangles, Waffle cylinder", Body::waffle(), false),
     ];
     for (name, body, boxes) in models {
         let (c, build) = checker(&tb3, body, boxes);
         let (s, t) = plan(&c, &tb3, (-3.0, -2.0), (-3.0, 3.0));
-        row("turtlebot3_house", "(-3,-2)->(-3,3)", name, load, build, &s, t);
+        row(
+            "turtlebot3_house",
+            "(-3,-2)->(-3,3)",
+            name,
+            load,
+            build,
+            &s,
+            t,
+        );
     }
     let file = data("aws_small_house/worlds/small_house.world");
     let t = Instant::now();
     let aws = load_world(&file, &ModelPath::for_file(&file, &[])).unwrap();
     let load = t.elapsed().as_secs_f64();
     let models = [
-        ("before: mesh AABB, sphere R 0.22", Body::Sphere { radius: 0.22 }, true),
+        (
+            "before: mesh AABB, sphere R 0.22",
+            Body::Sphere { radius: 0.22 },
+            true,
+        ),
         ("after: triangles, Waffle cylinder", Body::waffle(), false),
     ];
     for (name, body, boxes) in models {
@@ -101,7 +125,15 @@ fn main() {
         for i in 0..AWS_ROUTE.len() - 1 {
             let (s, t) = plan(&c, &aws, AWS_ROUTE[i], AWS_ROUTE[i + 1]);
             total += t;
-            row("aws_small_house", &format!("{} -> {}", i + 1, i + 2), name, load, build, &s, t);
+            row(
+                "aws_small_house",
+                &format!("{} -> {}", i + 1, i + 2),
+                name,
+                load,
+                build,
+                &s,
+                t,
+            );
         }
         println!("| aws_small_house | all 8 legs | {name} | | | {total:.3} | | |");
     }

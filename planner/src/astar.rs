@@ -13,6 +13,7 @@ use crate::validity::ClearanceChecker;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
+/// How the lattice connects: in the start's plane or in 3D.
 pub enum Connectivity {
     /// The plane z = start.z, 8 neighbours.
     Eight,
@@ -21,16 +22,22 @@ pub enum Connectivity {
 }
 
 #[derive(Clone, Debug)]
+/// A lattice search problem: where from, where to, at what resolution and within what.
 pub struct GridProblem {
+    /// Where the robot is; the lattice runs through it.
     pub start: Point,
+    /// Where it should get to (within `goal_tolerance`).
     pub goal: Point,
     /// Reached when a lattice node is this close to the goal (keep it at least
     /// `resolution * sqrt(2) / 2` so that some node can be that close).
     pub goal_tolerance: f64,
+    /// Lattice spacing, metres.
     pub resolution: f64,
     /// Where the lattice may go (z is ignored for [`Connectivity::Eight`]).
     pub bounds: Aabb,
+    /// 2D (8 neighbours) or 3D (26).
     pub connectivity: Connectivity,
+    /// Give up with [`PlanStatus::Timeout`] after this long (`None`: never).
     pub time_budget: Option<Duration>,
 }
 
@@ -76,6 +83,47 @@ impl Lattice {
 }
 
 /// Plans on the lattice through the start. See the module docs for the guarantees.
+///
+/// Contract: the path's nodes and every edge between them passed the checker (nodes
+/// once each, cached; edge interiors sampled at its edge step), so the path keeps the
+/// checker's guarantees. It is the shortest lattice path (within
+/// [`crate::search::F_QUANTUM`]). [`PlanStatus::Infeasible`] is a proof that no lattice
+/// path exists at this resolution; an invalid start or goal is refused with the name of
+/// the obstacle.
+///
+/// ```
+/// use stpr_planner::astar::{plan, Connectivity, GridProblem};
+/// use stpr_planner::geometry::{pose_xyz_rpy, Aabb, Point, Vector};
+/// use stpr_planner::shape::Shape;
+/// use stpr_planner::validity::ClearanceChecker;
+///
+/// let room = Aabb::from_bounds([0.0, 4.0, 0.0, 4.0, 0.0, 1.0]);
+/// let mut checker = ClearanceChecker::new(0.2, 0.05).with_bounds(room);
+/// // A wall across the room, 1 m short of its top edge.
+/// checker.add_shape("wall", Shape::Box {
+///     pose: pose_xyz_rpy(2.0, 1.5, 0.5, 0.0, 0.0, 0.0),
+///     size: Vector::new(0.1, 3.0, 1.0),
+/// });
+/// let mut problem = GridProblem {
+///     start: Point::new(1.0, 1.0, 0.1),
+///     goal: Point::new(3.0, 1.0, 0.1),
+///     goal_tolerance: 0.05,
+///     resolution: 0.05,
+///     bounds: room,
+///     connectivity: Connectivity::Eight,
+///     time_budget: None,
+/// };
+/// let found = plan(&problem, &checker);
+/// assert!(found.plan().unwrap().length > 4.0, "it goes round the wall's end");
+/// // Close the gap: now there is provably no way through.
+/// checker.add_shape("door", Shape::Box {
+///     pose: pose_xyz_rpy(2.0, 3.5, 0.5, 0.0, 0.0, 0.0),
+///     size: Vector::new(0.1, 1.0, 1.0),
+/// });
+/// assert_eq!(plan(&problem, &checker).name(), "infeasible");
+/// problem.start = Point::new(2.1, 1.0, 0.1);
+/// assert_eq!(plan(&problem, &checker).name(), "invalid_start");
+/// ```
 pub fn plan(problem: &GridProblem, checker: &ClearanceChecker) -> PlanStatus {
     let started = Instant::now();
     if let Some(refused) = check_endpoints(checker, &problem.start, &problem.goal) {

@@ -99,12 +99,19 @@ mod tests {
     #[test]
     fn the_band_is_fixed_for_the_cylinder_and_follows_the_state_for_the_sphere() {
         assert_eq!(Body::waffle().z_band(5.0, 1.0), (0.01, 0.141));
-        assert_eq!(Body::Sphere { radius: 0.2 }.z_band(0.1, 0.225), (0.1 - 0.225, 0.1 + 0.225));
+        assert_eq!(
+            Body::Sphere { radius: 0.2 }.z_band(0.1, 0.225),
+            (0.1 - 0.225, 0.1 + 0.225)
+        );
         // The Waffle's footprint fits inside the radius chosen.
         assert!(0.281f64.hypot(0.306) / 2.0 < WAFFLE_RADIUS);
-        assert!(Body::Cylinder { radius: 0.2, z_min: 1.0, z_max: 0.5 }
-            .validate()
-            .unwrap_err()
-            .contains("[1, 0.5]"));
+        assert!(Body::Cylinder {
+            radius: 0.2,
+            z_min: 1.0,
+            z_max: 0.5
+        }
+        .validate()
+        .unwrap_err()
+        .contains("[1, 0.5]"));
     }
 }

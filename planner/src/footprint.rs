@@ -97,9 +97,9 @@ impl Box2 {
         }
     }
     fn add(&mut self, c: &[f64; 2]) {
-        for a in 0..2 {
-            self.min[a] = self.min[a].min(c[a]);
-            self.max[a] = self.max[a].max(c[a]);
+        for ((lo, hi), v) in self.min.iter_mut().zip(&mut self.max).zip(c) {
+            *lo = lo.min(*v);
+            *hi = hi.max(*v);
         }
     }
     fn union(&mut self, o: &Box2) {
@@ -234,7 +234,10 @@ impl Bvh {
 pub(crate) enum Footprint {
     /// Nothing of the shape lies in the band.
     Empty,
-    Disc { c: [f64; 2], r: f64 },
+    Disc {
+        c: [f64; 2],
+        r: f64,
+    },
     Polygons {
         bvh: Bvh,
         /// Closed components that reach into the band, for the inside test.
@@ -386,7 +389,13 @@ impl Footprint {
 fn clip(t: &[Point; 3], z0: f64, z1: f64) -> Option<Poly> {
     let mut poly: Vec<Point> = t.to_vec();
     for (level, keep_above) in [(z0, true), (z1, false)] {
-        let inside = |p: &Point| if keep_above { p.z >= level } else { p.z <= level };
+        let inside = |p: &Point| {
+            if keep_above {
+                p.z >= level
+            } else {
+                p.z <= level
+            }
+        };
         let mut out = Vec::with_capacity(poly.len() + 1);
         for i in 0..poly.len() {
             let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);

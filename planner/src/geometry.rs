@@ -3,7 +3,9 @@
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
+/// A point in world coordinates, metres.
 pub type Point = Point3<f64>;
+/// A displacement or size, metres.
 pub type Vector = Vector3<f64>;
 /// A rigid transform: full 3D rotation plus translation.
 pub type Pose = Isometry3<f64>;
@@ -20,11 +22,14 @@ pub fn pose_xyz_rpy(x: f64, y: f64, z: f64, roll: f64, pitch: f64, yaw: f64) -> 
 /// An axis-aligned box. `min <= max` on every axis.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Aabb {
+    /// Lowest corner.
     pub min: Point,
+    /// Highest corner.
     pub max: Point,
 }
 
 impl Aabb {
+    /// The box spanned by two corners, in any order.
     pub fn new(min: Point, max: Point) -> Aabb {
         Aabb {
             min: Point::new(min.x.min(max.x), min.y.min(max.y), min.z.min(max.z)),
@@ -37,6 +42,7 @@ impl Aabb {
         Aabb::new(Point::new(b[0], b[2], b[4]), Point::new(b[1], b[3], b[5]))
     }
 
+    /// The box as `[xmin, xmax, ymin, ymax, zmin, zmax]`.
     pub fn bounds(&self) -> [f64; 6] {
         [
             self.min.x, self.max.x, self.min.y, self.max.y, self.min.z, self.max.z,
@@ -55,6 +61,7 @@ impl Aabb {
         Some(Aabb { min: lo, max: hi })
     }
 
+    /// The smallest box holding both.
     pub fn union(&self, o: &Aabb) -> Aabb {
         Aabb {
             min: Point::new(
@@ -70,18 +77,22 @@ impl Aabb {
         }
     }
 
+    /// Is `p` in the box (faces included)?
     pub fn contains(&self, p: &Point) -> bool {
         (0..3).all(|i| p[i] >= self.min[i] && p[i] <= self.max[i])
     }
 
+    /// Edge lengths.
     pub fn size(&self) -> Vector {
         self.max - self.min
     }
 
+    /// The middle point.
     pub fn center(&self) -> Point {
         nalgebra::center(&self.min, &self.max)
     }
 
+    /// Volume, cubic metres.
     pub fn volume(&self) -> f64 {
         let s = self.size();
         s.x * s.y * s.z
@@ -97,6 +108,7 @@ impl Aabb {
         d.norm()
     }
 
+    /// The box grown by `r` on every side.
     pub fn inflate(&self, r: f64) -> Aabb {
         let v = Vector::repeat(r);
         Aabb {
@@ -105,10 +117,12 @@ impl Aabb {
         }
     }
 
+    /// Does the box reach into the heights `zmin..=zmax`?
     pub fn overlaps_z(&self, zmin: f64, zmax: f64) -> bool {
         self.max.z >= zmin && self.min.z <= zmax
     }
 
+    /// The eight corners.
     pub fn corners(&self) -> [Point; 8] {
         let (a, b) = (self.min, self.max);
         std::array::from_fn(|i| {

@@ -16,14 +16,17 @@ pub fn default_index(points: &[Point], query_radius: f64) -> Box<dyn ObstacleInd
     Box::new(GridIndex::new(points, query_radius.max(0.01)))
 }
 
+/// Point clouds the checker asks "is any point within r of here?"; swap implementations freely.
 pub trait ObstacleIndex: Send + Sync {
     /// Is any stored point strictly closer than `r` to `p`?
     fn any_within(&self, p: &Point, r: f64) -> bool;
     /// Distance to the nearest stored point (`None` when empty).
     fn nearest_distance(&self, p: &Point) -> Option<f64>;
+    /// Number of stored points.
     fn len(&self) -> usize;
     /// The stored points (the checker flattens them for a cylindrical body).
     fn points(&self) -> Vec<Point>;
+    /// No points stored.
     fn is_empty(&self) -> bool {
         self.len() == 0
     }
@@ -37,6 +40,7 @@ pub struct KdIndex {
 }
 
 impl KdIndex {
+    /// Builds the tree once (it cannot grow).
     pub fn new(points: &[Point]) -> KdIndex {
         let raw: Vec<[f64; 3]> = points.iter().map(|p| [p.x, p.y, p.z]).collect();
         KdIndex {

@@ -6,6 +6,8 @@
 //! the world: is this state (and this edge) at least the robot radius away from
 //! everything forbidden ([`validity::ClearanceChecker`]).
 
+#![warn(missing_docs)]
+
 pub mod astar;
 pub mod body;
 mod footprint;

@@ -7,26 +7,38 @@ use serde::Serialize;
 
 use crate::search::{astar, Outcome, OCTILE_MOVES};
 
+/// A MovingAI `.map`: passable cells, for the grid-search benchmark.
 pub struct GridMap {
+    /// Columns.
     pub width: usize,
+    /// Rows.
     pub height: usize,
     passable: Vec<bool>,
 }
 
 #[derive(Clone, Debug, Serialize)]
+/// One line of a `.scen` file.
 pub struct Problem {
+    /// Difficulty bucket.
     pub bucket: u32,
+    /// Start cell (x, y).
     pub start: (usize, usize),
+    /// Goal cell (x, y).
     pub goal: (usize, usize),
+    /// The published optimal length (octile, no corner cutting).
     pub optimal: f64,
 }
 
 #[derive(Clone, Debug, Serialize)]
+/// A problem and what our A* made of it.
 pub struct Solved {
+    /// The problem solved.
     pub problem: Problem,
     /// `None` when A* proved there is no path.
     pub length: Option<f64>,
+    /// Nodes expanded.
     pub expanded: usize,
+    /// Within 1e-6 of the published optimum.
     pub optimal: bool,
 }
 
@@ -35,12 +47,14 @@ fn bad(path: &Path, line: usize, msg: impl std::fmt::Display) -> String {
 }
 
 impl GridMap {
+    /// Reads a map file; errors name the file and the line.
     pub fn load(path: &Path) -> Result<GridMap, String> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
         GridMap::parse(&text, path)
     }
 
+    /// Parses map text (`path` only names it in errors).
     pub fn parse(text: &str, path: &Path) -> Result<GridMap, String> {
         let mut lines = text.lines().enumerate();
         let (mut width, mut height) = (None, None);
@@ -97,6 +111,7 @@ impl GridMap {
         })
     }
 
+    /// Can the cell be entered (`false` outside the map)?
     pub fn passable(&self, x: i64, y: i64) -> bool {
         x >= 0
             && y >= 0
@@ -125,6 +140,7 @@ impl GridMap {
         }
     }
 
+    /// Length of the shortest path and nodes expanded (`None`: no path).
     pub fn solve(&self, start: (usize, usize), goal: (usize, usize)) -> (Option<f64>, usize) {
         let w = self.width;
         let gid = goal.1 * w + goal.0;
@@ -150,6 +166,7 @@ impl GridMap {
     }
 }
 
+/// Reads a `.scen` file; errors name the file and the line.
 pub fn load_scenario(path: &Path) -> Result<Vec<Problem>, String> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| format!("cannot read {}: {e}", path.display()))?;

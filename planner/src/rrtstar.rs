@@ -14,13 +14,17 @@ use crate::status::{check_endpoints, path_length, secs, Plan, PlanStatus, Stats}
 use crate::validity::ClearanceChecker;
 
 #[derive(Clone, Debug)]
+/// RRT* settings; [`Default`] gives OMPL-like values.
 pub struct RrtStarConfig {
     /// Longest edge the tree grows by (the theory's eta).
     pub step: f64,
     /// Probability of sampling the goal.
     pub goal_bias: f64,
+    /// Stop after this many iterations ([`PlanStatus::NoPathWithinBudget`] if none found).
     pub max_iterations: usize,
+    /// Stop after this long ([`PlanStatus::Timeout`]).
     pub time_budget: Option<Duration>,
+    /// Seed of the sampler: same seed, same tree.
     pub seed: u64,
     /// Multiplies the theory's minimum gamma (OMPL's default is 1.1).
     pub rewire_factor: f64,
@@ -43,9 +47,13 @@ impl Default for RrtStarConfig {
 }
 
 #[derive(Clone, Debug)]
+/// A continuous planning problem.
 pub struct RrtProblem {
+    /// Where the robot is.
     pub start: Point,
+    /// Where it should get to.
     pub goal: Point,
+    /// Reached when a tree node is this close to the goal.
     pub goal_tolerance: f64,
     /// The sampling space.
     pub bounds: Aabb,
@@ -117,6 +125,39 @@ impl Buckets {
     }
 }
 
+/// Grows an RRT* tree from the start until the iteration or time budget ends, and
+/// returns the cheapest path to the goal region it found.
+///
+/// Contract: every edge of the returned path passed [`ClearanceChecker::edge_valid`], so
+/// the path keeps the checker's guarantees; an invalid start or goal is refused before
+/// any sampling; "no path" is [`PlanStatus::NoPathWithinBudget`] (or `Timeout`), never
+/// a proof that none exists. The same seed gives the same path.
+///
+/// ```
+/// use stpr_planner::geometry::{pose_xyz_rpy, Aabb, Point, Vector};
+/// use stpr_planner::rrtstar::{plan, RrtProblem, RrtStarConfig};
+/// use stpr_planner::shape::Shape;
+/// use stpr_planner::validity::ClearanceChecker;
+///
+/// let room = Aabb::from_bounds([0.0, 4.0, 0.0, 4.0, 0.0, 0.0]);
+/// let mut checker = ClearanceChecker::new(0.1, 0.05).with_bounds(room.inflate(0.5));
+/// // A pillar between start and goal.
+/// checker.add_shape("pillar", Shape::Box {
+///     pose: pose_xyz_rpy(2.0, 2.0, 0.0, 0.0, 0.0, 0.0),
+///     size: Vector::new(1.0, 1.0, 1.0),
+/// });
+/// let problem = RrtProblem {
+///     start: Point::new(0.5, 2.0, 0.0),
+///     goal: Point::new(3.5, 2.0, 0.0),
+///     goal_tolerance: 0.1,
+///     bounds: room,
+/// };
+/// let cfg = RrtStarConfig { max_iterations: 3000, seed: 1, ..Default::default() };
+/// let path = plan(&problem, &cfg, &checker).plan().unwrap().clone();
+/// // Around the pillar, so longer than the straight 3 m.
+/// assert!(path.length > 3.2);
+/// assert!(path.path.windows(2).all(|e| checker.edge_valid(&e[0], &e[1])));
+/// ```
 pub fn plan(problem: &RrtProblem, cfg: &RrtStarConfig, checker: &ClearanceChecker) -> PlanStatus {
     let started = Instant::now();
     if let Some(refused) = check_endpoints(checker, &problem.start, &problem.goal) {

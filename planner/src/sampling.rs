@@ -32,6 +32,7 @@ pub fn uniform_in_box(b: &Aabb, k: usize, rng: &mut ChaCha8Rng) -> Vec<Point> {
         .collect()
 }
 
+/// A seeded generator, so that runs repeat.
 pub fn rng(seed: u64) -> ChaCha8Rng {
     ChaCha8Rng::seed_from_u64(seed)
 }
@@ -39,6 +40,7 @@ pub fn rng(seed: u64) -> ChaCha8Rng {
 /// What rejection sampling kept, and what it cost.
 #[derive(Clone, Debug, Serialize)]
 pub struct RegionSample {
+    /// The forbidden points kept.
     pub points: Vec<Point>,
     /// Points tried.
     pub tried: usize,
@@ -88,6 +90,7 @@ pub fn rejection_sample(
 /// Cell centres of a regular lattice over a box.
 #[derive(Clone, Copy, Debug)]
 pub struct LatticeSampler {
+    /// Distance between neighbouring nodes, metres.
     pub spacing: f64,
 }
 
@@ -97,6 +100,7 @@ impl LatticeSampler {
         self.spacing * 3f64.sqrt() / 2.0
     }
 
+    /// The cell centres of the lattice over `b` (at least one per axis).
     pub fn nodes(&self, b: &Aabb) -> Vec<Point> {
         let s = self.spacing;
         let n = |lo: f64, hi: f64| (((hi - lo) / s).ceil() as usize).max(1);

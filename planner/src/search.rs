@@ -26,16 +26,31 @@ use std::time::Instant;
 /// How a search ended. "No path" is a value, not an error.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Outcome {
+    /// A cheapest path (within [`F_QUANTUM`]).
     Found {
+        /// Nodes from the start to the goal reached.
         path: Vec<usize>,
+        /// Its cost.
         cost: f64,
+        /// Nodes expanded.
         expanded: usize,
+        /// Nodes generated (pushed on the open list).
         generated: usize,
     },
     /// The open list ran dry: no goal is reachable. A proof on this graph.
-    Exhausted { expanded: usize, generated: usize },
+    Exhausted {
+        /// Nodes expanded.
+        expanded: usize,
+        /// Nodes generated.
+        generated: usize,
+    },
     /// The deadline passed first.
-    OutOfTime { expanded: usize, generated: usize },
+    OutOfTime {
+        /// Nodes expanded.
+        expanded: usize,
+        /// Nodes generated.
+        generated: usize,
+    },
 }
 
 #[derive(Clone, Copy)]

@@ -8,48 +8,63 @@ use serde::Serialize;
 use crate::geometry::Point;
 
 #[derive(Clone, Debug, Default, Serialize)]
+/// What a search cost.
 pub struct Stats {
     /// A*: nodes expanded. RRT*: iterations.
     pub expansions: usize,
     /// Nodes generated (A*) or in the tree (RRT*).
     pub nodes: usize,
+    /// Wall-clock time.
     pub seconds: f64,
 }
 
 #[derive(Clone, Debug, Serialize)]
+/// A path found.
 pub struct Plan {
+    /// Waypoints from start to goal; every edge between them was checked.
     pub path: Vec<Point>,
+    /// Total length, metres.
     pub length: f64,
+    /// What finding it cost.
     pub stats: Stats,
 }
 
 #[derive(Clone, Debug, Serialize)]
 #[serde(tag = "status", rename_all = "snake_case")]
+/// How planning ended. Each outcome says whether it is a proof.
 pub enum PlanStatus {
+    /// A path.
     Found(Plan),
     /// Proved: no path exists on the search graph (A*'s open list ran dry).
     Infeasible {
+        /// What the search cost.
         stats: Stats,
     },
     /// A sampling planner used its iteration budget without reaching the goal. It is
     /// not a proof.
     NoPathWithinBudget {
+        /// What the search cost.
         stats: Stats,
     },
     /// The time budget ran out first.
     Timeout {
+        /// What the search cost.
         stats: Stats,
     },
     /// The start is inside forbidden space (or too close to it); nothing was searched.
     InvalidStart {
+        /// Which obstacle is too close (its name) and why.
         reason: String,
     },
+    /// The goal is inside forbidden space (or too close to it); nothing was searched.
     InvalidGoal {
+        /// Which obstacle is too close (its name) and why.
         reason: String,
     },
 }
 
 impl PlanStatus {
+    /// A stable name for reports (`found`, `infeasible`, ...).
     pub fn name(&self) -> &'static str {
         match self {
             PlanStatus::Found(_) => "found",
@@ -61,6 +76,7 @@ impl PlanStatus {
         }
     }
 
+    /// The path, when one was found.
     pub fn plan(&self) -> Option<&Plan> {
         match self {
             PlanStatus::Found(p) => Some(p),
@@ -93,6 +109,7 @@ pub fn check_endpoints(
     })
 }
 
+/// Sum of the segment lengths.
 pub fn path_length(path: &[Point]) -> f64 {
     path.windows(2).map(|w| (w[1] - w[0]).norm()).sum()
 }

@@ -53,7 +53,10 @@ impl TriangleMesh {
                 vertices.len()
             ));
         }
-        if vertices.iter().any(|v| !v.coords.iter().all(|c| c.is_finite())) {
+        if vertices
+            .iter()
+            .any(|v| !v.coords.iter().all(|c| c.is_finite()))
+        {
             return Err("a vertex is not a finite number".into());
         }
         let aabb = Aabb::from_points(
@@ -86,10 +89,12 @@ impl TriangleMesh {
         })
     }
 
+    /// The corner positions.
     pub fn vertices(&self) -> &[Point] {
         &self.vertices
     }
 
+    /// Corner indices, three per triangle.
     pub fn triangles(&self) -> &[[u32; 3]] {
         &self.triangles
     }
@@ -99,6 +104,7 @@ impl TriangleMesh {
         self.triangles[i].map(|k| self.vertices[k as usize])
     }
 
+    /// Number of triangles (after fan-triangulating polygons).
     pub fn triangle_count(&self) -> usize {
         self.triangles.len()
     }
@@ -113,6 +119,7 @@ impl TriangleMesh {
         self.closed.len()
     }
 
+    /// World bounding box of the triangles.
     pub fn aabb(&self) -> Aabb {
         self.aabb
     }
@@ -262,7 +269,10 @@ fn components(v: &[Point], tris: &[[u32; 3]]) -> (usize, Vec<ClosedPart>) {
                     .flat_map(|&t| tris[t as usize].iter().map(|&k| &v[k as usize])),
             )
             .expect("a component has triangles");
-            closed.push(ClosedPart { triangles: ts, aabb });
+            closed.push(ClosedPart {
+                triangles: ts,
+                aabb,
+            });
         }
     }
     (count, closed)

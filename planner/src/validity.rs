@@ -38,18 +38,53 @@ use crate::shape::Shape;
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Coverage {
     /// Every forbidden point is assumed within `radius` of a sample (lattice clouds).
-    Covered { radius: f64 },
+    Covered {
+        /// The covering radius (for a lattice, `spacing·√3/2`).
+        radius: f64,
+    },
     /// Random samples: no gap bound.
     Random,
 }
 
+/// Forbidden points of one region, with how completely they cover it.
 pub struct Cloud {
+    /// The region's name (the reason given when it blocks a state).
     pub name: String,
+    /// The points.
     pub index: Box<dyn ObstacleIndex>,
+    /// How the points relate to the region.
     pub coverage: Coverage,
 }
 
 /// The validity checker the planners ask: is this state, this edge, far enough away?
+///
+/// Contract: a state is valid when it is inside the bounds (if set) and no static shape
+/// or cloud lies within the check radius `R + edge_step/2` of it (cloud margins added),
+/// as the [`Body`] measures distance; an edge is valid when its samples, `edge_step`
+/// apart, are. Then every point of an accepted edge keeps `R` (the module docs list
+/// what that covers). [`ClearanceChecker::conflict`] names the obstacle that refuses.
+///
+/// ```
+/// use stpr_planner::body::Body;
+/// use stpr_planner::geometry::{pose_xyz_rpy, Point, Vector};
+/// use stpr_planner::shape::Shape;
+/// use stpr_planner::validity::ClearanceChecker;
+///
+/// // A table top from z = 0.6 to 0.65: above a Waffle (0.141 m tall) ...
+/// let top = Shape::Box {
+///     pose: pose_xyz_rpy(0.0, 0.0, 0.625, 0.0, 0.0, 0.0),
+///     size: Vector::new(1.0, 1.0, 0.05),
+/// };
+/// let under = Point::new(0.0, 0.0, 0.1);
+/// let mut waffle = ClearanceChecker::with_body(Body::waffle(), 0.05);
+/// waffle.add_shape("table top", top.clone());
+/// assert!(waffle.is_valid(&under));
+/// // ... but within reach of the paper's sphere of 0.6 m at the same state.
+/// let mut sphere = ClearanceChecker::new(0.6, 0.05);
+/// sphere.add_shape("table top", top);
+/// assert_eq!(sphere.conflict(&under), Some("table top"));
+/// assert!(!sphere.edge_valid(&Point::new(-2.0, 0.0, 0.1), &Point::new(2.0, 0.0, 0.1)));
+/// ```
 pub struct ClearanceChecker {
     body: Body,
     radius: f64,
@@ -117,10 +152,12 @@ impl ClearanceChecker {
         self.body.z_band(planning_height, reach)
     }
 
+    /// The robot radius `R` the checker guarantees.
     pub fn radius(&self) -> f64 {
         self.radius
     }
 
+    /// Spacing of the samples along an edge.
     pub fn edge_step(&self) -> f64 {
         self.edge_step
     }
@@ -136,6 +173,7 @@ impl ClearanceChecker {
         self
     }
 
+    /// Adds a static obstacle (checked exactly; see the module docs).
     pub fn add_shape(&mut self, name: impl Into<String>, shape: Shape) {
         let i = self.shapes.len();
         // Bin by the box inflated by the check radius: a shape within reach of p is in
@@ -195,6 +233,7 @@ impl ClearanceChecker {
         }
     }
 
+    /// The static obstacles, in the order added.
     pub fn shapes(&self) -> &[(String, Shape)] {
         &self.shapes
     }
@@ -232,6 +271,7 @@ impl ClearanceChecker {
             .map(|c| c.name.as_str())
     }
 
+    /// Is `p` a valid state (no obstacle within the check radius)?
     pub fn is_valid(&self, p: &Point) -> bool {
         self.conflict(p).is_none()
     }

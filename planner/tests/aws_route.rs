@@ -46,12 +46,16 @@ fn seg_dist(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
 fn slice_distance(p: [f64; 2], t: &[Point; 3], z: f64) -> f64 {
     if t.iter().all(|v| v.z == z) {
         let c = t.map(|v| [v.x, v.y]);
-        let side = |a: [f64; 2], b: [f64; 2]| (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
+        let side = |a: [f64; 2], b: [f64; 2]| {
+            (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0])
+        };
         let s = [side(c[0], c[1]), side(c[1], c[2]), side(c[2], c[0])];
         if s.iter().all(|&x| x >= 0.0) || s.iter().all(|&x| x <= 0.0) {
             return 0.0;
         }
-        return (0..3).map(|i| seg_dist(p, c[i], c[(i + 1) % 3])).fold(f64::INFINITY, f64::min);
+        return (0..3)
+            .map(|i| seg_dist(p, c[i], c[(i + 1) % 3]))
+            .fold(f64::INFINITY, f64::min);
     }
     let mut pts: Vec<[f64; 2]> = Vec::new();
     for i in 0..3 {
@@ -97,7 +101,8 @@ fn triangles(w: &World) -> Vec<Tri> {
             for i in 0..mesh.triangle_count() {
                 let t = mesh.triangle(i);
                 let lo = [0, 1, 2].map(|a| t.iter().map(|v| v[a]).fold(f64::INFINITY, f64::min));
-                let hi = [0, 1, 2].map(|a| t.iter().map(|v| v[a]).fold(f64::NEG_INFINITY, f64::max));
+                let hi =
+                    [0, 1, 2].map(|a| t.iter().map(|v| v[a]).fold(f64::NEG_INFINITY, f64::max));
                 out.push(Tri { t, lo, hi });
             }
         }
@@ -108,7 +113,10 @@ fn triangles(w: &World) -> Vec<Tri> {
 /// The smallest horizontal distance from `q` to any triangle or ball part at heights
 /// `z_min..=z_max` (1 cm steps), looking only as far as `reach`.
 fn brute_clearance(w: &World, tris: &[Tri], q: &Point, z_min: f64, z_max: f64, reach: f64) -> f64 {
-    let mut levels: Vec<f64> = (0..).map(|k| z_min + 0.01 * k as f64).take_while(|z| *z < z_max).collect();
+    let mut levels: Vec<f64> = (0..)
+        .map(|k| z_min + 0.01 * k as f64)
+        .take_while(|z| *z < z_max)
+        .collect();
     levels.push(z_max);
     let p = [q.x, q.y];
     let mut best = f64::INFINITY;
@@ -130,7 +138,8 @@ fn brute_clearance(w: &World, tris: &[Tri], q: &Point, z_min: f64, z_max: f64, r
             for &z in &levels {
                 let h2 = radius * radius - (z - center.z).powi(2);
                 if h2 > 0.0 {
-                    best = best.min(((p[0] - center.x).hypot(p[1] - center.y) - h2.sqrt()).max(0.0));
+                    best =
+                        best.min(((p[0] - center.x).hypot(p[1] - center.y) - h2.sqrt()).max(0.0));
                 }
             }
         }
@@ -141,10 +150,21 @@ fn brute_clearance(w: &World, tris: &[Tri], q: &Point, z_min: f64, z_max: f64, r
 #[test]
 fn the_route_is_plannable_with_the_waffle_and_every_path_keeps_its_radius() {
     let w = aws();
-    let wall = w.collisions.iter().find(|c| c.name.contains("HouseWallB_01")).unwrap();
+    let wall = w
+        .collisions
+        .iter()
+        .find(|c| c.name.contains("HouseWallB_01"))
+        .unwrap();
     assert_eq!(wall.shape.triangle_count(), Some(241));
     let body = Body::waffle();
-    let Body::Cylinder { radius, z_min, z_max } = body else { unreachable!() };
+    let Body::Cylinder {
+        radius,
+        z_min,
+        z_max,
+    } = body
+    else {
+        unreachable!()
+    };
     let mut checker = ClearanceChecker::with_body(body, 0.05).with_bounds(w.bounds().unwrap());
     for c in &w.collisions {
         checker.add_shape(c.name.clone(), c.shape.clone());
@@ -162,7 +182,10 @@ fn the_route_is_plannable_with_the_waffle_and_every_path_keeps_its_radius() {
     let mut detours = 0;
     let mut closest = f64::INFINITY;
     for leg in ROUTE.windows(2) {
-        let (a, b) = (Point::new(leg[0].0, leg[0].1, 0.1), Point::new(leg[1].0, leg[1].1, 0.1));
+        let (a, b) = (
+            Point::new(leg[0].0, leg[0].1, 0.1),
+            Point::new(leg[1].0, leg[1].1, 0.1),
+        );
         let problem = GridProblem {
             start: a,
             goal: b,
@@ -173,7 +196,10 @@ fn the_route_is_plannable_with_the_waffle_and_every_path_keeps_its_radius() {
             time_budget: None,
         };
         let PlanStatus::Found(plan) = astar::plan(&problem, &checker) else {
-            panic!("no path {a} -> {b}: {}", astar::plan(&problem, &checker).name())
+            panic!(
+                "no path {a} -> {b}: {}",
+                astar::plan(&problem, &checker).name()
+            )
         };
         assert!((plan.path.last().unwrap() - b).norm() <= 0.05);
         if !checker.edge_valid(&a, &b) {
@@ -188,7 +214,10 @@ fn the_route_is_plannable_with_the_waffle_and_every_path_keeps_its_radius() {
                 min = min.min(brute_clearance(&w, &tris, &q, z_min, z_max, radius + 0.3));
             }
         }
-        assert!(min >= radius - 1e-9, "{a} -> {b} comes within {min} of a triangle");
+        assert!(
+            min >= radius - 1e-9,
+            "{a} -> {b} comes within {min} of a triangle"
+        );
         // Shortest paths hug something: within a lattice step of the check radius.
         closest = closest.min(min);
     }
@@ -205,7 +234,11 @@ fn the_sphere_model_is_blocked_by_the_floor_at_planning_height() {
         c.add_shape(col.name.clone(), col.shape.clone());
     }
     let start = Point::new(ROUTE[0].0, ROUTE[0].1, 0.1);
-    assert!(c.conflict(&start).unwrap().contains("FloorB_01"), "{:?}", c.conflict(&start));
+    assert!(
+        c.conflict(&start).unwrap().contains("FloorB_01"),
+        "{:?}",
+        c.conflict(&start)
+    );
     // Lifted clear of the floor, the sphere fits at the first waypoint.
     assert_eq!(c.conflict(&Point::new(start.x, start.y, 0.3)), None);
 }

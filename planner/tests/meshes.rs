@@ -86,7 +86,11 @@ fn world_with(dir: &Path, meshes: &[(&str, &str)]) -> World {
         .unwrap();
     }
     let f = dir.join("w.sdf");
-    std::fs::write(&f, format!("<sdf version='1.6'><world name='w'>{models}</world></sdf>")).unwrap();
+    std::fs::write(
+        &f,
+        format!("<sdf version='1.6'><world name='w'>{models}</world></sdf>"),
+    )
+    .unwrap();
     load_world(&f, &ModelPath::default()).unwrap()
 }
 
@@ -152,7 +156,10 @@ fn a_door_between_two_wall_components_opens_only_when_wider_than_the_robot() {
 fn table_tris() -> Vec<[[f64; 3]; 3]> {
     let mut t = box_tris([-0.5, 0.5, -0.5, 0.5, 0.6, 0.65], false);
     for (x, y) in [(-0.45, -0.45), (0.45, -0.45), (-0.45, 0.45), (0.45, 0.45)] {
-        t.extend(box_tris([x - 0.025, x + 0.025, y - 0.025, y + 0.025, 0.0, 0.6], false));
+        t.extend(box_tris(
+            [x - 0.025, x + 0.025, y - 0.025, y + 0.025, 0.0, 0.6],
+            false,
+        ));
     }
     t
 }
@@ -173,14 +180,28 @@ fn the_waffle_drives_under_a_table_but_not_through_its_legs() {
     assert!(plan.path.iter().any(|p| p.x.abs() < 0.3 && p.y.abs() < 0.1));
     // A leg blocks: its centre and anything within R of its side.
     assert!(c.conflict(&Point::new(0.45, 0.45, 0.1)).is_some());
-    assert!(c.conflict(&Point::new(0.45 + 0.025 + r - 0.01, 0.45, 0.1)).is_some());
-    assert_eq!(c.conflict(&Point::new(0.45 + 0.025 + r + 0.02, 0.45, 0.1)), None);
+    assert!(c
+        .conflict(&Point::new(0.45 + 0.025 + r - 0.01, 0.45, 0.1))
+        .is_some());
+    assert_eq!(
+        c.conflict(&Point::new(0.45 + 0.025 + r + 0.02, 0.45, 0.1)),
+        None
+    );
     // A robot taller than the table top cannot pass under it: it goes around.
-    let tall = Body::Cylinder { radius: r, z_min: 0.01, z_max: 0.7 };
+    let tall = Body::Cylinder {
+        radius: r,
+        z_min: 0.01,
+        z_max: 0.7,
+    };
     let c = checker(&w, tall, 0.02, problem.bounds);
-    let PlanStatus::Found(around) = astar::plan(&problem, &c) else { panic!() };
+    let PlanStatus::Found(around) = astar::plan(&problem, &c) else {
+        panic!()
+    };
     assert!(around.length > 2.2, "{}", around.length);
-    assert!(c.conflict(&Point::new(0.0, 0.0, 0.1)).is_some(), "the top is solid");
+    assert!(
+        c.conflict(&Point::new(0.0, 0.0, 0.1)).is_some(),
+        "the top is solid"
+    );
 }
 
 #[test]
@@ -199,7 +220,10 @@ fn a_floor_below_the_band_does_not_block_but_does_block_the_sphere() {
     assert_eq!(s.conflict(&p), Some("floor::l::c"));
     assert!((s.clearance(&p) - 0.1).abs() < 1e-12);
     // Inside the (closed) slab the distance is 0, not the 2 cm to its surface.
-    assert_eq!(w.collisions[0].shape.distance(&Point::new(0.0, 0.0, -0.02)), 0.0);
+    assert_eq!(
+        w.collisions[0].shape.distance(&Point::new(0.0, 0.0, -0.02)),
+        0.0
+    );
 }
 
 #[test]
@@ -223,18 +247,35 @@ fn a_point_inside_a_thick_closed_mesh_is_blocked() {
 fn missing_and_unreadable_mesh_files_are_named_warnings() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("junk.stl"), "this is not an STL file").unwrap();
-    std::fs::write(dir.path().join("junk.dae"), "<COLLADA><library_geometries/></COLLADA>").unwrap();
+    std::fs::write(
+        dir.path().join("junk.dae"),
+        "<COLLADA><library_geometries/></COLLADA>",
+    )
+    .unwrap();
     std::fs::write(dir.path().join("model.fbx"), "x").unwrap();
     let w = world_with(
         dir.path(),
-        &[("gone", "gone.obj"), ("junk", "junk.stl"), ("empty", "junk.dae"), ("fbx", "model.fbx")],
+        &[
+            ("gone", "gone.obj"),
+            ("junk", "junk.stl"),
+            ("empty", "junk.dae"),
+            ("fbx", "model.fbx"),
+        ],
     );
     assert!(w.collisions.is_empty());
     assert_eq!(w.warnings.len(), 4, "{:#?}", w.warnings);
     assert!(w.warnings[0].contains("gone::l::c") && w.warnings[0].contains("'gone.obj' not found"));
-    assert!(w.warnings[1].contains("junk::l::c") && w.warnings[1].contains("junk.stl") && w.warnings[1].contains("unreadable"));
+    assert!(
+        w.warnings[1].contains("junk::l::c")
+            && w.warnings[1].contains("junk.stl")
+            && w.warnings[1].contains("unreadable")
+    );
     assert!(w.warnings[2].contains("junk.dae") && w.warnings[2].contains("no mesh geometry"));
-    assert!(w.warnings[3].contains("'.fbx' is not supported"), "{}", w.warnings[3]);
+    assert!(
+        w.warnings[3].contains("'.fbx' is not supported"),
+        "{}",
+        w.warnings[3]
+    );
 }
 
 /// The same box as COLLADA in centimetres with a node matrix, Y up: a quad polylist.
@@ -248,7 +289,14 @@ fn collada_box(b: [f64; 6]) -> String {
         let v = c(i);
         write!(pos, "{} {} {} ", v[0], v[2], -v[1]).unwrap();
     }
-    let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+    let quads = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
     let p: Vec<String> = quads.iter().flatten().map(|i| format!("{i} 0")).collect();
     format!(
         r##"<?xml version="1.0"?><COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
@@ -276,7 +324,12 @@ fn stl_obj_and_collada_give_the_distances_of_the_box_they_describe() {
     std::fs::write(dir.path().join("d.dae"), collada_box(b)).unwrap();
     let w = world_with(
         dir.path(),
-        &[("ascii", "a.stl"), ("binary", "b.stl"), ("obj", "c.obj"), ("dae", "d.dae")],
+        &[
+            ("ascii", "a.stl"),
+            ("binary", "b.stl"),
+            ("obj", "c.obj"),
+            ("dae", "d.dae"),
+        ],
     );
     assert_eq!(w.collisions.len(), 4, "{:#?}", w.warnings);
     let exact = Shape::Box {
@@ -284,7 +337,11 @@ fn stl_obj_and_collada_give_the_distances_of_the_box_they_describe() {
         size: Vector::new(0.75, 1.25, 0.25),
     };
     let bounds = Aabb::from_bounds([-3.0, 3.0, -3.0, 3.0, -1.0, 1.0]);
-    let band = Body::Cylinder { radius: 0.1, z_min: 0.1, z_max: 0.2 };
+    let band = Body::Cylinder {
+        radius: 0.1,
+        z_min: 0.1,
+        z_max: 0.2,
+    };
     let mut reference = ClearanceChecker::with_body(band, 0.05);
     reference.add_shape("box", exact.clone());
     for col in &w.collisions {
@@ -295,11 +352,23 @@ fn stl_obj_and_collada_give_the_distances_of_the_box_they_describe() {
             // A spiral of points in and around the box.
             let a = i as f64 * 0.37;
             let rad = 0.02 * i as f64 / 4.0;
-            let p = Point::new(0.875 + rad * a.cos(), -0.125 + rad * a.sin(), -0.3 + 0.003 * i as f64);
+            let p = Point::new(
+                0.875 + rad * a.cos(),
+                -0.125 + rad * a.sin(),
+                -0.3 + 0.003 * i as f64,
+            );
             let (got, want) = (col.shape.distance(&p), exact.distance(&p));
-            assert!((got - want).abs() < 1e-6, "{}: 3D {got} vs {want} at {p}", col.name);
+            assert!(
+                (got - want).abs() < 1e-6,
+                "{}: 3D {got} vs {want} at {p}",
+                col.name
+            );
             let (got, want) = (c.clearance(&p), reference.clearance(&p));
-            assert!((got - want).abs() < 1e-6, "{}: horizontal {got} vs {want} at {p}", col.name);
+            assert!(
+                (got - want).abs() < 1e-6,
+                "{}: horizontal {got} vs {want} at {p}",
+                col.name
+            );
         }
     }
 }

@@ -77,7 +77,10 @@ pub fn read_collada(path: &Path) -> Result<RawMesh, String> {
         }
     }
     if out.triangles.is_empty() {
-        return Err(format!("{}: the scene instances no triangles", path.display()));
+        return Err(format!(
+            "{}: the scene instances no triangles",
+            path.display()
+        ));
     }
     Ok(out)
 }
@@ -104,7 +107,10 @@ fn floats(s: &str) -> Vec<f64> {
 }
 
 /// geometry id -> its positions and triangles.
-fn geometry_meshes(doc: &roxmltree::Document, path: &Path) -> Result<HashMap<String, RawMesh>, String> {
+fn geometry_meshes(
+    doc: &roxmltree::Document,
+    path: &Path,
+) -> Result<HashMap<String, RawMesh>, String> {
     let mut out = HashMap::new();
     for geom in doc.descendants().filter(|n| n.has_tag_name("geometry")) {
         let Some(id) = geom.attribute("id") else {
@@ -147,11 +153,17 @@ fn geometry_meshes(doc: &roxmltree::Document, path: &Path) -> Result<HashMap<Str
         let mut triangles = Vec::new();
         for prim in mesh.children().filter(|c| c.is_element()) {
             let kind = prim.tag_name().name();
-            if !matches!(kind, "triangles" | "polylist" | "polygons" | "tristrips" | "trifans") {
+            if !matches!(
+                kind,
+                "triangles" | "polylist" | "polygons" | "tristrips" | "trifans"
+            ) {
                 continue;
             }
             // Each corner is one index per input; the VERTEX input's offset picks ours.
-            let inputs: Vec<_> = prim.children().filter(|c| c.has_tag_name("input")).collect();
+            let inputs: Vec<_> = prim
+                .children()
+                .filter(|c| c.has_tag_name("input"))
+                .collect();
             let width = inputs
                 .iter()
                 .filter_map(|i| i.attribute("offset")?.parse::<usize>().ok())
@@ -239,7 +251,13 @@ fn geometry_meshes(doc: &roxmltree::Document, path: &Path) -> Result<HashMap<Str
                 ));
             }
         }
-        out.insert(id.to_owned(), RawMesh { vertices, triangles });
+        out.insert(
+            id.to_owned(),
+            RawMesh {
+                vertices,
+                triangles,
+            },
+        );
     }
     Ok(out)
 }

@@ -13,6 +13,7 @@ use crate::world::mesh_file;
 pub struct Collision {
     /// `model::nested_model::link::collision`, as Gazebo scopes names.
     pub name: String,
+    /// The geometry, in world coordinates.
     pub shape: Shape,
     /// World-frame bounding box.
     pub aabb: Aabb,
@@ -21,7 +22,9 @@ pub struct Collision {
 /// Everything collidable in a world file, and what could not be read.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct World {
+    /// The `<world>` (or `<model>`) name.
     pub name: String,
+    /// Every collision element read.
     pub collisions: Vec<Collision>,
     /// Things skipped, each naming the element and why (unresolvable includes,
     /// unreadable meshes, planes, unknown geometry).
@@ -37,6 +40,7 @@ impl World {
             .reduce(|a, b| a.union(&b))
     }
 
+    /// How many collisions have this geometry kind (see [`Shape::kind`]).
     pub fn count(&self, kind: &str) -> usize {
         self.collisions
             .iter()
@@ -49,14 +53,29 @@ impl World {
 #[derive(Debug, thiserror::Error)]
 pub enum WorldError {
     #[error("cannot read world file {path}: {source}")]
+    /// The file could not be read.
     Read {
+        /// The file.
         path: PathBuf,
+        /// Why.
         source: std::io::Error,
     },
     #[error("{path}: not valid XML: {message}")]
-    Xml { path: PathBuf, message: String },
+    /// The file is not well-formed XML.
+    Xml {
+        /// The file.
+        path: PathBuf,
+        /// The parser's message, with the position.
+        message: String,
+    },
     #[error("{path}: {message}")]
-    Invalid { path: PathBuf, message: String },
+    /// The file is XML but not a usable SDF world or model.
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, naming the element.
+        message: String,
+    },
 }
 
 /// Where `model://NAME` URIs are looked up, in order (as `GAZEBO_MODEL_PATH` does).
