@@ -117,6 +117,11 @@ fn main() {
             Body::Sphere { radius: 0.22 },
             true,
         ),
+        (
+            "after: triangles, sphere R 0.22",
+            Body::Sphere { radius: 0.22 },
+            false,
+        ),
         ("after: triangles, Waffle cylinder", Body::waffle(), false),
     ];
     for (name, body, boxes) in models {
