@@ -6,8 +6,12 @@
 //! the world: is this state (and this edge) at least the robot radius away from
 //! everything forbidden ([`validity::ClearanceChecker`]).
 
+#![warn(missing_docs)]
+
 pub mod astar;
+pub mod body;
 pub mod certificate;
+mod footprint;
 pub mod geometry;
 pub mod index;
 pub mod movingai;
@@ -17,5 +21,6 @@ pub mod sampling;
 pub mod search;
 pub mod shape;
 pub mod status;
+pub mod trimesh;
 pub mod validity;
 pub mod world;

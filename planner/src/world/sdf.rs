@@ -6,13 +6,14 @@ use serde::Serialize;
 
 use crate::geometry::{pose_xyz_rpy, Aabb, Point, Pose, Vector};
 use crate::shape::Shape;
-use crate::world::collada;
+use crate::world::mesh_file;
 
 /// One collision element of the world.
 #[derive(Clone, Debug, Serialize)]
 pub struct Collision {
     /// `model::nested_model::link::collision`, as Gazebo scopes names.
     pub name: String,
+    /// The geometry, in world coordinates.
     pub shape: Shape,
     /// World-frame bounding box.
     pub aabb: Aabb,
@@ -21,7 +22,9 @@ pub struct Collision {
 /// Everything collidable in a world file, and what could not be read.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct World {
+    /// The `<world>` (or `<model>`) name.
     pub name: String,
+    /// Every collision element read.
     pub collisions: Vec<Collision>,
     /// Things skipped, each naming the element and why (unresolvable includes,
     /// unreadable meshes, planes, unknown geometry).
@@ -37,6 +40,7 @@ impl World {
             .reduce(|a, b| a.union(&b))
     }
 
+    /// How many collisions have this geometry kind (see [`Shape::kind`]).
     pub fn count(&self, kind: &str) -> usize {
         self.collisions
             .iter()
@@ -49,14 +53,29 @@ impl World {
 #[derive(Debug, thiserror::Error)]
 pub enum WorldError {
     #[error("cannot read world file {path}: {source}")]
+    /// The file could not be read.
     Read {
+        /// The file.
         path: PathBuf,
+        /// Why.
         source: std::io::Error,
     },
     #[error("{path}: not valid XML: {message}")]
-    Xml { path: PathBuf, message: String },
+    /// The file is not well-formed XML.
+    Xml {
+        /// The file.
+        path: PathBuf,
+        /// The parser's message, with the position.
+        message: String,
+    },
     #[error("{path}: {message}")]
-    Invalid { path: PathBuf, message: String },
+    /// The file is XML but not a usable SDF world or model.
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, naming the element.
+        message: String,
+    },
 }
 
 /// Where `model://NAME` URIs are looked up, in order (as `GAZEBO_MODEL_PATH` does).
@@ -376,16 +395,17 @@ impl Loader<'_> {
                     ));
                     return Ok(());
                 };
-                match collada::mesh_bounds(&mesh_file) {
-                    Ok(local) => {
-                        let scaled = Aabb::new(
-                            Point::from(local.min.coords.component_mul(&scale)),
-                            Point::from(local.max.coords.component_mul(&scale)),
-                        );
-                        Shape::Mesh {
-                            aabb: scaled.transformed(pose),
-                        }
-                    }
+                let built = mesh_file::read_mesh(&mesh_file).and_then(|raw| {
+                    let world: Vec<Point> = raw
+                        .vertices
+                        .iter()
+                        .map(|v| pose * Point::from(v.coords.component_mul(&scale)))
+                        .collect();
+                    Shape::mesh(world, raw.triangles)
+                        .map_err(|e| format!("{}: {e}", mesh_file.display()))
+                });
+                match built {
+                    Ok(shape) => shape,
                     Err(e) => {
                         self.world
                             .warnings
