@@ -12,6 +12,7 @@ use crate::defaults;
 use crate::export::{self, plot};
 use crate::llm::LlmConfig;
 use crate::pipeline::{plan_scenario, PlanOptions, PlanReport, PlannerKind};
+use crate::scenario::BodyModel;
 
 /// What to evaluate.
 #[derive(Clone, Debug)]
@@ -28,6 +29,8 @@ pub struct EvalConfig {
     pub out: PathBuf,
     /// RRT* iterations per run.
     pub rrt_iterations: usize,
+    /// The body model, overriding the scenarios'.
+    pub body: Option<BodyModel>,
     /// The LLM side.
     pub llm: LlmConfig,
 }
@@ -41,6 +44,7 @@ impl Default for EvalConfig {
             planners: PlannerKind::ALL.to_vec(),
             out: PathBuf::from(defaults::EVAL_OUT),
             rrt_iterations: defaults::RRT_ITERATIONS,
+            body: None,
             llm: LlmConfig::default(),
         }
     }
@@ -170,6 +174,7 @@ pub fn run_eval(
                         seed,
                         no_constraints: vanilla_or_k.is_none(),
                         rrt_iterations: cfg.rrt_iterations,
+                        body: cfg.body,
                         ..Default::default()
                     };
                     let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("");

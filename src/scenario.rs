@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
+use stpr_planner::body::Body;
 use stpr_planner::world::{load_world, ModelPath, World};
 
 use crate::InputError;
@@ -13,6 +14,29 @@ use crate::InputError;
 pub enum Expected {
     Solvable,
     Unsolvable,
+}
+
+/// How the robot's body is modelled (see `stpr_planner::body`).
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BodyModel {
+    /// An upright cylinder of the robot radius over a height band, as Nav2's costmaps
+    /// model a robot: floors below the band and table tops above it do not block.
+    #[default]
+    Cylinder,
+    /// The paper's model: a sphere of the robot radius at the planning height.
+    Sphere,
+}
+
+impl std::str::FromStr for BodyModel {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "cylinder" => Ok(BodyModel::Cylinder),
+            "sphere" => Ok(BodyModel::Sphere),
+            _ => Err(format!("unknown body model '{s}' (cylinder or sphere)")),
+        }
+    }
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -66,7 +90,17 @@ pub struct Scenario {
     #[serde(default = "default_goal_tolerance")]
     pub goal_tolerance: f64,
     pub robot_radius: f64,
-    /// z of the plane the robot plans in.
+    /// The body model (default: the upright cylinder).
+    #[serde(default)]
+    pub body: BodyModel,
+    /// Cylinder: the lowest height that blocks the robot (default: a TurtleBot3
+    /// Waffle's 1 cm floor clearance).
+    #[serde(default = "default_floor_clearance")]
+    pub robot_floor_clearance: f64,
+    /// Cylinder: the robot's height (default: a TurtleBot3 Waffle's 0.141 m).
+    #[serde(default = "default_robot_height")]
+    pub robot_height: f64,
+    /// z of the plane the robot plans in (the sphere's centre; where paths are drawn).
     pub planning_height: f64,
     #[serde(default = "default_resolution")]
     pub resolution: f64,
@@ -83,6 +117,13 @@ pub struct Scenario {
     pub replies: Option<PathBuf>,
     #[serde(skip)]
     pub file: PathBuf,
+}
+
+fn default_floor_clearance() -> f64 {
+    stpr_planner::body::WAFFLE_Z_MIN
+}
+fn default_robot_height() -> f64 {
+    stpr_planner::body::WAFFLE_Z_MAX
 }
 
 fn default_goal_tolerance() -> f64 {
@@ -122,6 +163,18 @@ impl Scenario {
             return Err(bad(
                 "resolution",
                 format!("must be positive, got {}", s.resolution),
+            ));
+        }
+        if !(s.robot_floor_clearance.is_finite()
+            && s.robot_height.is_finite()
+            && s.robot_floor_clearance < s.robot_height)
+        {
+            return Err(bad(
+                "robot_height",
+                format!(
+                    "must be above robot_floor_clearance ({}), got {}",
+                    s.robot_floor_clearance, s.robot_height
+                ),
             ));
         }
         if s.goal_tolerance < 0.0 {
@@ -169,6 +222,20 @@ impl Scenario {
         let world = load_world(&wp, &ModelPath::for_file(&wp, &s.model_paths()))
             .map_err(|e| InputError(format!("{} (field `world` of {})", e, path.display())))?;
         Ok((s, world))
+    }
+
+    /// The robot's body under `model` (the scenario's own when `None`).
+    pub fn body(&self, model: Option<BodyModel>) -> Body {
+        match model.unwrap_or(self.body) {
+            BodyModel::Cylinder => Body::Cylinder {
+                radius: self.robot_radius,
+                z_min: self.robot_floor_clearance,
+                z_max: self.robot_height,
+            },
+            BodyModel::Sphere => Body::Sphere {
+                radius: self.robot_radius,
+            },
+        }
     }
 
     pub fn dir(&self) -> &Path {
@@ -241,6 +308,18 @@ instruction = "Do not fall into the hole."
         let d = tempfile::tempdir().unwrap();
         let s = Scenario::load(&write(d.path(), OK)).unwrap();
         assert_eq!((s.resolution, s.goal_tolerance), (0.05, 0.1));
+        assert_eq!(
+            s.body(None),
+            Body::Cylinder {
+                radius: 0.2,
+                z_min: 0.01,
+                z_max: 0.141
+            }
+        );
+        assert_eq!(
+            s.body(Some(BodyModel::Sphere)),
+            Body::Sphere { radius: 0.2 }
+        );
         assert_eq!(s.replies_path(), d.path().join("s.replies.json"));
     }
 
@@ -268,6 +347,13 @@ instruction = "Do not fall into the hole."
         .unwrap_err()
         .0;
         assert!(e.contains("expected") && e.contains("maybe"), "{e}");
+        let e = Scenario::load(&write(
+            d.path(),
+            &OK.replace("robot_radius = 0.2", "robot_radius = 0.2\nrobot_height = 0.005"),
+        ))
+        .unwrap_err()
+        .0;
+        assert!(e.contains("field `robot_height`"), "{e}");
         let e = Scenario::load(&write(d.path(), &format!("{OK}\nspeed = 3\n")))
             .unwrap_err()
             .0;

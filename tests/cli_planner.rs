@@ -33,6 +33,20 @@ fn world_lists_every_collision_with_its_box() {
         text.contains("87 collision elements (0 box, 0 cylinder, 2 sphere, 85 mesh)"),
         "{text}"
     );
+    // Triangle counts per mesh (the walls' mesh has 241, per the data's README).
+    let wall = text
+        .lines()
+        .find(|l| l.contains("HouseWallB_01_001"))
+        .expect("the wall mesh is listed");
+    assert_eq!(wall.split_whitespace().nth(1), Some("241"), "{wall}");
+    let o = stpr(&[
+        "world",
+        &shared("worlds/aws_small_house/worlds/small_house.world"),
+        "--json",
+    ]);
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let meshes = j["collisions"].as_array().unwrap();
+    assert!(meshes.iter().all(|c| c["geometry"] != "mesh" || c["triangles"].as_u64().unwrap() > 0));
     let o = stpr(&["world", "/no/such.world"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("/no/such.world"));

@@ -226,11 +226,57 @@ fn lattice_sampling_plans_with_its_covering_margin() {
     let (code, j) = plan_json(&scen("s2_hole.toml"), &["--lattice", "0.05"]);
     assert_eq!(code, Some(0), "{}", j["message"]);
     assert_eq!(j["certificate"]["ok"], true);
-    // A 5 cm lattice over the hole's opening: about pi 0.5^2 / 0.05^2 = 314 nodes per layer.
+    // A 5 cm lattice over the hole's opening: about pi 0.5^2 / 0.05^2 = 314 nodes per
+    // layer; the cylinder's band (0.01 to 0.141 m, plus the lattice margin) holds 3
+    // layers, the sphere's (0.1 +- 0.245 m) 9 of the hole's.
     let pts = j["clouds"][0]["points"].as_u64().unwrap();
-    assert!(pts > 1000, "{pts} lattice points");
+    assert!((600..1300).contains(&pts), "{pts} lattice points");
+    let (_, j) = plan_json(&scen("s2_hole.toml"), &["--lattice", "0.05", "--body", "sphere"]);
+    assert_eq!(j["certificate"]["ok"], true);
+    let sphere_pts = j["clouds"][0]["points"].as_u64().unwrap();
+    assert!(sphere_pts > 2 * pts, "{sphere_pts} lattice points for the sphere");
     assert!(j["warnings"].as_array().unwrap().is_empty());
     let o = stpr(&["plan", &scen("s2_hole.toml"), "--lattice=0"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).contains("--lattice"));
+}
+
+#[test]
+fn the_outcomes_hold_under_both_body_models() {
+    // The upright cylinder (the default) and the paper's sphere: S1-S4 and the
+    // TurtleBot3 scenario keep their expected outcomes under both.
+    for (s, want) in [
+        ("s1_camera.toml", "infeasible"),
+        ("s2_hole.toml", "found"),
+        ("s3_raccoon.toml", "invalid_goal"),
+        ("s4_fireplace.toml", "found"),
+        ("tb3_house_wet_floor.toml", "infeasible"),
+    ] {
+        for body in ["cylinder", "sphere"] {
+            let (_, j) = plan_json(&scen(s), &["--body", body]);
+            assert_eq!(j["status"], want, "{s} with the {body}: {}", j["message"]);
+            assert_eq!(j["body"]["type"], body);
+            assert_eq!(j["success"], true, "{s} with the {body}");
+        }
+    }
+}
+
+#[test]
+fn the_aws_house_is_plannable_with_its_meshes_and_the_robot_body() {
+    // Route waypoint 5 to 6 of the AWS RoboMaker small house, every collision a mesh.
+    let s = scen("aws_house_carpet.toml");
+    let (code, j) = plan_json(&s, &[]);
+    assert_eq!(code, Some(0), "{}", j["message"]);
+    assert_eq!(j["status"], "found");
+    assert_eq!(j["static_shapes"], 87);
+    assert_eq!(j["body"]["type"], "cylinder");
+    // The straight way crosses the carpet: the vanilla baseline's path fails.
+    let (code, j) = plan_json(&s, &["--no-constraints"]);
+    assert_eq!(code, Some(4));
+    assert_eq!(j["certificate"]["violations"][0]["object"], "carpet");
+    // The paper's sphere at the planning height touches the floor mesh everywhere.
+    let (code, j) = plan_json(&s, &["--body", "sphere"]);
+    assert_eq!(code, Some(3));
+    assert_eq!(j["status"], "invalid_start");
+    assert!(j["message"].as_str().unwrap().contains("FloorB_01"));
 }

@@ -2,17 +2,20 @@
 //!
 //! A planner sees forbidden space through samples; the certificate asks the regions
 //! themselves about the space the robot sweeps. Points at most `R/2` apart along the
-//! path, each with a 49-point disk of radius `R` in the plane of the path, are handed
-//! to every region; any forbidden answer is a real counterexample (a caller can add it
-//! to its clouds and plan again).
+//! path, each with a 49-point disk of radius `R`, are handed to every region; any
+//! forbidden answer is a real counterexample (a caller can add it to its clouds and
+//! plan again). The disks lie where the body is: in the plane of the path for the
+//! paper's sphere, and in layers at most `R/2` apart from `z_min` to `z_max` for the
+//! upright cylinder.
 //!
 //! # What it does not prove
 //! It is as dense as its samples: a forbidden sliver thinner than the gaps between
-//! them (about `R/3` across a disk, `R/2` along the path) can escape it. The test
-//! `a_sliver_between_samples_escapes` shows one.
+//! them (up to about `R/3` across a disk, `R/2` along the path) can escape it. The
+//! test `a_sliver_between_samples_escapes` shows a 1 cm sheet that does.
 
 use serde::Serialize;
 
+use crate::body::Body;
 use crate::geometry::Point;
 use crate::region::Region;
 
@@ -79,17 +82,38 @@ fn arr(p: &Point) -> [f64; 3] {
     [p.x, p.y, p.z]
 }
 
-/// Checks `path` for a robot of radius `r` against every region (see the module
-/// documentation for what that does and does not prove).
-pub fn certify_path<R: Region>(path: &[Point], regions: &mut [R], r: f64) -> Certificate {
+/// The heights at which the body's disks are checked over a path sample at `z`.
+pub fn layers(body: &Body, z: f64) -> Vec<f64> {
+    match *body {
+        Body::Sphere { .. } => vec![z],
+        Body::Cylinder {
+            radius,
+            z_min,
+            z_max,
+        } => {
+            let step = (radius / 2.0).max(1e-3);
+            let n = ((z_max - z_min) / step).ceil().max(1.0) as usize;
+            (0..=n)
+                .map(|i| z_min + (z_max - z_min) * i as f64 / n as f64)
+                .collect()
+        }
+    }
+}
+
+/// Checks `path` for `body` against every region (see the module documentation for
+/// what that does and does not prove).
+pub fn certify_path<R: Region>(path: &[Point], regions: &mut [R], body: &Body) -> Certificate {
+    let r = body.radius();
     let spacing = r / 2.0;
     let samples = path_samples(path, spacing);
     let mut points = Vec::with_capacity(samples.len() * 49);
     let mut owner = Vec::with_capacity(samples.len() * 49);
     for (i, s) in samples.iter().enumerate() {
-        for p in disk(s, r) {
-            points.push(p);
-            owner.push(i);
+        for z in layers(body, s.z) {
+            for p in disk(&Point::new(s.x, s.y, z), r) {
+                points.push(p);
+                owner.push(i);
+            }
         }
     }
     let mut violations = Vec::new();
@@ -118,6 +142,8 @@ mod tests {
     use super::*;
     use crate::region::FnRegion;
 
+    const SPHERE: Body = Body::Sphere { radius: 0.2 };
+
     fn disk_region(cx: f64, cy: f64, radius: f64) -> FnRegion<impl FnMut(&Point) -> bool> {
         FnRegion {
             name: "disk".into(),
@@ -135,7 +161,7 @@ mod tests {
         // A straight line that passes 0.1 m from a disk of radius 0.5; R = 0.2.
         let path = line(&[(-2.0, 0.6), (2.0, 0.6)]);
         let mut regions = [disk_region(0.0, 0.0, 0.5)];
-        let c = certify_path(&path, &mut regions, 0.2);
+        let c = certify_path(&path, &mut regions, &SPHERE);
         assert!(!c.ok);
         for v in &c.violations {
             assert_eq!(v.object, "disk");
@@ -151,7 +177,7 @@ mod tests {
         // The same disk, the path 0.25 m from it: R = 0.2 keeps clear.
         let path = line(&[(-2.0, 0.75), (2.0, 0.75)]);
         let mut regions = [disk_region(0.0, 0.0, 0.5)];
-        let c = certify_path(&path, &mut regions, 0.2);
+        let c = certify_path(&path, &mut regions, &SPHERE);
         assert!(c.ok, "{:?}", c.violations.first());
         assert_eq!(c.checked_points, path_samples(&path, 0.1).len() * 49);
     }
@@ -168,19 +194,19 @@ mod tests {
     }
 
     /// The limit of a sampled certificate, kept as a test so that it stays documented:
-    /// a forbidden sheet 1 mm thick across the path, placed between two path samples
-    /// and off every ring of the disks, is not seen.
+    /// a forbidden sheet 1 cm thick across the path, placed between the x offsets of
+    /// every certificate point, is not seen.
     #[test]
     fn a_sliver_between_samples_escapes() {
         let path = line(&[(0.0, 0.0), (1.0, 0.0)]);
         // Samples every 0.1 m at x = 0.0, 0.1, ...; the disks' points sit at fixed
-        // offsets, none with x in (0.0505, 0.0515) on the line y = 0 neighbourhood.
+        // offsets, and none has x in [0.510, 0.520).
         let all: Vec<f64> = path_samples(&path, 0.1)
             .iter()
             .flat_map(|s| disk(s, 0.2))
             .map(|p| p.x)
             .collect();
-        let (lo, hi) = (0.0505, 0.0515);
+        let (lo, hi) = (0.510, 0.520);
         assert!(
             all.iter().all(|x| !(lo..hi).contains(x)),
             "no certificate point falls in the sheet"
@@ -190,10 +216,40 @@ mod tests {
             bbox: None,
             f: move |p: &Point| (lo..hi).contains(&p.x),
         }];
-        let c = certify_path(&path, &mut regions, 0.2);
+        let c = certify_path(&path, &mut regions, &SPHERE);
         assert!(
             c.ok,
-            "the sampled certificate passes a path straight through a 1 mm sheet"
+            "the sampled certificate passes a path straight through a 1 cm sheet"
         );
+    }
+
+    #[test]
+    fn the_cylinder_is_checked_over_its_height_band() {
+        // A shelf from z = 0.12 to 0.15 over the path: the paper's sphere at the
+        // planning height 0.05 checks only its own plane and misses it; the cylinder
+        // (0.01 to 0.141) has its top layer inside it.
+        let path = line(&[(-1.0, 0.0), (1.0, 0.0)])
+            .into_iter()
+            .map(|p| Point::new(p.x, p.y, 0.05))
+            .collect::<Vec<_>>();
+        let shelf = |p: &Point| p.y.abs() < 0.15 && (0.12..0.15).contains(&p.z);
+        let mut regions = [FnRegion {
+            name: "shelf".into(),
+            bbox: None,
+            f: shelf,
+        }];
+        let sphere = certify_path(&path, &mut regions, &Body::Sphere { radius: 0.2 });
+        assert!(sphere.ok, "the sphere's disks stay at z = 0.05");
+        let cyl = Body::Cylinder {
+            radius: 0.2,
+            z_min: 0.01,
+            z_max: 0.141,
+        };
+        let hs = layers(&cyl, 0.05);
+        assert!(hs.windows(2).all(|w| w[1] - w[0] <= 0.1 + 1e-12));
+        assert_eq!((hs[0], *hs.last().unwrap()), (0.01, 0.141));
+        let c = certify_path(&path, &mut regions, &cyl);
+        assert!(!c.ok, "a layer of the cylinder meets the shelf");
+        assert!(c.violations.iter().all(|v| (0.12..0.15).contains(&v.point[2])));
     }
 }

@@ -9,6 +9,7 @@ use clap::{Args, ValueEnum};
 use stpr::defaults;
 use stpr::llm::{LlmConfig, LlmKind};
 use stpr::pipeline::PlannerKind;
+use stpr::scenario::BodyModel;
 
 /// A finite number greater than zero.
 pub fn positive(s: &str) -> Result<f64, String> {
@@ -37,6 +38,12 @@ pub fn at_least_one(s: &str) -> Result<usize, String> {
         Ok(_) => Err("must be at least 1, got 0".into()),
         Err(_) => Err(format!("'{s}' is not a whole number of at least 1")),
     }
+}
+
+/// `cylinder` or `sphere`.
+pub fn body_parser() -> impl clap::builder::TypedValueParser<Value = BodyModel> {
+    PossibleValuesParser::new(["cylinder", "sphere"])
+        .map(|s| s.parse::<BodyModel>().expect("a listed body model parses"))
 }
 
 /// `astar` or `rrtstar`.

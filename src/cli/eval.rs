@@ -8,8 +8,9 @@ use indicatif::{ProgressBar, ProgressStyle};
 use stpr::defaults;
 use stpr::eval::{run_eval, EvalConfig};
 use stpr::pipeline::PlannerKind;
+use stpr::scenario::BodyModel;
 
-use super::args::{at_least_one, planner_parser, LlmArgs};
+use super::args::{at_least_one, body_parser, planner_parser, LlmArgs};
 
 #[derive(Args, Debug)]
 pub struct EvalArgs {
@@ -28,6 +29,10 @@ pub struct EvalArgs {
     /// RRT* iterations per run.
     #[arg(long, default_value_t = defaults::RRT_ITERATIONS, value_parser = at_least_one)]
     pub rrt_iterations: usize,
+    /// The robot's body, overriding the scenarios' (`sphere` reproduces the paper's
+    /// model).
+    #[arg(long, value_parser = body_parser())]
+    pub body: Option<BodyModel>,
     #[command(flatten)]
     pub llm: LlmArgs,
 }
@@ -41,6 +46,7 @@ impl From<&EvalArgs> for EvalConfig {
             planners: a.planners.clone(),
             out: a.out.clone(),
             rrt_iterations: a.rrt_iterations,
+            body: a.body,
             llm: (&a.llm).into(),
         }
     }

@@ -7,9 +7,10 @@ use clap::Args;
 use stpr::defaults;
 use stpr::export;
 use stpr::pipeline::{plan_scenario, PlanOptions, PlanReport, PlannerKind};
+use stpr::scenario::BodyModel;
 use stpr::InputError;
 
-use super::args::{at_least_one, planner_parser, positive, LlmArgs};
+use super::args::{at_least_one, body_parser, planner_parser, positive, LlmArgs};
 use super::term::clean;
 
 #[derive(Args, Debug)]
@@ -34,6 +35,10 @@ pub struct PlanArgs {
     /// RRT*'s iteration budget (it returns its best path when the budget is spent).
     #[arg(long, default_value_t = defaults::RRT_ITERATIONS, value_parser = at_least_one)]
     pub rrt_iterations: usize,
+    /// The robot's body: the upright cylinder (Nav2's model, the scenario default) or
+    /// the paper's sphere at the planning height. Overrides the scenario's `body`.
+    #[arg(long, value_parser = body_parser())]
+    pub body: Option<BodyModel>,
     /// Rounds of certificate counterexamples added to the clouds and planned again
     /// before a path that still fails is reported uncertified.
     #[arg(long, default_value_t = defaults::MAX_REFINEMENTS)]
@@ -61,6 +66,7 @@ impl From<&PlanArgs> for PlanOptions {
             lattice: a.lattice,
             rrt_iterations: a.rrt_iterations,
             max_refinements: a.max_refinements,
+            body: a.body,
         }
     }
 }

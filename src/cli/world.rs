@@ -29,6 +29,7 @@ pub fn world(args: &WorldArgs) -> anyhow::Result<ExitCode> {
             "collisions": w.collisions.iter().map(|c| serde_json::json!({
                 "name": c.name,
                 "geometry": c.shape.kind(),
+                "triangles": c.shape.triangle_count(),
                 "aabb": c.aabb.bounds(),
             })).collect::<Vec<_>>(),
             "counts": {"box": w.count("box"), "cylinder": w.count("cylinder"), "sphere": w.count("sphere"), "mesh": w.count("mesh")},
@@ -38,14 +39,18 @@ pub fn world(args: &WorldArgs) -> anyhow::Result<ExitCode> {
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!(
-            "{:<9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8}  name",
-            "geometry", "xmin", "xmax", "ymin", "ymax", "zmin", "zmax"
+            "{:<9} {:>9} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8}  name",
+            "geometry", "triangles", "xmin", "xmax", "ymin", "ymax", "zmin", "zmax"
         );
         for c in &w.collisions {
             let b = c.aabb.bounds();
             println!(
-                "{:<9} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3}  {}",
+                "{:<9} {:>9} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3}  {}",
                 c.shape.kind(),
+                c.shape
+                    .triangle_count()
+                    .map(|n| n.to_string())
+                    .unwrap_or_else(|| "-".into()),
                 b[0],
                 b[1],
                 b[2],

@@ -2,6 +2,7 @@
 
 use std::path::Path;
 
+use stpr_planner::certificate::layers;
 use stpr_planner::geometry::Point;
 use stpr_planner::region::{Region, ShapeRegion};
 use stpr_planner::sampling::rejection_sample;
@@ -96,11 +97,17 @@ pub fn write_outputs(dir: &Path, run: &mut PlanRun, static_pts: &[Point]) -> any
     let bounds = r.bounds;
     let (resolution, height) = (run.scenario.resolution, run.scenario.planning_height);
     let regions = &mut run.regions;
+    // A cell is keepout when the body over its centre meets a forbidden point at any
+    // of the heights the certificate checks.
+    let heights = layers(&r.body, height);
     let mask = Mask::build(&bounds, resolution, height, &mut |pts: &[Point]| {
         let mut f = vec![false; pts.len()];
-        for reg in regions.iter_mut() {
-            for (i, v) in reg.classify(pts).into_iter().enumerate() {
-                f[i] |= v;
+        for z in &heights {
+            let at: Vec<Point> = pts.iter().map(|p| Point::new(p.x, p.y, *z)).collect();
+            for reg in regions.iter_mut() {
+                for (i, v) in reg.classify(&at).into_iter().enumerate() {
+                    f[i] |= v;
+                }
             }
         }
         f

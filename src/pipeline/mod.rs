@@ -22,7 +22,7 @@ use crate::defaults;
 use crate::generate::{generate_predicates, Generated};
 use crate::llm::LlmConfig;
 use crate::outcome::PlanOutcome;
-use crate::scenario::Scenario;
+use crate::scenario::{BodyModel, Scenario};
 
 pub use regions::SandboxRegion;
 pub use report::{PlanReport, Timings};
@@ -91,6 +91,8 @@ pub struct PlanOptions {
     pub lattice: Option<f64>,
     /// Refinement rounds: certificate counterexamples added to the clouds, replanned.
     pub max_refinements: u32,
+    /// The body model, overriding the scenario's (the paper's tables use the sphere).
+    pub body: Option<BodyModel>,
 }
 
 impl Default for PlanOptions {
@@ -103,6 +105,7 @@ impl Default for PlanOptions {
             rrt_iterations: defaults::RRT_ITERATIONS,
             lattice: None,
             max_refinements: defaults::MAX_REFINEMENTS,
+            body: None,
         }
     }
 }
@@ -116,13 +119,13 @@ pub fn run(
     opts: &PlanOptions,
 ) -> PlanReport {
     let started = Instant::now();
-    let problem = search::Problem::new(s, world);
+    let problem = search::Problem::new(s, world, opts.body);
 
     let t = Instant::now();
     let (mut clouds, mut cloud_reports) = if opts.no_constraints {
         (vec![Vec::new(); regions.len()], Vec::new())
     } else {
-        sample::sample_clouds(regions, &problem.bounds, problem.height, problem.band(), opts)
+        sample::sample_clouds(regions, &problem.bounds, problem.reach(), problem.z_band(), opts)
     };
     let sampling = t.elapsed().as_secs_f64();
 
@@ -140,7 +143,7 @@ pub fn run(
         outcome,
         &refined.status,
         refined.certificate.as_ref(),
-        problem.radius,
+        problem.radius(),
         refined.refinements,
     );
     let plan = refined.status.plan();
@@ -149,6 +152,7 @@ pub fn run(
         scenario: s.name.clone(),
         description: s.description.clone(),
         planner: opts.planner,
+        body: problem.body,
         vanilla: opts.no_constraints,
         k: opts.k,
         seed: opts.seed,

@@ -65,7 +65,7 @@ pub fn plan_and_certify(
             return out;
         };
         let t = Instant::now();
-        let cert = certify_path(&plan.path, regions, problem.radius);
+        let cert = certify_path(&plan.path, regions, &problem.body);
         out.certification += t.elapsed().as_secs_f64();
         if cert.ok || opts.no_constraints || out.refinements >= opts.max_refinements {
             out.status = status;

@@ -1,6 +1,7 @@
 //! Stage 5: the report of a run, built around its [`PlanOutcome`].
 
 use serde::Serialize;
+use stpr_planner::body::Body;
 use stpr_planner::certificate::Certificate;
 use stpr_planner::geometry::{Aabb, Point};
 use stpr_planner::status::PlanStatus;
@@ -35,6 +36,8 @@ pub struct PlanReport {
     pub description: String,
     /// A* or RRT*.
     pub planner: PlannerKind,
+    /// The robot's body model and its numbers.
+    pub body: Body,
     /// The paper's vanilla baseline (constraints ignored while planning).
     pub vanilla: bool,
     /// Points per region.

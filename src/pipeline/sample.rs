@@ -24,16 +24,16 @@ pub struct CloudReport {
     pub added_by_refinement: usize,
 }
 
-/// The part of `b` that can matter: inside the world (grown by `band`) and within
-/// `band` of the planning height `h`. `None` when nothing is left.
-pub fn reachable_part(b: &Aabb, world: &Aabb, h: f64, band: f64) -> Option<Aabb> {
+/// The part of `b` that can matter: inside the world grown by `reach` and inside
+/// the heights `(zlo, zhi)` where the body can be blocked. `None` when nothing is left.
+pub fn reachable_part(b: &Aabb, world: &Aabb, reach: f64, (zlo, zhi): (f64, f64)) -> Option<Aabb> {
     let clipped = [
-        b.min.x.max(world.min.x - band),
-        b.max.x.min(world.max.x + band),
-        b.min.y.max(world.min.y - band),
-        b.max.y.min(world.max.y + band),
-        b.min.z.max(h - band),
-        b.max.z.min(h + band),
+        b.min.x.max(world.min.x - reach),
+        b.max.x.min(world.max.x + reach),
+        b.min.y.max(world.min.y - reach),
+        b.max.y.min(world.max.y + reach),
+        b.min.z.max(zlo),
+        b.max.z.min(zhi),
     ];
     // Checked before making a box: `Aabb` would swap an empty interval's ends.
     (0..3)
@@ -45,14 +45,14 @@ pub fn reachable_part(b: &Aabb, world: &Aabb, h: f64, band: f64) -> Option<Aabb>
 pub fn sample_clouds(
     regions: &mut [SandboxRegion],
     world: &Aabb,
-    h: f64,
-    band: f64,
+    reach: f64,
+    z_band: (f64, f64),
     opts: &PlanOptions,
 ) -> (Vec<Vec<Point>>, Vec<CloudReport>) {
     let mut clouds = Vec::with_capacity(regions.len());
     let mut reports = Vec::with_capacity(regions.len());
     for (i, reg) in regions.iter_mut().enumerate() {
-        let sample = match reachable_part(&reg.bbox, world, h, band) {
+        let sample = match reachable_part(&reg.bbox, world, reach, z_band) {
             None => RegionSample {
                 points: vec![],
                 tried: 0,
@@ -96,10 +96,10 @@ mod tests {
     fn the_reachable_part_is_clipped_to_the_band_and_the_world() {
         let world = Aabb::from_bounds([-5.0, 5.0, -5.0, 5.0, 0.0, 2.5]);
         let b = Aabb::from_bounds([-100.0, 1.0, 0.0, 1.0, 0.0, 3.0]);
-        let p = reachable_part(&b, &world, 0.1, 0.25).unwrap();
+        let p = reachable_part(&b, &world, 0.25, (-0.15, 0.35)).unwrap();
         assert_eq!(p.bounds(), [-5.25, 1.0, 0.0, 1.0, 0.0, 0.35]);
         // A region entirely above the robot's reach matters nowhere.
         let high = Aabb::from_bounds([0.0, 1.0, 0.0, 1.0, 1.0, 2.0]);
-        assert!(reachable_part(&high, &world, 0.1, 0.25).is_none());
+        assert!(reachable_part(&high, &world, 0.25, (-0.15, 0.35)).is_none());
     }
 }

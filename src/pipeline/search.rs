@@ -2,6 +2,7 @@
 //! now, then A* or RRT*.
 
 use stpr_planner::astar::{self, Connectivity, GridProblem};
+use stpr_planner::body::Body;
 use stpr_planner::geometry::{Aabb, Point};
 use stpr_planner::index::default_index;
 use stpr_planner::rrtstar::{self, RrtProblem, RrtStarConfig};
@@ -11,7 +12,7 @@ use stpr_planner::validity::{ClearanceChecker, Cloud, Coverage};
 use stpr_planner::world::World;
 
 use super::{PlanOptions, PlannerKind};
-use crate::scenario::Scenario;
+use crate::scenario::{BodyModel, Scenario};
 
 /// RRT*'s extension step, metres.
 const RRT_STEP: f64 = 0.5;
@@ -26,8 +27,8 @@ pub struct Problem {
     pub goal: Point,
     /// The world's extent, where the lattice and RRT* sample.
     pub bounds: Aabb,
-    /// Robot radius.
-    pub radius: f64,
+    /// The robot's body.
+    pub body: Body,
     /// Spacing of edge checks.
     pub edge_step: f64,
     /// Planning height.
@@ -39,8 +40,9 @@ pub struct Problem {
 }
 
 impl Problem {
-    /// The problem a scenario poses in its world.
-    pub fn new(s: &Scenario, world: &World) -> Problem {
+    /// The problem a scenario poses in its world, with the scenario's body model or
+    /// the one given.
+    pub fn new(s: &Scenario, world: &World, body: Option<BodyModel>) -> Problem {
         let bounds = world
             .bounds()
             .unwrap_or_else(|| Aabb::from_bounds(crate::points::DEFAULT_BOX));
@@ -49,7 +51,7 @@ impl Problem {
             start: Point::new(s.start[0], s.start[1], h),
             goal: Point::new(s.goal[0], s.goal[1], h),
             bounds,
-            radius: s.robot_radius,
+            body: s.body(body),
             edge_step: s.resolution.min(s.robot_radius),
             height: h,
             resolution: s.resolution,
@@ -57,16 +59,30 @@ impl Problem {
         }
     }
 
-    /// How far from the planning height a forbidden point can still block a state:
-    /// the clearance check's radius.
-    pub fn band(&self) -> f64 {
-        ClearanceChecker::new(self.radius, self.edge_step).check_radius()
+    /// The robot radius.
+    pub fn radius(&self) -> f64 {
+        self.body.radius()
+    }
+
+    /// How far (horizontally) a forbidden point can be from a state and still block
+    /// it: the clearance check's radius.
+    pub fn reach(&self) -> f64 {
+        self.checker().check_radius()
+    }
+
+    /// The heights where a forbidden point can block a state.
+    pub fn z_band(&self) -> (f64, f64) {
+        self.checker().z_band(self.height)
+    }
+
+    fn checker(&self) -> ClearanceChecker {
+        ClearanceChecker::with_body(self.body, self.edge_step)
     }
 
     /// The static world, exact, in a checker of its own.
     pub fn static_checker(&self, world: &World) -> ClearanceChecker {
         let b = &self.bounds;
-        let mut ck = ClearanceChecker::new(self.radius, self.edge_step).with_bounds(
+        let mut ck = self.checker().with_bounds(
             Aabb::from_bounds([
                 b.min.x,
                 b.max.x,
