@@ -62,7 +62,7 @@ pub fn run(args: &FuzzArgs) -> anyhow::Result<ExitCode> {
                 f.input.as_deref().unwrap_or("-")
             );
             // The last line of a traceback says what happened.
-            if let Some(line) = f.message.lines().filter(|l| !l.trim().is_empty()).last() {
+            if let Some(line) = f.message.lines().rfind(|l| !l.trim().is_empty()) {
                 println!("      {}", clean(line.trim()));
             }
         }
