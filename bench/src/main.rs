@@ -3,6 +3,7 @@
 //! the rows with each other rather than with numbers from another day).
 
 mod planner;
+mod worlds;
 
 use std::path::PathBuf;
 use std::process::{Command, ExitCode};
@@ -20,6 +21,9 @@ pub enum Suite {
     /// Sampling + planning + certification per scenario at K = 1000 (no LLM), beside
     /// the paper's Table 3.
     Scenarios,
+    /// The Gazebo houses: meshes as boxes with the paper's sphere against triangles
+    /// with the Waffle's cylinder.
+    Worlds,
 }
 
 #[derive(Parser, Debug)]
@@ -41,6 +45,7 @@ fn main() -> ExitCode {
         Suite::Sandbox => sandbox(&args),
         Suite::Planner => planner::run(args.rounds),
         Suite::Scenarios => scenarios(args.rounds),
+        Suite::Worlds => worlds::run(),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,7 +1,7 @@
 //! Planning times on the two Gazebo houses, meshes as boxes with the paper's sphere
 //! ("before") against triangles with the Waffle cylinder ("after"), in one run.
 //!
-//! `cargo run --release -p stpr-planner --example bench_worlds` prints a markdown table.
+//! `cargo run --release -p stpr-bench -- worlds` prints a markdown table.
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -13,9 +13,7 @@ use stpr_planner::validity::ClearanceChecker;
 use stpr_planner::world::{load_world, ModelPath, World};
 
 fn data(rel: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../shared/data/worlds")
-        .join(rel)
+    stpr::repo_path("../shared/data/worlds").join(rel)
 }
 
 /// The AWS route's waypoints (routes/route.yaml), x and y.
@@ -72,7 +70,7 @@ fn plan(c: &ClearanceChecker, world: &World, a: (f64, f64), b: (f64, f64)) -> (P
     (s, t.elapsed().as_secs_f64())
 }
 
-fn main() {
+pub fn run() -> anyhow::Result<()> {
     println!(
         "| world | leg | model | world load s | checker build s | plan s | status | length m |"
     );
@@ -142,4 +140,5 @@ fn main() {
         }
         println!("| aws_small_house | all 8 legs | {name} | | | {total:.3} | | |");
     }
+    Ok(())
 }
