@@ -95,15 +95,7 @@ pub fn eval_bbox(m: &Module) -> Result<Option<[f64; 6]>, ErrKind> {
 }
 
 fn run(f: &Func, params: &[f64]) -> Ret2 {
-    let mut locals: Vec<Val> = f
-        .locals
-        .iter()
-        .map(|t| match t {
-            crate::Ty::F64 => Val::F(0.0),
-            crate::Ty::I64 => Val::I(0),
-            crate::Ty::Bool => Val::B(false),
-        })
-        .collect();
+    let mut locals = run_locals(f);
     for (l, p) in locals.iter_mut().zip(params) {
         *l = Val::F(*p);
     }
@@ -112,6 +104,29 @@ fn run(f: &Func, params: &[f64]) -> Ret2 {
         _ if f.params == 0 => Ret2::Raise(ErrKind::BadBox),
         _ => Ret2::NotBool,
     }
+}
+
+/// Runs `body` over fresh locals of the given types (no parameters) and then evaluates
+/// `results`: how the lowering folds module-level constants. `Err` if the body raised.
+pub fn eval_values(locals: &[crate::Ty], body: &[Stmt], results: &[Expr]) -> Result<Vec<Val>, ErrKind> {
+    let f = Func { params: 0, locals: locals.to_vec(), body: Vec::new() };
+    let mut vals = run_locals(&f);
+    match stmts(body, &mut vals) {
+        Flow::Return(Ret2::Raise(k)) => Err(k),
+        Flow::Return(_) | Flow::Exit(_) => Err(ErrKind::Type),
+        Flow::Next => Ok(results.iter().map(|e| expr(e, &vals)).collect()),
+    }
+}
+
+fn run_locals(f: &Func) -> Vec<Val> {
+    f.locals
+        .iter()
+        .map(|t| match t {
+            crate::Ty::F64 => Val::F(0.0),
+            crate::Ty::I64 => Val::I(0),
+            crate::Ty::Bool => Val::B(false),
+        })
+        .collect()
 }
 
 fn stmts(body: &[Stmt], locals: &mut Vec<Val>) -> Flow {

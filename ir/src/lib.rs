@@ -17,7 +17,7 @@ pub mod mathlib;
 pub mod validate;
 
 pub use codec::{decode, encode, DecodeError};
-pub use eval::{eval_bbox, eval_predicate, EvalVerdict};
+pub use eval::{eval_bbox, eval_predicate, eval_values, EvalVerdict, Val};
 pub use validate::{validate, Limits, ValidateError};
 
 /// The three value types. `I64` is Python's int restricted to 64 bits: an operation

@@ -1,0 +1,118 @@
+//! Compile-time values of the lowering.
+
+use ruff_python_ast as ast;
+use stpr_ir::{Expr, Ty};
+
+/// Python type of a scalar. Python floats and numpy float64 differ in what raises
+/// (numpy returns inf/nan with a warning) and numpy comparisons give `numpy.bool_`,
+/// which is not a real bool (a NotBool verdict when returned).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PyTy {
+    Bool,
+    Int,
+    Float,
+    NpFloat,
+    NpBool,
+}
+
+impl PyTy {
+    pub fn ir(self) -> Ty {
+        match self {
+            PyTy::Bool | PyTy::NpBool => Ty::Bool,
+            PyTy::Int => Ty::I64,
+            PyTy::Float | PyTy::NpFloat => Ty::F64,
+        }
+    }
+    pub fn is_float(self) -> bool {
+        matches!(self, PyTy::Float | PyTy::NpFloat)
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            PyTy::Bool => "bool",
+            PyTy::Int => "int",
+            PyTy::Float => "float",
+            PyTy::NpFloat => "numpy.float64",
+            PyTy::NpBool => "numpy.bool_",
+        }
+    }
+}
+
+/// A scalar: its IR expression is always a literal or a local (anything bigger is put
+/// in a slot first), so it can be used any number of times.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scalar {
+    pub ty: PyTy,
+    pub e: Expr,
+    /// Known not to be negative (>= 0 or NaN): `** fractional` cannot be complex.
+    pub nonneg: bool,
+    /// Bool expression: the Python value is really a complex number (from
+    /// `negative ** fractional`); `e` is then meaningless (NaN). Uses that would not
+    /// raise on a complex are refused at compile time.
+    pub cplx: Option<Expr>,
+}
+
+impl Scalar {
+    pub fn new(ty: PyTy, e: Expr) -> Scalar {
+        let nonneg = match e {
+            Expr::F(v) => !(v < 0.0),
+            Expr::I(v) => v >= 0,
+            _ => false,
+        };
+        Scalar { ty, e, nonneg, cplx: None }
+    }
+    pub fn konst_f(&self) -> Option<f64> {
+        match self.e {
+            Expr::F(v) => Some(v),
+            Expr::I(v) => Some(v as f64),
+            Expr::B(b) => Some(b as i64 as f64),
+            _ => None,
+        }
+    }
+    pub fn konst_i(&self) -> Option<i64> {
+        match (self.ty, &self.e) {
+            (PyTy::Int, Expr::I(v)) => Some(*v),
+            (PyTy::Bool, Expr::B(b)) => Some(*b as i64),
+            _ => None,
+        }
+    }
+}
+
+/// Module-level objects a name can denote.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Modu {
+    Math,
+    Numpy,
+    Linalg,
+}
+
+#[derive(Clone, Debug)]
+pub enum Lv<'a> {
+    S(Scalar),
+    /// Tuples and list literals (never mutated: methods and item assignment are refused).
+    Tuple(Vec<Lv<'a>>),
+    /// A numpy 1-D array built from a literal sequence of scalars.
+    Array(Vec<Scalar>),
+    None,
+    Module(Modu),
+    /// A builtin or library function, by its qualified name (`abs`, `math.sqrt`, `np.clip`).
+    Builtin(&'static str),
+    /// A module-level `def`, inlined at each call.
+    User(&'a ast::StmtFunctionDef),
+    /// Library constant or function that exists but is outside the subset.
+    Unsupported(String),
+}
+
+impl Lv<'_> {
+    pub fn kind(&self) -> String {
+        match self {
+            Lv::S(s) => s.ty.name().to_owned(),
+            Lv::Tuple(_) => "tuple".into(),
+            Lv::Array(_) => "numpy array".into(),
+            Lv::None => "None".into(),
+            Lv::Module(_) => "module".into(),
+            Lv::Builtin(n) => format!("function {n}"),
+            Lv::User(d) => format!("function {}", d.name.id.as_str()),
+            Lv::Unsupported(n) => n.clone(),
+        }
+    }
+}
