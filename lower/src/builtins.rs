@@ -119,6 +119,7 @@ fn module_attr<'a>(m: Modu, attr: &str) -> Lv<'a> {
 pub(crate) fn attribute<'a>(fx: &mut Fx<'a, '_>, base: Lv<'a>, attr: &str) -> R<Lv<'a>> {
     match base {
         Lv::Module(m) => Ok(module_attr(m, attr)),
+        Lv::Dead => Ok(Lv::Dead),
         other => fx.refuse(format!("attribute .{attr} of a {}", other.kind())),
     }
 }
@@ -253,6 +254,7 @@ fn one<'a, const N: usize>(fx: &mut Fx<'a, '_>, name: &str, args: Vec<Lv<'a>>) -
 
 fn scalar<'a>(fx: &mut Fx<'a, '_>, v: Lv<'a>) -> R<Scalar> {
     match v {
+        Lv::Dead => Ok(Scalar::new(PyTy::Float, Expr::F(f64::NAN))),
         Lv::S(s) => {
             if s.cplx.is_some() {
                 return fx.refuse("a possibly complex number passed to a function".into());
@@ -277,6 +279,7 @@ fn farg<'a>(fx: &mut Fx<'a, '_>, v: Lv<'a>) -> R<Scalar> {
             f.ty = PyTy::Float;
             Ok(f)
         }
+        Lv::Dead => Ok(Scalar::new(PyTy::Float, Expr::F(f64::NAN))),
         Lv::None | Lv::Tuple(_) => {
             fx.raise_now(ErrKind::Type);
             Ok(Scalar::new(PyTy::Float, Expr::F(f64::NAN)))

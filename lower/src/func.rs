@@ -302,7 +302,7 @@ impl<'a, 'g> Fx<'a, 'g> {
     /// The path goes on as dead code with a placeholder value.
     pub fn raise_now(&mut self, kind: ErrKind) -> Lv<'a> {
         self.emit(IStmt::If(Expr::B(true), vec![IStmt::Return(Ret::Raise(kind))], vec![]));
-        Lv::S(Scalar::new(PyTy::Float, Expr::F(f64::NAN)))
+        Lv::Dead
     }
 
     /// Lowers statements into a separate list (a branch), returning it and whether the
@@ -781,6 +781,7 @@ impl<'a, 'g> Fx<'a, 'g> {
         }
         match self.expr(it)? {
             Lv::Tuple(items) => Ok(items),
+            Lv::Dead => Ok(Vec::new()),
             Lv::Array(items) => Ok(items.into_iter().map(Lv::S).collect()),
             other => self.refuse(format!("a for loop over a {} (only literal sequences and constant ranges)", other.kind())),
         }
@@ -919,6 +920,9 @@ impl<'a, 'g> Fx<'a, 'g> {
     }
 
     fn subscript(&mut self, base: Lv<'a>, idx: Lv<'a>) -> R<Lv<'a>> {
+        if matches!(base, Lv::Dead) || matches!(idx, Lv::Dead) {
+            return Ok(Lv::Dead);
+        }
         let Lv::S(i) = &idx else { return self.refuse("a subscript that is not an int".into()) };
         let Some(k) = i.konst_i() else { return self.refuse("a subscript that is not a constant int".into()) };
         let items: Vec<Lv<'a>> = match base {
@@ -947,7 +951,7 @@ impl<'a, 'g> Fx<'a, 'g> {
                     PyTy::Float | PyTy::NpFloat => fold(Expr::Bin(BinOp::FNe, Box::new(s.e.clone()), Box::new(Expr::F(0.0)))),
                 }
             }
-            Lv::None => Expr::B(false),
+            Lv::None | Lv::Dead => Expr::B(false),
             Lv::Tuple(items) => Expr::B(!items.is_empty()),
             Lv::Array(_) => return self.refuse("truth value of a numpy array (ambiguous in numpy)".into()),
             _ => Expr::B(true),
@@ -1100,6 +1104,9 @@ impl<'a, 'g> Fx<'a, 'g> {
             }
             _ => {}
         }
+        if matches!(l, Lv::Dead) || matches!(r, Lv::Dead) {
+            return Ok((Expr::B(false), PyTy::Bool));
+        }
         let eq = matches!(op, CmpOp::Eq | CmpOp::NotEq);
         let (a, b) = match (l, r) {
             (Lv::S(a), Lv::S(b)) => (a, b),
@@ -1170,6 +1177,9 @@ impl<'a, 'g> Fx<'a, 'g> {
     }
 
     fn unary(&mut self, op: ast::UnaryOp, v: Lv<'a>) -> R<Lv<'a>> {
+        if let Lv::Dead = v {
+            return Ok(Lv::Dead);
+        }
         let Lv::S(s) = v else {
             if let Lv::Array(items) = v {
                 if op == ast::UnaryOp::USub {
@@ -1203,6 +1213,7 @@ impl<'a, 'g> Fx<'a, 'g> {
 
     pub fn binop(&mut self, op: Operator, l: Lv<'a>, r: Lv<'a>) -> R<Lv<'a>> {
         match (l, r) {
+            (Lv::Dead, _) | (_, Lv::Dead) => Ok(Lv::Dead),
             (Lv::S(a), Lv::S(b)) => Ok(Lv::S(self.scalar_binop(op, &a, &b)?)),
             (Lv::Array(a), Lv::Array(b)) if a.len() == b.len() => {
                 let mut out = Vec::new();
@@ -1480,6 +1491,7 @@ impl<'a, 'g> Fx<'a, 'g> {
             Lv::Unsupported(n) => self.refuse(format!("{n} is outside the compiled subset")),
             Lv::S(_) | Lv::None | Lv::Tuple(_) | Lv::Array(_) => Ok(self.raise_now(ErrKind::Type)),
             Lv::Module(_) => Ok(self.raise_now(ErrKind::Type)),
+            Lv::Dead => Ok(Lv::Dead),
         }
     }
 
@@ -1569,6 +1581,7 @@ fn relabel<'a>(v: Lv<'static>) -> Lv<'a> {
         Lv::Builtin(b) => Lv::Builtin(b),
         Lv::Unsupported(u) => Lv::Unsupported(u),
         Lv::User(_) => Lv::None,
+        Lv::Dead => Lv::Dead,
     }
 }
 

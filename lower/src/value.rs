@@ -100,6 +100,9 @@ pub enum Lv<'a> {
     User(&'a ast::StmtFunctionDef),
     /// Library constant or function that exists but is outside the subset.
     Unsupported(String),
+    /// The value of an expression that always raised (a NameError...): the code that
+    /// uses it never runs, so every operation on it gives Dead again.
+    Dead,
 }
 
 impl Lv<'_> {
@@ -113,6 +116,7 @@ impl Lv<'_> {
             Lv::Builtin(n) => format!("function {n}"),
             Lv::User(d) => format!("function {}", d.name.id.as_str()),
             Lv::Unsupported(n) => n.clone(),
+            Lv::Dead => "value that is never computed".into(),
         }
     }
 }

@@ -1,0 +1,180 @@
+//! The corpus (tests/corpus/*.py at the repository root): each file says on its first
+//! line whether it must compile (`# expect: compiled`) or be refused with a reason
+//! (`# expect: refused: <words of the reason>`). Every compiled file is then run by the
+//! reference evaluator and by python3 on 100,000 random points plus edge points, and
+//! the verdict codes must agree exactly (error vs no error included).
+//!
+//! The IR, the points and python's verdicts are left in $STPR_CORPUS_OUT (default
+//! target-corpus/ beside this crate) for the runtime's compiled-module test.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+    fn unit(&mut self) -> f64 {
+        (self.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+const EDGES: [f64; 12] = [0.0, -0.0, f64::INFINITY, f64::NEG_INFINITY, f64::NAN, 1e308, -1e308, 5e-324, 1.0, -1.0, 0.5, 2.0];
+
+fn points(seed: u64, n: usize) -> Vec<[f64; 3]> {
+    let mut rng = Rng(seed | 1);
+    let mut pts = Vec::with_capacity(n + EDGES.len().pow(3));
+    for a in EDGES {
+        for b in EDGES {
+            for c in EDGES {
+                pts.push([a, b, c]);
+            }
+        }
+    }
+    for _ in 0..n {
+        let kind = rng.next() % 10;
+        let mut p = [0.0; 3];
+        for v in p.iter_mut() {
+            *v = match kind {
+                0..=5 => rng.unit() * 12.0 - 6.0,
+                6 | 7 => rng.unit() * 3.0 - 1.5,
+                // On grid lines: hits `<=` boundaries and exact multiples.
+                8 => ((rng.unit() * 48.0).floor() - 24.0) * 0.25,
+                _ => {
+                    if rng.next() % 3 == 0 {
+                        EDGES[(rng.next() % 12) as usize]
+                    } else {
+                        rng.unit() * 12.0 - 6.0
+                    }
+                }
+            };
+        }
+        pts.push(p);
+    }
+    pts
+}
+
+fn corpus_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/corpus")
+}
+
+fn out_dir() -> PathBuf {
+    std::env::var_os("STPR_CORPUS_OUT")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("target-corpus"))
+}
+
+fn has_numpy() -> bool {
+    Command::new("python3").args(["-c", "import numpy"]).status().map(|s| s.success()).unwrap_or(false)
+}
+
+#[test]
+fn corpus_lowers_and_agrees_with_python() {
+    let out = out_dir();
+    std::fs::create_dir_all(&out).unwrap();
+    let numpy = has_numpy();
+    let mut files: Vec<PathBuf> = std::fs::read_dir(corpus_dir()).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "py")).collect();
+    files.sort();
+    assert!(files.len() >= 40, "corpus has only {} files", files.len());
+    let (mut compiled, mut refused, mut total_points, mut total_bad) = (0, 0, 0usize, 0usize);
+    let mut total_int64 = 0usize;
+    let mut failures = Vec::new();
+    for (k, f) in files.iter().enumerate() {
+        let name = f.file_stem().unwrap().to_string_lossy().into_owned();
+        let src = std::fs::read_to_string(f).unwrap();
+        let expect = src.lines().next().unwrap_or("").trim_start_matches("# expect:").trim().to_owned();
+        let t0 = std::time::Instant::now();
+        let lowered = stpr_lower::lower_source(&src, "", &stpr_lower::Options::default());
+        let lower_us = t0.elapsed().as_micros();
+        match (&lowered, expect.strip_prefix("refused:")) {
+            (Err(e), Some(words)) if e.reason.contains(words.trim()) => {
+                refused += 1;
+                println!("{name:32} refused as expected: {e}");
+                continue;
+            }
+            (Err(e), _) => {
+                failures.push(format!("{name}: expected {expect}, got {e}"));
+                continue;
+            }
+            (Ok(_), Some(_)) => {
+                failures.push(format!("{name}: expected {expect}, but it compiled"));
+                continue;
+            }
+            (Ok(_), None) => {}
+        }
+        let m = lowered.unwrap();
+        compiled += 1;
+        let bytes = stpr_ir::encode(&m);
+        assert_eq!(stpr_ir::decode(&bytes).unwrap(), m);
+        std::fs::write(out.join(format!("{name}.ir")), &bytes).unwrap();
+        if src.contains("numpy") && !numpy {
+            println!("{name:32} compiled in {lower_us} us; no numpy in python3, not compared");
+            continue;
+        }
+        let pts = points(0x5eed + k as u64, 100_000);
+        let raw: Vec<u8> = pts.iter().flat_map(|p| p.iter().flat_map(|v| v.to_le_bytes())).collect();
+        let pfile = out.join(format!("{name}.points"));
+        let vfile = out.join(format!("{name}.python"));
+        std::fs::write(&pfile, &raw).unwrap();
+        let run = Command::new("python3").arg(corpus_dir().join("../run_python.py")).arg(f).arg(&pfile).arg(&vfile).output().unwrap();
+        assert!(run.status.success(), "{name}: python failed: {}", String::from_utf8_lossy(&run.stderr));
+        let want = std::fs::read(&vfile).unwrap();
+        let mut bad = 0;
+        let mut first = None;
+        for (i, p) in pts.iter().enumerate() {
+            let verdict = stpr_ir::eval_predicate(&m, p[0], p[1], p[2]);
+            let got = verdict.code();
+            if got != want[i] && verdict == stpr_ir::EvalVerdict::Raised(stpr_ir::ErrKind::IntOverflow) {
+                // A documented limit of the tier: Python goes on with a big int.
+                total_int64 += 1;
+                continue;
+            }
+            if got != want[i] {
+                bad += 1;
+                first.get_or_insert(format!("({:?}, {:?}, {:?}): ir {got}, python {}", p[0], p[1], p[2], want[i]));
+            }
+        }
+        let py_box = String::from_utf8_lossy(&run.stdout).trim().to_owned();
+        let ir_box = match stpr_ir::eval_bbox(&m) {
+            Ok(None) => "none".to_owned(),
+            Ok(Some(b)) => b.iter().map(|v| hex(*v)).collect::<Vec<_>>().join(" "),
+            Err(_) => "error".to_owned(),
+        };
+        if py_box != ir_box {
+            failures.push(format!("{name}: bbox {ir_box} vs python {py_box}"));
+        }
+        total_points += pts.len();
+        total_bad += bad;
+        let counts = (0..4).map(|c| want.iter().filter(|v| **v == c).count()).collect::<Vec<_>>();
+        println!("{name:32} compiled in {lower_us:5} us; {} points, verdicts {counts:?}, {bad} mismatches {}", pts.len(), first.unwrap_or_default());
+        if bad > 0 {
+            failures.push(format!("{name}: {bad} mismatches"));
+        }
+    }
+    println!("corpus: {} files, {compiled} compiled, {refused} refused as expected; {total_points} points compared, {total_bad} mismatches, {total_int64} points where an int left 64 bits (Error here, a big int in Python)", files.len());
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// Python's float.hex() format, for comparing bounding boxes.
+fn hex(v: f64) -> String {
+    if v.is_nan() {
+        return "nan".into();
+    }
+    if v.is_infinite() {
+        return if v > 0.0 { "inf".into() } else { "-inf".into() };
+    }
+    let sign = if v.is_sign_negative() { "-" } else { "" };
+    if v == 0.0 {
+        return format!("{sign}0x0.0p+0");
+    }
+    let bits = v.to_bits();
+    let exp = ((bits >> 52) & 0x7ff) as i64;
+    let mant = bits & ((1u64 << 52) - 1);
+    let (lead, e) = if exp == 0 { (0, -1022) } else { (1, exp - 1023) };
+    let m = format!("{mant:013x}");
+    format!("{sign}0x{lead}.{m}p{}{e}", if e >= 0 { "+" } else { "" })
+}

@@ -1,0 +1,5 @@
+# expect: refused: may be unbound
+def is_in_constraints_u(x, y, z):
+    if x > 0:
+        r = 1.0
+    return y < r

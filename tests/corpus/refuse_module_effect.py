@@ -1,0 +1,4 @@
+# expect: refused: module-level statement
+print("loading")
+def is_in_constraints_p(x, y, z):
+    return x > 0

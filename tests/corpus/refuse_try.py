@@ -1,0 +1,7 @@
+# expect: refused: try/except
+import math
+def is_in_constraints_t(x, y, z):
+    try:
+        return math.sqrt(x) < 1
+    except ValueError:
+        return False

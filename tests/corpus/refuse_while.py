@@ -1,0 +1,6 @@
+# expect: refused: while loop
+def is_in_constraints_w(x, y, z):
+    i = 0
+    while i < 3:
+        i += 1
+    return x > i
