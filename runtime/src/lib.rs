@@ -11,6 +11,7 @@
 
 pub mod audit;
 mod cache;
+pub mod compiled;
 mod host;
 pub mod limits;
 mod predicate;

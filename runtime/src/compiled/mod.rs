@@ -1,0 +1,150 @@
+//! The compiled tier: a predicate lowered to stpr-ir (by the guest's lowering, from the
+//! same AST RustPython runs) becomes a small Wasm module of straight f64 code, run
+//! under the same Engine (fuel, epochs) as the interpreted guest, ~100x faster.
+//!
+//! Trust: the IR bytes are untrusted (they come out of the guest). They are decoded
+//! (never panics), validated (sizes, depth, slots, types), turned into Wasm, and the
+//! Wasm is validated by wasmparser before wasmtime compiles it. The module imports
+//! only pure `math` functions and has its own 256 KiB memory.
+
+pub mod codegen;
+
+use std::time::{Duration, Instant};
+
+use stpr_ir::mathlib;
+use wasmtime::{Engine, Linker, Memory, Module, Store, TypedFunc};
+
+pub use codegen::{MAX_BATCH, POINTS_OFFSET, VERDICTS_OFFSET};
+
+#[derive(Debug, thiserror::Error)]
+pub enum CompileError {
+    #[error(transparent)]
+    Decode(#[from] stpr_ir::DecodeError),
+    #[error(transparent)]
+    Invalid(#[from] stpr_ir::ValidateError),
+    #[error("generated Wasm failed validation (a codegen bug): {0}")]
+    Wasm(String),
+    #[error("wasmtime could not compile the module: {0}")]
+    Engine(String),
+}
+
+/// A predicate compiled for one Engine.
+pub struct CompiledPredicate {
+    pub object: String,
+    pub wasm: Vec<u8>,
+    module: Module,
+    /// Decode + validate + codegen + wasmparser + Cranelift.
+    pub compile_time: Duration,
+}
+
+/// IR bytes → a compiled module.
+pub fn compile(engine: &Engine, ir: &[u8]) -> Result<CompiledPredicate, CompileError> {
+    let t0 = Instant::now();
+    let m = stpr_ir::decode(ir)?;
+    stpr_ir::validate(&m, &stpr_ir::Limits::default())?;
+    let wasm = codegen::generate(&m);
+    wasmparser::Validator::new().validate_all(&wasm).map_err(|e| CompileError::Wasm(e.to_string()))?;
+    let module = Module::new(engine, &wasm).map_err(|e| CompileError::Engine(e.to_string()))?;
+    Ok(CompiledPredicate { object: m.object, wasm, module, compile_time: t0.elapsed() })
+}
+
+/// Defines the `math` imports every compiled module may ask for: the same functions
+/// (stpr_ir::mathlib) the reference evaluator uses, so results match to the bit.
+pub fn define_math<T: 'static>(linker: &mut Linker<T>) -> wasmtime::Result<()> {
+    use stpr_ir::Fun;
+    let m = "math";
+    for f in Fun::ALL {
+        let name = f.import_name();
+        match f {
+            Fun::Atan2 | Fun::Pow | Fun::Fmod | Fun::Hypot | Fun::Norm2 | Fun::PyMod | Fun::PyFloorDiv => {
+                linker.func_wrap(m, name, move |a: f64, b: f64| mathlib::call_f(f, &[a, b]))?;
+            }
+            Fun::Norm3 => {
+                linker.func_wrap(m, name, |a: f64, b: f64, c: f64| mathlib::norm(&[a, b, c]))?;
+            }
+            Fun::Norm4 => {
+                linker.func_wrap(m, name, |a: f64, b: f64, c: f64, d: f64| mathlib::norm(&[a, b, c, d]))?;
+            }
+            Fun::IFloorDiv | Fun::IMod => {
+                linker.func_wrap(m, name, move |a: i64, b: i64| match stpr_ir::eval::call(f, &[stpr_ir::Val::I(a), stpr_ir::Val::I(b)]) {
+                    stpr_ir::Val::I(v) => v,
+                    _ => 0,
+                })?;
+            }
+            Fun::IAddOv | Fun::ISubOv | Fun::IMulOv | Fun::IDivOv => {
+                linker.func_wrap(m, name, move |a: i64, b: i64| {
+                    matches!(stpr_ir::eval::call(f, &[stpr_ir::Val::I(a), stpr_ir::Val::I(b)]), stpr_ir::Val::B(true)) as i32
+                })?;
+            }
+            Fun::ICmpF => {
+                linker.func_wrap(m, name, |a: i64, b: f64| mathlib::i_cmp_f(a, b))?;
+            }
+            _ => {
+                linker.func_wrap(m, name, move |a: f64| mathlib::call_f(f, &[a]))?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// One instance of a compiled predicate in a store.
+pub struct CompiledInstance {
+    memory: Memory,
+    eval: TypedFunc<(u32, u32, u32), u32>,
+    bbox: TypedFunc<u32, i32>,
+}
+
+impl CompiledPredicate {
+    pub fn instantiate<T: 'static>(&self, store: &mut Store<T>, linker: &Linker<T>) -> wasmtime::Result<CompiledInstance> {
+        let instance = linker.instantiate(&mut *store, &self.module)?;
+        let memory = instance.get_memory(&mut *store, "memory").ok_or_else(|| wasmtime::format_err!("no memory export"))?;
+        Ok(CompiledInstance {
+            memory,
+            eval: instance.get_typed_func(&mut *store, "eval")?,
+            bbox: instance.get_typed_func(&mut *store, "bbox")?,
+        })
+    }
+}
+
+impl CompiledInstance {
+    /// Verdict bytes for `points` (codes as the guest's: 0 allowed, 1 forbidden, 2
+    /// raised, 3 not a bool), in batches of [`MAX_BATCH`]. Returns the error count.
+    /// A trap (fuel, deadline) ends the call; the instance must then be dropped.
+    pub fn eval<T>(&self, store: &mut Store<T>, points: &[[f64; 3]], out: &mut [u8]) -> wasmtime::Result<u32> {
+        let mut errors = 0;
+        for (chunk, outs) in points.chunks(MAX_BATCH).zip(out.chunks_mut(MAX_BATCH)) {
+            let mem = self.memory.data_mut(&mut *store);
+            let dst = &mut mem[POINTS_OFFSET as usize..POINTS_OFFSET as usize + 24 * chunk.len()];
+            for (d, p) in dst.chunks_exact_mut(24).zip(chunk) {
+                d[0..8].copy_from_slice(&p[0].to_le_bytes());
+                d[8..16].copy_from_slice(&p[1].to_le_bytes());
+                d[16..24].copy_from_slice(&p[2].to_le_bytes());
+            }
+            errors += self.eval.call(&mut *store, (POINTS_OFFSET, chunk.len() as u32, VERDICTS_OFFSET))?;
+            let mem = self.memory.data(&*store);
+            outs.copy_from_slice(&mem[VERDICTS_OFFSET as usize..VERDICTS_OFFSET as usize + chunk.len()]);
+        }
+        Ok(errors)
+    }
+
+    /// `Ok(None)`: no bounding-box function; `Err` when it raised. The six values are
+    /// not yet checked for finiteness and order (the caller does, as for the guest).
+    pub fn bbox<T>(&self, store: &mut Store<T>) -> wasmtime::Result<Result<Option<[f64; 6]>, ()>> {
+        let status = self.bbox.call(&mut *store, codegen::BBOX_OFFSET)?;
+        Ok(match status {
+            0 => Ok(None),
+            1 => {
+                let mem = self.memory.data(&*store);
+                let mut out = [0.0; 6];
+                for (i, o) in out.iter_mut().enumerate() {
+                    let at = codegen::BBOX_OFFSET as usize + 8 * i;
+                    let mut b = [0u8; 8];
+                    b.copy_from_slice(&mem[at..at + 8]);
+                    *o = f64::from_le_bytes(b);
+                }
+                Ok(Some(out))
+            }
+            _ => Err(()),
+        })
+    }
+}
