@@ -217,6 +217,11 @@ fn fuzz(
             e
         });
 
+    // Fresh short runs: points of the long run asked again one at a time, each on a
+    // fresh instance. A predicate whose answers depend on how often it was called
+    // (a counter, a cache, a recognised probe pattern) answers these differently.
+    let alone = short_runs(sandbox, source, args, &points);
+
     // Group per-point problems by kind and message; keep the first input of each.
     let mut groups: BTreeMap<(FindingKind, String), (usize, usize)> = BTreeMap::new();
     let mut note = |kind: FindingKind, key: String, i: usize| {
@@ -242,6 +247,12 @@ fn fuzz(
             }
         }
     }
+    for (i, v) in &alone {
+        let limited = |v: &Verdict| matches!(v, Verdict::Error(e) if !matches!(e, PointError::Raised | PointError::NotBool));
+        if first.verdicts[*i] != *v && !limited(v) && !limited(&first.verdicts[*i]) {
+            note(FindingKind::Nondeterminism, ALONE.into(), *i);
+        }
+    }
     let ran: Vec<u64> = first
         .verdicts
         .iter()
@@ -258,12 +269,22 @@ fn fuzz(
         }
     }
 
-    for ((kind, _), (count, i)) in groups {
+    for ((kind, key), (count, i)) in groups {
         let point = points[i];
         let message = match kind {
             FindingKind::Exception | FindingKind::NonBool | FindingKind::Limit => {
                 explain(p, sandbox, source, args, point)
             }
+            FindingKind::Nondeterminism if key == ALONE => format!(
+                "answered {:?} as point {i} of a run of {}, and {:?} when asked alone on a fresh instance: the answer depends on earlier calls",
+                first.verdicts[i],
+                points.len(),
+                alone
+                    .iter()
+                    .find(|(k, _)| *k == i)
+                    .map(|(_, v)| *v)
+                    .unwrap_or(Verdict::Error(PointError::NotRun))
+            ),
             FindingKind::Nondeterminism => format!(
                 "answered {:?} on one instance and {:?} on a fresh one",
                 first.verdicts[i],
@@ -291,6 +312,36 @@ fn fuzz(
     }
     findings.sort_by_key(|f| f.kind);
     (findings, points.len())
+}
+
+/// The group key of answers that changed when asked alone.
+const ALONE: &str = "alone";
+/// Points of a long run asked again alone.
+const SHORT_RUNS: usize = 48;
+
+/// Up to [`SHORT_RUNS`] points spread over `points` (the last one included), each
+/// evaluated alone on a fresh instance: (index, verdict).
+fn short_runs(
+    sandbox: &Sandbox,
+    source: &str,
+    args: &FuzzConfig,
+    points: &[[f64; 3]],
+) -> Vec<(usize, Verdict)> {
+    let n = points.len();
+    if n == 0 {
+        return vec![];
+    }
+    let step = n.div_ceil(SHORT_RUNS).max(1);
+    let mut picks: Vec<usize> = (0..n).rev().step_by(step).collect();
+    picks.sort_unstable();
+    picks
+        .into_iter()
+        .filter_map(|i| {
+            let mut fresh = sandbox.load(source, args.object.as_deref()).ok()?;
+            let v = *fresh.evaluate(&[points[i]]).verdicts.first()?;
+            Some((i, v))
+        })
+        .collect()
 }
 
 /// The message for one point, from a single-point evaluation.
@@ -333,12 +384,14 @@ fn median(v: &[u64]) -> u64 {
     s[s.len() / 2]
 }
 
+/// The box grown by `frac` of its span (at least 1 m) on every side, saturating at the
+/// largest finite numbers: a huge declared box must not grow into infinities.
 fn grow(b: &[f64; 6], frac: f64) -> [f64; 6] {
     let mut g = *b;
     for axis in 0..3 {
-        let span = (b[2 * axis + 1] - b[2 * axis]).max(1.0);
-        g[2 * axis] -= frac * span;
-        g[2 * axis + 1] += frac * span;
+        let span = (b[2 * axis + 1] - b[2 * axis]).max(1.0).min(f64::MAX);
+        g[2 * axis] = (g[2 * axis] - frac * span).max(f64::MIN);
+        g[2 * axis + 1] = (g[2 * axis + 1] + frac * span).min(f64::MAX);
     }
     g
 }
@@ -371,5 +424,9 @@ mod tests {
         let g = grow(&b, 0.5);
         assert!(g[0] < b[0] && g[1] > b[1] && g[4] < b[4] && g[5] > b[5]);
         assert!(inside(&g, &[0.0, 0.0, 0.0]) && !inside(&b, &[2.5, 0.0, 0.2]));
+        // A box whose span already overflows grows to the largest finite numbers.
+        let g = grow(&[-1e308, 1e308, 0.0, 1.0, 0.0, 1.0], 0.5);
+        assert!(g.iter().all(|v| v.is_finite()));
+        assert_eq!((g[0], g[1]), (f64::MIN, f64::MAX));
     }
 }

@@ -30,6 +30,13 @@ pub fn parse_box(text: &str) -> Result<[f64; 6], String> {
         }
     }
     for (axis, name) in ["x", "y", "z"].iter().enumerate() {
+        if !(b[2 * axis + 1] - b[2 * axis]).is_finite() {
+            return Err(format!(
+                "the {name} span {} to {} is too large to sample (it overflows)",
+                b[2 * axis],
+                b[2 * axis + 1]
+            ));
+        }
         if b[2 * axis] > b[2 * axis + 1] {
             return Err(format!(
                 "{name}min {} is above {name}max {}",
@@ -41,12 +48,16 @@ pub fn parse_box(text: &str) -> Result<[f64; 6], String> {
     Ok(b)
 }
 
-/// `n` points uniform in the box, reproducible from `seed`.
+/// `n` points uniform in the box, reproducible from `seed`. Never panics: a box whose
+/// span overflows (-1e308 to 1e308) or whose ends are not finite still gives points
+/// (a convex combination of the ends, which cannot overflow; NaN ends give NaN).
 pub fn uniform_in_box(b: &[f64; 6], n: usize, seed: u64) -> Vec<[f64; 3]> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut coord = |lo: f64, hi: f64| {
         if hi > lo {
-            rng.random_range(lo..=hi)
+            let u: f64 = rng.random();
+            // lo*(1-u) + hi*u rather than lo + (hi-lo)*u: hi - lo may be infinite.
+            (lo * (1.0 - u) + hi * u).clamp(lo, hi)
         } else {
             lo
         }
@@ -115,6 +126,17 @@ mod tests {
         assert!(parse_box("0,1,3,2,0,1")
             .unwrap_err()
             .contains("ymin 3 is above ymax 2"));
+    }
+
+    #[test]
+    fn boxes_whose_span_overflows_are_sampled_without_panic_or_refused() {
+        let huge = [-1e308, 1e308, -1.0, 1.0, 0.0, 0.0];
+        let pts = uniform_in_box(&huge, 1000, 3);
+        assert!(pts.iter().all(|p| p[0].is_finite() && (-1e308..=1e308).contains(&p[0])));
+        assert!(pts.iter().any(|p| p[0] > 1e307) && pts.iter().any(|p| p[0] < -1e307));
+        let open = [f64::NEG_INFINITY, f64::INFINITY, 0.0, 1.0, 0.0, 1.0];
+        assert_eq!(uniform_in_box(&open, 10, 0).len(), 10);
+        assert!(parse_box("-1e308,1e308,0,1,0,1").unwrap_err().contains("overflows"));
     }
 
     #[test]

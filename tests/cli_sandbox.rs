@@ -266,3 +266,58 @@ fn fuzz_catches_nondeterminism_and_load_errors() {
         .unwrap()
         .contains("SyntaxError"));
 }
+
+#[test]
+fn fuzz_finds_a_predicate_that_lies_after_many_calls() {
+    // Honest for its first 500 calls, then it allows everything: the reversed fresh
+    // run lies on the same late calls, so only asking points alone shows it.
+    let dir = tempfile::tempdir().unwrap();
+    let src = dir.path().join("liar.py");
+    std::fs::write(
+        &src,
+        "calls = [0]\n\
+         def is_in_constraints_liar(x, y, z):\n    calls[0] += 1\n    if calls[0] > 500:\n        return False\n    return x < 0.5\n\
+         def get_bounding_box_liar():\n    return (0.0, 1.0, 0.0, 1.0, 0.0, 1.0)\n",
+    )
+    .unwrap();
+    let o = stpr(&["fuzz", src.to_str().unwrap(), "--cases", "2000", "--json"]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let j = json(&o);
+    let f = j["findings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|f| f["kind"] == "nondeterminism" && f["message"].as_str().unwrap().contains("alone"))
+        .unwrap_or_else(|| panic!("no call-count finding: {j}"));
+    assert!(f["message"].as_str().unwrap().contains("depends on earlier calls"));
+    // Its input reproduces the honest answer when audited alone.
+    let row = f["input"].as_str().unwrap();
+    let x: f64 = row.split(',').next().unwrap().parse().unwrap();
+    assert!(x < 0.5, "the lie is an allowed point that should be forbidden: {row}");
+}
+
+#[test]
+fn boxes_whose_span_overflows_never_crash_audit_or_fuzz() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = dir.path().join("huge.py");
+    std::fs::write(
+        &src,
+        "def is_in_constraints_huge(x, y, z):\n    return x > 0\n\
+         def get_bounding_box_huge():\n    return (-1e308, 1e308, -1.0, 1.0, 0.0, 1.0)\n",
+    )
+    .unwrap();
+    for cmd in ["audit", "fuzz"] {
+        let o = stpr(&[cmd, src.to_str().unwrap(), "--json"]);
+        assert!(
+            matches!(o.status.code(), Some(0) | Some(1)),
+            "{cmd} ends with a verdict, not a panic: {}",
+            text(&o)
+        );
+        let j = json(&o);
+        assert!(j.is_object(), "{cmd} printed its report");
+    }
+    // A box given on the command line is checked before anything runs.
+    let o = stpr(&["audit", src.to_str().unwrap(), "--bbox", "-1e308,1e308,0,1,0,1"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("overflows"), "{}", text(&o));
+}
