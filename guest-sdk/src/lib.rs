@@ -17,13 +17,25 @@
 //! * `stpr_bbox(out) -> status`: 0 = no bounding-box function, 1 = six f64 written at
 //!   `out` (xmin, xmax, ymin, ymax, zmin, zmax), 2 = error.
 //! * `stpr_eval(points, n, out) -> errors`: `points` holds `n` (x, y, z) f64 triples;
-//!   one verdict byte per point is written to `out` (see [`Verdict`]). Before point `i`
+//!   one verdict byte per point is written to `out` (the `CODE_*` constants). Before point `i`
 //!   the guest calls the host import `stpr.point(i)`, and `stpr.point(n)` after the
 //!   last: the host meters fuel per point there and learns how far a batch got.
 //!   Returns the number of error verdicts; the first one's message is kept.
 //! * `stpr_msg_ptr()`, `stpr_msg_len()`: the message of the last call.
+//! * `stpr_abi()`: puts the verdict codes and allowed imports this guest was built with
+//!   in the message, so the host can check they match its own copy.
+//!
+//! # Limits seen from inside
+//! A limit the predicate could catch as an exception must still end its point as an
+//! error: a `RecursionError` or `MemoryError` raised during a point (seen by a native
+//! `sys.monitoring` RAISE callback, which costs nothing until something is raised)
+//! turns that point's verdict into a limit code even if the predicate caught it and
+//! returned `False`. A predicate that switches the monitor off gets no more `Allowed`.
 
+mod abi;
 mod math;
+
+use std::cell::Cell;
 
 use std::cell::RefCell;
 
@@ -35,24 +47,15 @@ use rustpython_vm::{
     AsObject, Interpreter, PyObjectRef, PyResult, Settings, VirtualMachine,
 };
 
-/// Modules a predicate may import. Pure functions of their inputs only.
-pub const ALLOWED_IMPORTS: &[&str] = &["math"];
+pub use abi::*;
 
-/// Messages longer than this are cut in the middle: a RecursionError traceback can run
-/// to tens of kilobytes, and the useful parts are its first and last lines.
-const MAX_MESSAGE: usize = 4096;
-
-/// One verdict byte per point.
-#[repr(u8)]
-#[derive(Clone, Copy)]
-pub enum Verdict {
-    Allowed = 0,
-    Forbidden = 1,
-    /// The predicate raised an exception.
-    Raised = 2,
-    /// The predicate returned something other than a real `bool`.
-    NotBool = 3,
-}
+/// The `sys.monitoring` tool id the guest's limit monitor uses (5 is CPython's
+/// "optimizer" slot; predicates have no business with any of them).
+const MONITOR_TOOL: usize = 5;
+/// `sys.monitoring.events.RAISE`.
+const RAISE_EVENT: usize = 11;
+/// Longest predicate or bounding-box function name accepted.
+const MAX_NAME: usize = 512;
 
 #[link(wasm_import_module = "stpr")]
 extern "C" {
@@ -74,6 +77,11 @@ struct Guest {
 thread_local! {
     static GUEST: RefCell<Option<Guest>> = const { RefCell::new(None) };
     static MESSAGE: RefCell<Vec<u8>> = const { RefCell::new(Vec::new()) };
+    /// The limit code of the first RecursionError/MemoryError raised since the last
+    /// reset (0 = none): set by the monitor callback, read after each point.
+    static LIMIT_HIT: Cell<u8> = const { Cell::new(0) };
+    /// The monitor callback, to check that it is still the registered one.
+    static MONITOR: RefCell<Option<PyObjectRef>> = const { RefCell::new(None) };
 }
 
 fn set_message(text: &str) {
@@ -89,8 +97,10 @@ fn truncate_middle(text: &str, max: usize) -> String {
     if text.len() <= max {
         return text.to_owned();
     }
+    // About 40 bytes go to the marker. Saturating: with a small `max` the tail is
+    // just shorter (a wrapped subtraction here once looped for the point's whole fuel).
     let head = max / 4;
-    let tail = max - head - 64;
+    let tail = max.saturating_sub(head + 40);
     let mut h = head;
     while !text.is_char_boundary(h) {
         h -= 1;
@@ -122,7 +132,12 @@ fn build_interpreter() -> Interpreter {
         .build();
     interp.enter(|vm| {
         if let Err(exc) = lock_down(vm) {
-            set_message(&format_exception(vm, &exc));
+            // An interpreter that is not locked down must never be snapshotted or used:
+            // abort (a trap for the host), after leaving the reason on stderr.
+            let text = format_exception(vm, &exc);
+            set_message(&text);
+            eprintln!("stpr guest: locking down the interpreter failed: {text}");
+            std::process::abort();
         }
     });
     interp
@@ -180,7 +195,77 @@ fn lock_down(vm: &VirtualMachine) -> PyResult<()> {
     sys.set_attr("meta_path", vm.ctx.new_list(vec![]), vm)?;
     sys.set_attr("path_hooks", vm.ctx.new_list(vec![]), vm)?;
     sys.set_attr("path", vm.ctx.new_list(vec![]), vm)?;
+    install_monitor(vm)
+}
+
+/// Registers the RAISE callback that notes limits hit inside a point (see the crate
+/// docs). Native, so it runs no Python and cannot itself recurse.
+fn install_monitor(vm: &VirtualMachine) -> PyResult<()> {
+    let monitoring = vm.sys_module.as_object().get_attr("monitoring", vm)?;
+    let tool = vm.ctx.new_int(MONITOR_TOOL);
+    let event = vm.ctx.new_int(1u32 << RAISE_EVENT);
+    monitoring
+        .get_attr("use_tool_id", vm)?
+        .call((tool.clone(), vm.ctx.new_str("stpr-limits")), vm)?;
+    let callback = vm.new_function(
+        "stpr_limit_monitor",
+        |args: FuncArgs, vm: &VirtualMachine| -> PyResult {
+            // RAISE callbacks get (code, offset, exception).
+            if let Some(exc) = args.args.get(2) {
+                let code = if exc.fast_isinstance(vm.ctx.exceptions.recursion_error) {
+                    CODE_RECURSION_LIMIT
+                } else if exc.fast_isinstance(vm.ctx.exceptions.memory_error) {
+                    CODE_MEMORY_ERROR
+                } else {
+                    0
+                };
+                if code != 0 && LIMIT_HIT.get() == 0 {
+                    LIMIT_HIT.set(code);
+                }
+            }
+            Ok(vm.ctx.none())
+        },
+    );
+    let callback: PyObjectRef = callback.into();
+    monitoring
+        .get_attr("register_callback", vm)?
+        .call((tool.clone(), event.clone(), callback.clone()), vm)?;
+    monitoring.get_attr("set_events", vm)?.call((tool, event), vm)?;
+    MONITOR.with(|m| *m.borrow_mut() = Some(callback));
+    if !monitor_intact(vm) {
+        return Err(vm.new_runtime_error("the limit monitor did not register".to_owned()));
+    }
     Ok(())
+}
+
+/// True while the monitor is the only thing watching: ours is the RAISE callback,
+/// no other tool has events, and no trace or profile function runs (those suppress
+/// monitoring callbacks while they run, so code inside them would go unseen).
+fn monitor_intact(vm: &VirtualMachine) -> bool {
+    if !vm.is_none(&vm.trace_func.borrow()) || !vm.is_none(&vm.profile_func.borrow()) {
+        return false;
+    }
+    let state = vm.state.monitoring.lock();
+    let events_ok = state.global_events.iter().enumerate().all(|(tool, &ev)| {
+        ev == if tool == MONITOR_TOOL { 1 << RAISE_EVENT } else { 0 }
+    });
+    if !events_ok || !state.local_events.is_empty() || !state.disabled.is_empty() {
+        return false;
+    }
+    let registered = state.callbacks.get(&(MONITOR_TOOL, RAISE_EVENT)).cloned();
+    drop(state);
+    MONITOR.with(|m| match (&*m.borrow(), registered) {
+        (Some(ours), Some(theirs)) => ours.is(&theirs),
+        _ => false,
+    })
+}
+
+fn limit_text(code: u8) -> &'static str {
+    match code {
+        CODE_RECURSION_LIMIT => "hit the recursion limit (a RecursionError was raised; caught or not, the answer is not trusted)",
+        CODE_MEMORY_ERROR => "hit the memory limit (a MemoryError was raised; caught or not, the answer is not trusted)",
+        _ => "switched off the sandbox's exception monitor (sys.monitoring, settrace or setprofile), so limits could go unseen",
+    }
 }
 
 fn format_exception(vm: &VirtualMachine, exc: &PyBaseExceptionRef) -> String {
@@ -213,6 +298,17 @@ pub extern "C" fn stpr_alloc(len: u32) -> u32 {
     Box::leak(buf).as_mut_ptr() as u32
 }
 
+/// Describes this build's ABI constants for the host's consistency test.
+#[no_mangle]
+pub extern "C" fn stpr_abi() {
+    let codes: Vec<String> = ALL_CODES.iter().map(|c| c.to_string()).collect();
+    set_message(&format!(
+        "codes {}\nimports {}\nmax_message {MAX_MESSAGE}",
+        codes.join(","),
+        ALLOWED_IMPORTS.join(",")
+    ));
+}
+
 #[no_mangle]
 pub extern "C" fn stpr_msg_ptr() -> u32 {
     MESSAGE.with(|m| m.borrow().as_ptr() as u32)
@@ -234,7 +330,20 @@ pub unsafe extern "C" fn stpr_load(src: u32, src_len: u32, obj: u32, obj_len: u3
         return 1;
     };
     with_guest(|g| {
-        let result = g.interp.enter(|vm| load(vm, src, obj));
+        LIMIT_HIT.set(0);
+        let result = g.interp.enter(|vm| {
+            let loaded = load(vm, src, obj)?;
+            // The module body's answers (constants, tables) must not rest on a caught
+            // limit either.
+            let hit = LIMIT_HIT.replace(0);
+            if hit != 0 {
+                return Err(format!("the module body {}", limit_text(hit)));
+            }
+            if !monitor_intact(vm) {
+                return Err(format!("the module body {}", limit_text(CODE_MONITOR_REMOVED)));
+            }
+            Ok(loaded)
+        });
         match result {
             Ok((loaded, text)) => {
                 g.loaded = Some(loaded);
@@ -253,6 +362,12 @@ const PREDICATE_PREFIX: &str = "is_in_constraints_";
 const BBOX_PREFIX: &str = "get_bounding_box_";
 
 fn load(vm: &VirtualMachine, src: &str, obj: &str) -> Result<(Loaded, String), String> {
+    if obj.chars().any(is_unsafe_char) {
+        return Err(format!(
+            "the object name {:?} contains a control character",
+            obj.escape_debug().to_string()
+        ));
+    }
     let code = vm
         .compile(src, Mode::Exec, "<predicate>".to_owned())
         .map_err(|err| {
@@ -279,6 +394,26 @@ fn load(vm: &VirtualMachine, src: &str, obj: &str) -> Result<(Loaded, String), S
         } else if name.starts_with(BBOX_PREFIX) && value.is_callable() {
             boxes.push((name, value));
         }
+    }
+    // Names go into a line-based reply and onto terminals: a newline in one would
+    // shift the reply's fields (a spoofed function name), an ESC would drive the
+    // terminal. Python identifiers never contain them; only globals() tricks do.
+    if let Some((bad, _)) = predicates
+        .iter()
+        .chain(boxes.iter())
+        .find(|(n, _)| n.chars().any(is_unsafe_char))
+    {
+        return Err(format!(
+            "a predicate or bounding-box function name contains a control character: \"{}\"",
+            truncate_middle(&bad.escape_debug().to_string(), 200)
+        ));
+    }
+    // The reply must fit its message buffer uncut.
+    if let Some((bad, _)) = predicates.iter().chain(boxes.iter()).find(|(n, _)| n.len() > MAX_NAME) {
+        return Err(format!(
+            "a predicate or bounding-box function name is over {MAX_NAME} bytes: {}",
+            truncate_middle(bad, 120)
+        ));
     }
     predicates.sort_by(|a, b| a.0.cmp(&b.0));
     let names = || {
@@ -401,13 +536,25 @@ fn read_bbox(vm: &VirtualMachine, func: &PyObjectRef) -> Result<[f64; 6], String
         }
     }
     for axis in 0..3 {
-        if out[2 * axis] > out[2 * axis + 1] {
+        let (lo, hi) = (out[2 * axis], out[2 * axis + 1]);
+        if lo > hi {
             return Err(format!(
                 "bounding box {} = {} is above {} = {}",
                 NAMES[2 * axis],
-                out[2 * axis],
+                lo,
                 NAMES[2 * axis + 1],
-                out[2 * axis + 1]
+                hi
+            ));
+        }
+        // Finite ends can still have an infinite span (-1e308 .. 1e308), which breaks
+        // every sampler that draws lo + u * (hi - lo).
+        if !(hi - lo).is_finite() {
+            return Err(format!(
+                "bounding box {} - {} = {} - {} overflows: the span must be finite",
+                NAMES[2 * axis + 1],
+                NAMES[2 * axis],
+                hi,
+                lo
             ));
         }
     }
@@ -432,8 +579,19 @@ pub unsafe extern "C" fn stpr_eval(points: u32, n: u32, out: u32) -> u32 {
             for i in 0..n as usize {
                 host_point(i as u32);
                 let (x, y, z) = (points[3 * i], points[3 * i + 1], points[3 * i + 2]);
-                let (verdict, message) = judge(vm, &predicate, x, y, z);
-                out[i] = verdict as u8;
+                LIMIT_HIT.set(0);
+                let (mut verdict, mut message) = judge(vm, &predicate, x, y, z);
+                let hit = LIMIT_HIT.replace(0);
+                if hit != 0 {
+                    let detail = message.map(|m| format!(": {m}")).unwrap_or_default();
+                    message = Some(format!("{}{detail}", limit_text(hit)));
+                    verdict = hit;
+                } else if verdict == CODE_ALLOWED && !monitor_intact(vm) {
+                    // Only an Allowed answer needs the monitor: every other is fail-safe.
+                    message = Some(limit_text(CODE_MONITOR_REMOVED).to_owned());
+                    verdict = CODE_MONITOR_REMOVED;
+                }
+                out[i] = verdict;
                 if let Some(m) = message {
                     errors += 1;
                     if first_error.is_none() {
@@ -454,16 +612,16 @@ fn judge(
     x: f64,
     y: f64,
     z: f64,
-) -> (Verdict, Option<String>) {
+) -> (u8, Option<String>) {
     match predicate.call((x, y, z), vm) {
-        // Only a real bool counts: 1, "yes", None or numpy-style truthy objects are errors.
-        Ok(v) if v.class().is(vm.ctx.types.bool_type) => {
-            if v.is(&vm.ctx.true_value) {
-                (Verdict::Forbidden, None)
-            } else {
-                (Verdict::Allowed, None)
-            }
-        }
+        // Only the two singletons count: 1, "yes", None, numpy-style objects, and any
+        // bool-typed object that is not `True` or `False` itself are errors.
+        Ok(v) if v.is(&vm.ctx.true_value) => (CODE_FORBIDDEN, None),
+        Ok(v) if v.is(&vm.ctx.false_value) => (CODE_ALLOWED, None),
+        Ok(v) if v.class().is(vm.ctx.types.bool_type) => (
+            CODE_NOT_BOOL,
+            Some("returned a bool object that is neither the True nor the False singleton, not bool (True = forbidden, False = allowed)".to_owned()),
+        ),
         Ok(v) => {
             let class = v.class();
             let type_name = class.name().to_string();
@@ -484,7 +642,7 @@ fn judge(
                 String::new()
             };
             (
-                Verdict::NotBool,
+                CODE_NOT_BOOL,
                 Some(
                     format!(
                     "returned {type_name} {shown}, not bool (True = forbidden, False = allowed)"
@@ -493,6 +651,6 @@ fn judge(
                 ),
             )
         }
-        Err(exc) => (Verdict::Raised, Some(format_exception(vm, &exc))),
+        Err(exc) => (CODE_RAISED, Some(format_exception(vm, &exc))),
     }
 }

@@ -85,6 +85,9 @@ pub struct Audit {
     pub peak_memory_bytes: u64,
     /// Wall time spent in the sandbox (loads and batches), in seconds.
     pub wall_seconds: f64,
+    /// The predicate's total wall-clock budget (`Limits::predicate_time`), in seconds.
+    #[serde(default)]
+    pub time_budget_seconds: f64,
     /// How many fresh instances were made (1 + one per trap).
     pub instances: u32,
     pub outcome: Outcome,
@@ -131,6 +134,7 @@ mod tests {
             load_fuel: 0,
             peak_memory_bytes: 0,
             wall_seconds: 0.0,
+            time_budget_seconds: 60.0,
             instances: 1,
             outcome: Outcome::Ok,
             message: None,

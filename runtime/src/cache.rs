@@ -2,12 +2,28 @@
 //!
 //! Compiling the ~13 MiB guest takes seconds; loading a cached artifact takes
 //! milliseconds. An artifact is keyed by the guest's sha256, the wasmtime version and
-//! a hash of the engine's configuration, and stored beside a blake3 digest that is
-//! checked before every load: `Module::deserialize` trusts its input completely, and a
-//! flipped byte in an artifact has been seen to be accepted.
+//! a hash of the engine's configuration, and stored beside a blake3 digest.
+//!
+//! # What the cache protects against, and what it does not
+//! `Module::deserialize` runs whatever machine code the artifact holds, so the cache
+//! is only as trustworthy as its directory. It protects against **corruption** (a
+//! truncated or bit-flipped artifact fails its digest and is recompiled), **other
+//! local users** (a directory not owned by the current user, or writable by group or
+//! others, is refused and the guest is compiled in memory instead; artifacts and
+//! digests must be regular files owned by the current user), **symlink tricks** (files
+//! are opened with `O_NOFOLLOW`; temporary files are created exclusively under random
+//! names, so a planted link is never written through) and **swaps between check and
+//! use** (the artifact is read once into memory, its digest checked on those bytes, and
+//! those same bytes deserialized; nothing stays mapped from the file). It does **not**
+//! protect against anyone who can write the directory as the current user (same uid,
+//! or root): they can replace artifact and digest together, since the digest is not
+//! a signature. Parent directories are not checked. Set `cache_dir: None` (or point
+//! `STPR_CACHE_DIR` at a directory only you can write) if that matters.
 
-use std::fs;
-use std::hash::{Hash, Hasher};
+use std::fs::{self, OpenOptions};
+use std::hash::{BuildHasher, Hash, Hasher};
+use std::io::{self, Read, Write};
+use std::os::unix::fs::{DirBuilderExt, MetadataExt, OpenOptionsExt};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
@@ -17,11 +33,24 @@ use wasmtime::{Engine, Module};
 /// Must match the `=` pin in runtime/Cargo.toml; part of every cache key.
 const WASMTIME_VERSION: &str = "48.0.11";
 
+/// Largest artifact read back (the real one is ~35 MiB).
+const MAX_ARTIFACT_BYTES: u64 = 512 << 20;
+
 pub(crate) struct ArtifactCache {
     dir: PathBuf,
 }
 
-/// The cache directory: `$STPR_CACHE_DIR`, else the user cache dir's `stpr/`.
+/// What a cache lookup found.
+pub(crate) enum Lookup {
+    Hit(Module),
+    Miss,
+    /// An entry existed but was not used; the reason.
+    Refused(String),
+}
+
+/// The cache directory: `$STPR_CACHE_DIR`, else the user cache dir's `stpr/`
+/// (`$XDG_CACHE_HOME/stpr` or `~/.cache/stpr` on Linux). It is only used if it is
+/// owned by the current user and not writable by group or others.
 pub fn default_cache_dir() -> Option<PathBuf> {
     if let Some(dir) = std::env::var_os("STPR_CACHE_DIR") {
         return Some(PathBuf::from(dir));
@@ -41,11 +70,53 @@ pub(crate) fn cache_key(engine: &Engine, wasm: &[u8], flavour: &str) -> String {
     )
 }
 
+fn euid() -> u32 {
+    // SAFETY: geteuid has no preconditions and cannot fail.
+    unsafe { libc::geteuid() }
+}
+
 impl ArtifactCache {
-    pub fn new(dir: &Path) -> ArtifactCache {
-        ArtifactCache {
-            dir: dir.to_path_buf(),
+    /// The cache in `dir`, created (mode 0700) if missing, if it is safe to trust:
+    /// a real directory (not a symlink), owned by the current user, not writable by
+    /// group or others. Otherwise why not.
+    pub fn open(dir: &Path) -> Result<ArtifactCache, String> {
+        if !dir.exists() {
+            fs::DirBuilder::new()
+                .recursive(true)
+                .mode(0o700)
+                .create(dir)
+                .map_err(|e| format!("cannot create the cache directory {}: {e}", dir.display()))?;
         }
+        let meta = fs::symlink_metadata(dir)
+            .map_err(|e| format!("cannot inspect the cache directory {}: {e}", dir.display()))?;
+        let refuse = |why: String| {
+            Err(format!(
+                "the cache directory {} is not used: {why}; the guest was compiled in memory",
+                dir.display()
+            ))
+        };
+        if meta.file_type().is_symlink() {
+            return refuse("it is a symbolic link".into());
+        }
+        if !meta.is_dir() {
+            return refuse("it is not a directory".into());
+        }
+        if meta.uid() != euid() {
+            return refuse(format!(
+                "it is owned by uid {}, not by the current user (uid {})",
+                meta.uid(),
+                euid()
+            ));
+        }
+        if meta.mode() & 0o022 != 0 {
+            return refuse(format!(
+                "it is writable by group or others (mode {:o})",
+                meta.mode() & 0o7777
+            ));
+        }
+        Ok(ArtifactCache {
+            dir: dir.to_path_buf(),
+        })
     }
 
     fn paths(&self, key: &str) -> (PathBuf, PathBuf) {
@@ -56,42 +127,145 @@ impl ArtifactCache {
     }
 
     /// The cached module, if present and intact. A corrupt entry is deleted.
-    pub fn load(&self, engine: &Engine, key: &str) -> Option<Module> {
+    pub fn load(&self, engine: &Engine, key: &str) -> Lookup {
         let (artifact, digest) = self.paths(key);
-        let expected = fs::read_to_string(&digest).ok()?;
-        let mut hasher = blake3::Hasher::new();
-        hasher.update_mmap(&artifact).ok()?;
-        if hasher.finalize().to_hex().as_str() != expected.trim() {
+        let expected = match read_own_file(&digest, 256) {
+            Ok(b) => String::from_utf8_lossy(&b).trim().to_owned(),
+            Err(e) if e.kind() == io::ErrorKind::NotFound => return Lookup::Miss,
+            Err(e) => return Lookup::Refused(format!("{}: {e}", digest.display())),
+        };
+        // Read once: the digest is checked on exactly the bytes that are deserialized.
+        let bytes = match read_own_file(&artifact, MAX_ARTIFACT_BYTES) {
+            Ok(b) => b,
+            Err(e) if e.kind() == io::ErrorKind::NotFound => return Lookup::Miss,
+            Err(e) => return Lookup::Refused(format!("{}: {e}", artifact.display())),
+        };
+        if blake3::hash(&bytes).to_hex().as_str() != expected {
             let _ = fs::remove_file(&artifact);
             let _ = fs::remove_file(&digest);
-            return None;
+            return Lookup::Refused(format!(
+                "{} did not match its digest (deleted)",
+                artifact.display()
+            ));
         }
-        // SAFETY: the file was written by `Module::serialize` of an engine with the same
-        // compatibility hash (it is in the key) and its digest matched just above. The
-        // cache is the user's own directory: the check is against corruption, not
-        // against someone who can write there (they could rewrite the digest too).
-        unsafe { Module::deserialize_file(engine, &artifact) }.ok()
+        // SAFETY: these bytes were written by `Module::serialize` of an engine with the
+        // same compatibility hash (it is in the key), their digest matched, and the
+        // directory and files belong to the current user (see the module docs for
+        // what that does not cover).
+        match unsafe { Module::deserialize(engine, &bytes) } {
+            Ok(m) => Lookup::Hit(m),
+            Err(e) => Lookup::Refused(format!("{}: {e:#}", artifact.display())),
+        }
     }
 
-    /// Stores an artifact; written to temporary names first so a reader never sees half.
+    /// Stores an artifact; written to exclusive temporary files first so a reader never
+    /// sees half and a planted symlink is never followed.
     pub fn store(&self, key: &str, bytes: &[u8]) -> Result<()> {
-        fs::create_dir_all(&self.dir)
-            .with_context(|| format!("creating the cache directory {}", self.dir.display()))?;
         let (artifact, digest) = self.paths(key);
-        // Unique per writer (process and call), so racing writers never share a temp file.
-        static WRITES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-        let n = WRITES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let tag = format!("tmp{}-{n}", std::process::id());
-        let tmp_a = artifact.with_extension(format!("cwasm.{tag}"));
-        let tmp_d = digest.with_extension(format!("blake3.{tag}"));
-        fs::write(&tmp_a, bytes).with_context(|| format!("writing {}", tmp_a.display()))?;
-        fs::write(&tmp_d, blake3::hash(bytes).to_hex().as_str())?;
-        fs::rename(&tmp_a, &artifact)?;
-        fs::rename(&tmp_d, &digest)?;
-        Ok(())
+        let tag = random_tag();
+        let tmp_a = self.dir.join(format!(".{key}.cwasm.{tag}.tmp"));
+        let tmp_d = self.dir.join(format!(".{key}.blake3.{tag}.tmp"));
+        let written = write_new(&tmp_a, bytes)
+            .and_then(|()| write_new(&tmp_d, blake3::hash(bytes).to_hex().as_bytes()))
+            .and_then(|()| fs::rename(&tmp_a, &artifact))
+            .and_then(|()| fs::rename(&tmp_d, &digest));
+        if written.is_err() {
+            let _ = fs::remove_file(&tmp_a);
+            let _ = fs::remove_file(&tmp_d);
+        }
+        written.with_context(|| format!("writing {} into {}", key, self.dir.display()))
     }
 
     pub fn artifact_path(&self, key: &str) -> PathBuf {
         self.paths(key).0
+    }
+}
+
+/// A regular file of the current user's, read whole without following a symlink.
+fn read_own_file(path: &Path, max: u64) -> io::Result<Vec<u8>> {
+    let file = OpenOptions::new()
+        .read(true)
+        .custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK)
+        .open(path)
+        .map_err(|e| {
+            if e.raw_os_error() == Some(libc::ELOOP) {
+                io::Error::other("is a symbolic link (not followed)")
+            } else {
+                e
+            }
+        })?;
+    let meta = file.metadata()?;
+    if !meta.is_file() {
+        return Err(io::Error::other("is not a regular file"));
+    }
+    if meta.uid() != euid() {
+        return Err(io::Error::other(format!("is owned by uid {}", meta.uid())));
+    }
+    if meta.len() > max {
+        return Err(io::Error::other(format!("is over {max} bytes")));
+    }
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    file.take(max + 1).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > max {
+        return Err(io::Error::other(format!("grew over {max} bytes")));
+    }
+    Ok(bytes)
+}
+
+/// Creates `path` (which must not exist: no symlink is followed) and writes `bytes`.
+fn write_new(path: &Path, bytes: &[u8]) -> io::Result<()> {
+    let mut f = OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .mode(0o600)
+        .custom_flags(libc::O_NOFOLLOW)
+        .open(path)?;
+    f.write_all(bytes)?;
+    f.sync_all()
+}
+
+/// An unpredictable name part: std's RandomState is seeded from the OS per process.
+fn random_tag() -> String {
+    static WRITES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = WRITES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+    (std::process::id(), n, std::time::SystemTime::now()).hash(&mut h);
+    format!("{:016x}", h.finish())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::os::unix::fs::PermissionsExt;
+
+    #[test]
+    fn store_then_load_round_trips_and_leaves_no_temp_files() {
+        let dir = tempfile::tempdir().unwrap();
+        fs::set_permissions(dir.path(), fs::Permissions::from_mode(0o700)).unwrap();
+        let cache = ArtifactCache::open(dir.path()).unwrap();
+        cache.store("k", b"not a module").unwrap();
+        let names: Vec<String> = fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names.len(), 2, "{names:?}");
+        assert!(names.iter().all(|n| !n.ends_with(".tmp")), "{names:?}");
+        let mode = fs::metadata(dir.path().join("k.cwasm")).unwrap().mode();
+        assert_eq!(mode & 0o077, 0, "artifact readable by others: {mode:o}");
+        // The digest matches, so the bytes reach deserialize, which refuses them.
+        let engine = Engine::default();
+        assert!(matches!(cache.load(&engine, "k"), Lookup::Refused(m) if !m.contains("digest")));
+    }
+
+    #[test]
+    fn a_symlinked_cache_dir_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        fs::set_permissions(dir.path(), fs::Permissions::from_mode(0o700)).unwrap();
+        let link = dir.path().join("link");
+        let real = dir.path().join("real");
+        fs::DirBuilder::new().mode(0o700).create(&real).unwrap();
+        std::os::unix::fs::symlink(&real, &link).unwrap();
+        let err = ArtifactCache::open(&link).err().unwrap();
+        assert!(err.contains("symbolic link"), "{err}");
     }
 }

@@ -35,7 +35,9 @@ impl HostState {
     pub fn new(memory_bytes: u64, output_cap: usize) -> HostState {
         HostState {
             memory: MemoryLimiter {
-                limit: memory_bytes as usize,
+                limit: usize::try_from(memory_bytes).unwrap_or(usize::MAX),
+                memory: 0,
+                tables: 0,
                 peak: 0,
                 denied: false,
             },
@@ -56,11 +58,36 @@ impl HostState {
     }
 }
 
-/// Caps linear memory and remembers its high-water mark and any refusal.
+/// Bytes wasmtime spends per table element (a pointer each, per its docs).
+const TABLE_ELEMENT_BYTES: usize = std::mem::size_of::<usize>();
+
+/// Caps linear memory plus tables together (both are host memory a guest can make
+/// the host allocate) and remembers the high-water mark and any refusal.
 pub(crate) struct MemoryLimiter {
     pub limit: usize,
+    /// Current linear memory, in bytes.
+    pub memory: usize,
+    /// Current table storage, in bytes.
+    pub tables: usize,
     pub peak: usize,
     pub denied: bool,
+}
+
+impl MemoryLimiter {
+    fn admit(&mut self, memory: usize, tables: usize) -> bool {
+        match memory.checked_add(tables) {
+            Some(total) if total <= self.limit => {
+                self.memory = memory;
+                self.tables = tables;
+                self.peak = self.peak.max(total);
+                true
+            }
+            _ => {
+                self.denied = true;
+                false
+            }
+        }
+    }
 }
 
 impl ResourceLimiter for MemoryLimiter {
@@ -70,21 +97,18 @@ impl ResourceLimiter for MemoryLimiter {
         desired: usize,
         _max: Option<usize>,
     ) -> Result<bool> {
-        if desired > self.limit {
-            self.denied = true;
-            return Ok(false);
-        }
-        self.peak = self.peak.max(desired);
-        Ok(true)
+        Ok(self.admit(desired, self.tables))
     }
 
     fn table_growing(
         &mut self,
-        _current: usize,
+        current: usize,
         desired: usize,
         _max: Option<usize>,
     ) -> Result<bool> {
-        Ok(desired <= 1 << 20)
+        // Only growth is charged: the guest has one table, so `current` is ours.
+        let grow = desired.saturating_sub(current).saturating_mul(TABLE_ELEMENT_BYTES);
+        Ok(self.admit(self.memory, self.tables.saturating_add(grow)))
     }
 }
 
@@ -98,6 +122,8 @@ pub(crate) struct PointMeter {
     /// What is left of the batch's fuel.
     pub batch_left: u64,
     pub per_point: u64,
+    /// Points in the current chunk: the guest may report `0..=points`, in order.
+    pub points: u32,
     /// The point being evaluated, if any.
     pub current: Option<u32>,
     /// Fuel used by each finished point of this call, in order.
@@ -110,8 +136,9 @@ pub(crate) struct PointMeter {
 }
 
 impl PointMeter {
-    pub fn start(&mut self, per_point: u64, batch_left: u64) -> u64 {
+    pub fn start(&mut self, per_point: u64, batch_left: u64, points: u32) -> u64 {
         self.per_point = per_point;
+        self.points = points;
         self.batch_left = batch_left;
         self.current = None;
         self.used.clear();
@@ -142,9 +169,33 @@ impl std::fmt::Display for GuestExit {
 }
 impl std::error::Error for GuestExit {}
 
+/// The guest broke the host protocol (a pointer, size or index the host refuses).
+#[derive(Debug)]
+pub(crate) struct GuestProtocol(pub String);
+
+impl std::fmt::Display for GuestProtocol {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "the guest broke the host protocol: {}", self.0)
+    }
+}
+impl std::error::Error for GuestProtocol {}
+
+fn protocol(msg: impl Into<String>) -> Error {
+    GuestProtocol(msg.into()).into()
+}
+
 fn point_hook(mut caller: Caller<'_, HostState>, i: u32) -> Result<()> {
     let remaining = caller.get_fuel()?;
     let state = caller.data_mut();
+    // Indices go into the host's per-point vectors: only the next one is accepted.
+    let expected = state.meter.current.map_or(Some(0), |c| c.checked_add(1));
+    if expected != Some(i) || i > state.meter.points {
+        return Err(protocol(format!(
+            "reported point {i}, expected {} of {}",
+            expected.map_or("none".to_owned(), |e| e.to_string()),
+            state.meter.points
+        )));
+    }
     if std::mem::take(&mut state.memory.denied) {
         if let Some(prev) = state.meter.current {
             state.meter.memory_denied.push(prev);
@@ -172,6 +223,25 @@ fn memory(caller: &mut Caller<'_, HostState>) -> Result<Memory> {
         Some(Extern::Memory(m)) => Ok(m),
         _ => Err(Error::msg("the guest exports no memory")),
     }
+}
+
+/// `ptr..ptr + len` if it lies inside a memory of `size` bytes: checked arithmetic, so
+/// a guest cannot wrap around the address space.
+pub(crate) fn guest_range(ptr: u32, len: u64, size: usize) -> Result<std::ops::Range<usize>> {
+    let start = ptr as u64;
+    match start.checked_add(len) {
+        Some(end) if end <= size as u64 => Ok(start as usize..end as usize),
+        _ => Err(protocol(format!(
+            "a buffer of {len} bytes at {ptr:#x} is outside its {size}-byte memory"
+        ))),
+    }
+}
+
+/// `base + k * stride` for the k-th record of a guest array, without wrapping.
+fn element(base: u32, k: u32, stride: u32) -> Result<u32> {
+    k.checked_mul(stride)
+        .and_then(|o| base.checked_add(o))
+        .ok_or_else(|| protocol(format!("record {k} of an array at {base:#x} wraps around")))
 }
 
 fn write_bytes(caller: &mut Caller<'_, HostState>, ptr: u32, bytes: &[u8]) -> Result<()> {
@@ -227,8 +297,14 @@ pub(crate) fn define_imports(linker: &mut Linker<HostState>, module: &Module) ->
         WASI,
         "random_get",
         |mut c: Caller<'_, HostState>, buf: u32, len: u32| -> Result<i32> {
-            let bytes: Vec<u8> = (0..len).map(|_| c.data_mut().next_random()).collect();
-            write_bytes(&mut c, buf, &bytes)?;
+            // Bounds first, then fill in place: a guest-chosen length never sizes a
+            // host allocation.
+            let mem = memory(&mut c)?;
+            let (data, state) = mem.data_and_store_mut(&mut c);
+            let range = guest_range(buf, len as u64, data.len())?;
+            for b in &mut data[range] {
+                *b = state.next_random();
+            }
             Ok(ERRNO_SUCCESS)
         },
     )?;
@@ -281,14 +357,12 @@ pub(crate) fn define_imports(linker: &mut Linker<HostState>, module: &Module) ->
             let mem = memory(&mut c)?;
             let mut total: u64 = 0;
             for k in 0..iovs_len.min(1024) {
-                let base = read_u32(&mut c, iovs + 8 * k)?;
-                let len = read_u32(&mut c, iovs + 8 * k + 4)?;
+                let iov = element(iovs, k, 8)?;
+                let base = read_u32(&mut c, iov)?;
+                let len = read_u32(&mut c, element(iov, 1, 4)?)?;
                 total += len as u64;
                 let (data, state) = mem.data_and_store_mut(&mut c);
-                let end = (base as usize).checked_add(len as usize);
-                let Some(slice) = end.and_then(|e| data.get(base as usize..e)) else {
-                    return Err(Error::msg("the guest passed a buffer outside its memory"));
-                };
+                let slice = &data[guest_range(base, len as u64, data.len())?];
                 let room = state.output_cap.saturating_sub(state.output.len());
                 let keep = room.min(slice.len());
                 state.output.extend_from_slice(&slice[..keep]);
@@ -390,7 +464,7 @@ pub(crate) fn define_imports(linker: &mut Linker<HostState>, module: &Module) ->
             let mem = memory(&mut c)?;
             for k in 0..n {
                 let mut sub = [0u8; 48];
-                mem.read(&c, (subs + 48 * k) as usize, &mut sub)
+                mem.read(&c, element(subs, k, 48)? as usize, &mut sub)
                     .map_err(|_| Error::msg("the guest passed a pointer outside its memory"))?;
                 let tag = sub[8];
                 let mut ev = [0u8; 32];
@@ -399,7 +473,7 @@ pub(crate) fn define_imports(linker: &mut Linker<HostState>, module: &Module) ->
                     ev[8..10].copy_from_slice(&(ERRNO_BADF as u16).to_le_bytes());
                 }
                 ev[10] = tag;
-                write_bytes(&mut c, events + 32 * k, &ev)?;
+                write_bytes(&mut c, element(events, k, 32)?, &ev)?;
             }
             write_u32(&mut c, nevents, n)?;
             Ok(ERRNO_SUCCESS)
@@ -438,4 +512,141 @@ pub(crate) fn define_imports(linker: &mut Linker<HostState>, module: &Module) ->
         })?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use wasm_encoder::{
+        CodeSection, EntityType, ExportKind, ExportSection, Function, FunctionSection,
+        ImportSection, Instruction, MemorySection, MemoryType, TypeSection, ValType as WValType,
+    };
+    use wasmtime::{Engine, Store};
+
+    /// A module with one page of memory, the imports `stpr.point(i32)` and
+    /// `random_get(i32, i32) -> i32`, and exported functions `name() -> i32` with
+    /// the given bodies (each ends with an i32 on the stack); a name starting with
+    /// `void:` is exported without the prefix as `() -> ()`.
+    pub(crate) fn module(funcs: &[(&str, Vec<Instruction<'static>>)]) -> Vec<u8> {
+        let mut types = TypeSection::new();
+        types.ty().function([WValType::I32], []);
+        types.ty().function([WValType::I32, WValType::I32], [WValType::I32]);
+        types.ty().function([], [WValType::I32]);
+        types.ty().function([], []);
+        let mut imports = ImportSection::new();
+        imports.import("stpr", "point", EntityType::Function(0));
+        imports.import(WASI, "random_get", EntityType::Function(1));
+        let mut fs = FunctionSection::new();
+        let mut exports = ExportSection::new();
+        let mut code = CodeSection::new();
+        for (k, (name, body)) in funcs.iter().enumerate() {
+            let (name, ty) = match name.strip_prefix("void:") {
+                Some(n) => (n, 3),
+                None => (*name, 2),
+            };
+            fs.function(ty);
+            exports.export(name, ExportKind::Func, 2 + k as u32);
+            let mut f = Function::new([]);
+            for ins in body {
+                f.instruction(ins);
+            }
+            f.instruction(&Instruction::End);
+            code.function(&f);
+        }
+        let mut mem = MemorySection::new();
+        mem.memory(MemoryType {
+            minimum: 1,
+            maximum: None,
+            memory64: false,
+            shared: false,
+            page_size_log2: None,
+        });
+        exports.export("memory", ExportKind::Memory, 0);
+        let mut m = wasm_encoder::Module::new();
+        m.section(&types)
+            .section(&imports)
+            .section(&fs)
+            .section(&mem)
+            .section(&exports)
+            .section(&code);
+        m.finish()
+    }
+
+    fn call(wasm: &[u8], name: &str, points: u32) -> Result<i32> {
+        let mut config = wasmtime::Config::new();
+        config.consume_fuel(true);
+        let engine = Engine::new(&config)?;
+        let module = Module::new(&engine, wasm)?;
+        let mut linker = Linker::new(&engine);
+        define_imports(&mut linker, &module)?;
+        let mut store = Store::new(&engine, HostState::new(1 << 20, 1024));
+        let budget = store.data_mut().meter.start(1 << 40, 1 << 50, points);
+        store.set_fuel(budget)?;
+        let instance = linker.instantiate(&mut store, &module)?;
+        instance
+            .get_typed_func::<(), i32>(&mut store, name)?
+            .call(&mut store, ())
+    }
+
+    #[test]
+    fn random_get_checks_bounds_before_allocating() {
+        // Before: a Vec of `len` bytes was built first (here 4 GiB - 16).
+        let wasm = module(&[(
+            "f",
+            vec![
+                Instruction::I32Const(16),
+                Instruction::I32Const(-16),
+                Instruction::Call(1),
+            ],
+        )]);
+        let started = std::time::Instant::now();
+        let err = call(&wasm, "f", 0).unwrap_err();
+        assert!(format!("{err:#}").contains("outside its 65536-byte memory"), "{err:#}");
+        assert!(started.elapsed() < std::time::Duration::from_secs(1));
+        let ok = module(&[(
+            "f",
+            vec![Instruction::I32Const(0), Instruction::I32Const(64), Instruction::Call(1)],
+        )]);
+        assert_eq!(call(&ok, "f", 0).unwrap(), ERRNO_SUCCESS);
+    }
+
+    #[test]
+    fn point_indices_must_come_in_order_and_in_range() {
+        let calls = |ids: &[i32]| {
+            let mut body = Vec::new();
+            for &i in ids {
+                body.push(Instruction::I32Const(i));
+                body.push(Instruction::Call(0));
+            }
+            body.push(Instruction::I32Const(0));
+            module(&[("f", body)])
+        };
+        assert!(call(&calls(&[0, 1, 2]), "f", 2).is_ok());
+        // Before: the host stored such indices and later indexed its vectors with them.
+        for bad in [&[0, 1_000_000][..], &[0, 2], &[1], &[0, 1, 2, 3]] {
+            let err = call(&calls(bad), "f", 2).unwrap_err();
+            assert!(format!("{err:#}").contains("broke the host protocol"), "{bad:?}: {err:#}");
+        }
+    }
+
+    #[test]
+    fn guest_ranges_never_wrap() {
+        assert_eq!(guest_range(10, 6, 16).unwrap(), 10..16);
+        assert!(guest_range(10, 7, 16).is_err());
+        assert!(guest_range(u32::MAX, 2, usize::MAX).is_ok_and(|r| r.end == u32::MAX as usize + 2));
+        assert!(element(u32::MAX - 8, 2, 8).is_err());
+        assert_eq!(element(16, 2, 8).unwrap(), 32);
+    }
+
+    #[test]
+    fn tables_count_against_the_memory_cap() {
+        let mut l = HostState::new(96 << 20, 0).memory;
+        assert!(l.memory_growing(0, 95 << 20, None).unwrap());
+        // 500,000 more elements are ~4 MB: with 95 MiB of memory that is over 96 MiB.
+        assert!(!l.table_growing(0, 500_000, None).unwrap(), "table growth past the cap allowed");
+        assert!(l.denied);
+        assert!(l.table_growing(0, 1000, None).unwrap());
+        // And memory growth sees the table's share.
+        assert!(!l.memory_growing(95 << 20, 96 << 20, None).unwrap());
+    }
 }

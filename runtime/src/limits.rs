@@ -16,8 +16,12 @@ pub struct Limits {
     pub fuel_load: u64,
     /// Linear memory the guest may grow to, in bytes.
     pub memory_bytes: u64,
-    /// Wall-clock budget of one call into the guest (a load, or one batch).
+    /// Wall-clock budget of one call into the guest (a load, or one batch, including
+    /// the reloads a batch makes after traps).
     pub deadline: Duration,
+    /// Wall-clock budget of one predicate over its whole life: its load and every
+    /// `evaluate` call together. Once spent, calls return at once with `Deadline`.
+    pub predicate_time: Duration,
     /// Native stack the compiled wasm may use, in bytes.
     pub max_wasm_stack: usize,
     /// Bytes of stdout plus stderr kept per instance; the rest is counted and dropped.
@@ -36,6 +40,7 @@ impl Default for Limits {
             fuel_load: 2_000_000_000,
             memory_bytes: 256 << 20,
             deadline: Duration::from_secs(10),
+            predicate_time: Duration::from_secs(60),
             max_wasm_stack: 2 << 20,
             output_bytes: 64 << 10,
             max_traps_per_batch: 32,

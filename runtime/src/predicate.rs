@@ -1,23 +1,68 @@
 //! A loaded predicate: its own instance, batch evaluation that survives traps, and the
 //! running audit.
+//!
+//! # Isolation between calls
+//! Every [`Predicate::evaluate`] call starts from a fresh instance (the load's own
+//! instance for the first call, a re-instantiated one with the source loaded again
+//! after that), so nothing a predicate does in one call, such as counting its calls,
+//! can change its answers in a later one. Within one call the points share one
+//! instance (until a trap replaces it): a predicate that keeps state can make a point's
+//! answer depend on the points before it in the same call.
+//!
+//! # Time
+//! A call's deadline covers everything it does, reloads after traps included, and is
+//! cut short by what is left of [`Limits::predicate_time`](crate::Limits), the
+//! predicate's wall-clock budget over its whole life. Fuel for reloads is charged to
+//! the batch. All guest code runs on a worker thread whose stack exceeds the wasm stack
+//! limit (see [`on_guest_stack`]).
 
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use sha2::{Digest, Sha256};
 use wasmtime::Result;
 use wasmtime::{Memory, Store, Trap, TypedFunc};
 
 use crate::audit::{Audit, FuelStats, Outcome};
-use crate::host::{BatchFuelExhausted, GuestExit, HostState};
+use crate::host::{guest_range, BatchFuelExhausted, GuestExit, GuestProtocol, HostState};
+use crate::limits::Limits;
 use crate::sandbox::{Sandbox, EPOCH_TICK};
-use crate::verdict::{PointError, Verdict};
+use crate::verdict::{abi, PointError, Verdict};
 
 /// Points handed to the guest per call: bounds the guest-side buffers.
 const CHUNK: usize = 4096;
 
+/// Native stack for the host's own frames around and under the wasm (wasmtime's entry
+/// and exit, libcalls, host stubs), on top of `Limits::max_wasm_stack`.
+const HOST_STACK_HEADROOM: usize = 4 << 20;
+
+/// Runs `f` on a fresh thread with a stack of `max_wasm_stack` plus headroom.
+/// wasmtime stops wasm at `max_wasm_stack` but does not check that the calling thread
+/// has that much stack: on a small thread (2 MiB is Rust's default) deep wasm recursion
+/// would overflow the host's stack and abort the process. A scoped thread costs tens
+/// of microseconds, small next to a load or a batch.
+pub(crate) fn on_guest_stack<R: Send>(
+    limits: &Limits,
+    f: impl FnOnce() -> R + Send,
+) -> std::result::Result<R, String> {
+    let size = limits.max_wasm_stack.saturating_add(HOST_STACK_HEADROOM);
+    std::thread::scope(|scope| {
+        let handle = std::thread::Builder::new()
+            .name("stpr-guest".into())
+            .stack_size(size)
+            .spawn_scoped(scope, f)
+            .map_err(|e| format!("could not start the sandbox's worker thread: {e}"))?;
+        match handle.join() {
+            Ok(r) => Ok(r),
+            // A panic here is a bug in the host code: keep it a panic.
+            Err(p) => std::panic::resume_unwind(p),
+        }
+    })
+}
+
 /// A predicate that did not load: why, and its audit (boxed: an `Err` stays small).
 #[derive(Debug, Clone)]
 pub struct Rejected {
+    /// The audit of the failed load; `outcome` and `message` say why.
     pub audit: Box<Audit>,
 }
 
@@ -48,6 +93,7 @@ pub struct Evaluation {
 }
 
 impl Evaluation {
+    /// How many verdicts satisfy `pred`.
     pub fn count(&self, pred: impl Fn(&Verdict) -> bool) -> usize {
         self.verdicts.iter().filter(|v| pred(v)).count()
     }
@@ -62,6 +108,8 @@ struct Live {
     msg_len: TypedFunc<(), u32>,
     points_buf: u32,
     out_buf: u32,
+    /// Points have run on it: the next call needs a fresh instance.
+    used: bool,
 }
 
 /// What the guest found when the source was loaded.
@@ -71,7 +119,7 @@ pub struct LoadInfo {
     pub function: String,
     /// `get_bounding_box_<obj>` if defined.
     pub bbox_function: Option<String>,
-    /// Its value, if defined and valid.
+    /// Its value, if defined and valid: finite, each min <= max, each span finite.
     pub bbox: Option<[f64; 6]>,
     /// Why the bounding-box function's value was refused, if it was.
     pub bbox_error: Option<String>,
@@ -86,6 +134,47 @@ pub struct Predicate {
     live: Option<Live>,
     audit: Audit,
     fuel_samples: Vec<u64>,
+    /// Wall time used so far against `Limits::predicate_time`.
+    spent: Duration,
+}
+
+/// What one load may use: fuel (capped by the batch's when reloading) and a deadline.
+struct LoadBudget {
+    fuel: u64,
+    deadline: Instant,
+}
+
+/// Checks a bounding box the guest reported (the guest checks too; the host does not
+/// take its word): every value finite, min <= max, and every span finite.
+pub(crate) fn check_bbox(b: &[f64; 6]) -> std::result::Result<(), String> {
+    const NAMES: [&str; 6] = ["xmin", "xmax", "ymin", "ymax", "zmin", "zmax"];
+    for (k, v) in b.iter().enumerate() {
+        if !v.is_finite() {
+            return Err(format!("bounding box {} = {v} is not finite", NAMES[k]));
+        }
+    }
+    for axis in 0..3 {
+        let (lo, hi) = (b[2 * axis], b[2 * axis + 1]);
+        if lo > hi {
+            return Err(format!(
+                "bounding box {} = {lo} is above {} = {hi}",
+                NAMES[2 * axis],
+                NAMES[2 * axis + 1]
+            ));
+        }
+        if !(hi - lo).is_finite() {
+            return Err(format!(
+                "bounding box {} - {} = {hi} - {lo} overflows: the span must be finite",
+                NAMES[2 * axis + 1],
+                NAMES[2 * axis]
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn has_unsafe_char(s: &str) -> bool {
+    s.chars().any(abi::is_unsafe_char)
 }
 
 impl Predicate {
@@ -95,6 +184,7 @@ impl Predicate {
         object: Option<&str>,
     ) -> Result<Predicate, Rejected> {
         let started = Instant::now();
+        let limits = sandbox.limits().clone();
         let mut audit = Audit {
             function: String::new(),
             source_sha256: hex::encode(Sha256::digest(source.as_bytes())),
@@ -106,13 +196,32 @@ impl Predicate {
             load_fuel: 0,
             peak_memory_bytes: 0,
             wall_seconds: 0.0,
+            time_budget_seconds: limits.predicate_time.as_secs_f64(),
             instances: 0,
             outcome: Outcome::Ok,
             message: None,
             output_dropped_bytes: 0,
         };
-        let result = instantiate_and_load(&sandbox, source, object, &mut audit);
-        audit.wall_seconds += started.elapsed().as_secs_f64();
+        let result = if object.is_some_and(has_unsafe_char) {
+            Err((
+                Outcome::LoadError,
+                format!(
+                    "the object name {:?} contains a control character",
+                    object.unwrap_or_default()
+                ),
+            ))
+        } else {
+            let budget = LoadBudget {
+                fuel: limits.fuel_load,
+                deadline: started + limits.deadline.min(limits.predicate_time),
+            };
+            on_guest_stack(&limits, || {
+                instantiate_and_load(&sandbox, source, object, &mut audit, &budget)
+            })
+            .unwrap_or_else(|e| Err((Outcome::Trap, e)))
+        };
+        let spent = started.elapsed();
+        audit.wall_seconds += spent.as_secs_f64();
         match result {
             Ok((live, info)) => {
                 audit.function = info.function.clone();
@@ -124,6 +233,7 @@ impl Predicate {
                     live: Some(live),
                     audit,
                     fuel_samples: Vec::new(),
+                    spent,
                 })
             }
             Err((outcome, message)) => {
@@ -136,10 +246,12 @@ impl Predicate {
         }
     }
 
+    /// What the guest found at load: the function names and the bounding box.
     pub fn info(&self) -> &LoadInfo {
         &self.info
     }
 
+    /// The predicate's Python source.
     pub fn source(&self) -> &str {
         &self.source
     }
@@ -151,7 +263,8 @@ impl Predicate {
         a
     }
 
-    /// What the guest printed (capped by `Limits::output_bytes`) on its current instance.
+    /// What the guest printed (capped by `Limits::output_bytes`) on its current
+    /// instance. Guest text: escape it ([`crate::escape_for_terminal`]) before printing.
     pub fn output(&self) -> String {
         self.live
             .as_ref()
@@ -159,23 +272,34 @@ impl Predicate {
             .unwrap_or_default()
     }
 
-    /// Evaluates every point. Never fails as a whole: a point the predicate cannot
-    /// answer is a [`Verdict::Error`], and a trap on one point costs only that point
-    /// (evaluation resumes on a fresh instance). Only a batch-wide limit (the batch's
-    /// fuel, the deadline) leaves later points [`PointError::NotRun`].
+    /// Evaluates every point, on a fresh instance (see the module docs: no state
+    /// survives from an earlier call). Never fails as a whole: a point the predicate
+    /// cannot answer is a [`Verdict::Error`], and a trap on one point costs only that
+    /// point (evaluation resumes on a fresh instance). Only a batch-wide limit (the
+    /// batch's fuel, the deadline, the predicate's time budget) leaves later points
+    /// unanswered ([`PointError::NotRun`] or [`PointError::Deadline`]).
     pub fn evaluate(&mut self, points: &[[f64; 3]]) -> Evaluation {
+        let limits = self.sandbox.limits().clone();
+        match on_guest_stack(&limits, || self.evaluate_here(points)) {
+            Ok(e) => e,
+            Err(msg) => Evaluation {
+                verdicts: vec![Verdict::Error(PointError::NotRun); points.len()],
+                fuel: vec![0; points.len()],
+                outcome: Outcome::Trap,
+                message: Some(msg),
+            },
+        }
+    }
+
+    fn evaluate_here(&mut self, points: &[[f64; 3]]) -> Evaluation {
         let started = Instant::now();
         let limits = self.sandbox.limits().clone();
-        let deadline = started + limits.deadline;
         let n = points.len();
         let mut verdicts = vec![Verdict::Error(PointError::NotRun); n];
         let mut fuel = vec![0u64; n];
-        let mut batch_left = limits.fuel_per_batch;
         let mut outcome = Outcome::Ok;
         let mut limit_message: Option<String> = None;
         let mut first_error: Option<String> = None;
-        let mut i = 0;
-        let mut traps = 0u32;
         let stop =
             |kind: PointError, msg: String, outcome: &mut Outcome, lm: &mut Option<String>| {
                 if *outcome == Outcome::Ok {
@@ -184,30 +308,54 @@ impl Predicate {
                 }
             };
 
+        // The call's deadline: its own, cut to what is left of the predicate's budget.
+        let left = limits.predicate_time.saturating_sub(self.spent);
+        let budget_binds = left <= limits.deadline;
+        let deadline = started + limits.deadline.min(left);
+        let deadline_text = |i: usize| {
+            if budget_binds {
+                format!(
+                    "the predicate's time budget of {:?} (all calls together) is used up after {i} of {n} points",
+                    limits.predicate_time
+                )
+            } else {
+                format!(
+                    "the deadline of {:?} passed after {i} of {n} points",
+                    limits.deadline
+                )
+            }
+        };
+        // A fresh instance for every call: the load's own is fresh until points ran.
+        if self.live.as_ref().is_some_and(|l| l.used) {
+            self.retire_live();
+        }
+        let mut batch_left = limits.fuel_per_batch;
+        let mut i = 0;
+        let mut traps = 0u32;
         while i < n {
-            let now = Instant::now();
-            if now >= deadline {
-                stop(
-                    PointError::Deadline,
-                    format!(
-                        "the deadline of {:?} passed after {i} of {n} points",
-                        limits.deadline
-                    ),
-                    &mut outcome,
-                    &mut limit_message,
-                );
+            if Instant::now() >= deadline {
+                stop(PointError::Deadline, deadline_text(i), &mut outcome, &mut limit_message);
                 for v in &mut verdicts[i..] {
                     *v = Verdict::Error(PointError::Deadline);
                 }
                 break;
             }
             if self.live.is_none() {
-                match instantiate_and_load(
+                // Reloads come out of this call's fuel and deadline.
+                let budget = LoadBudget {
+                    fuel: limits.fuel_load.min(batch_left),
+                    deadline,
+                };
+                let before = self.audit.load_fuel;
+                let reload = instantiate_and_load(
                     &self.sandbox,
                     &self.source,
                     self.object.as_deref(),
                     &mut self.audit,
-                ) {
+                    &budget,
+                );
+                batch_left = batch_left.saturating_sub(self.audit.load_fuel - before);
+                match reload {
                     Ok((live, _)) => self.live = Some(live),
                     Err((o, m)) => {
                         // The same source loaded before; failing now means a limit.
@@ -218,41 +366,69 @@ impl Predicate {
                             Outcome::StackOverflow => PointError::StackOverflow,
                             _ => PointError::Trap,
                         };
+                        let m = if kind == PointError::Deadline {
+                            deadline_text(i)
+                        } else if kind == PointError::OutOfFuel && budget.fuel < limits.fuel_load {
+                            "the batch's fuel budget is used up".to_owned()
+                        } else {
+                            m
+                        };
                         stop(
                             kind,
-                            format!("reloading after a trap failed: {m}"),
+                            format!("reloading the predicate failed: {m}"),
                             &mut outcome,
                             &mut limit_message,
                         );
+                        if kind == PointError::Deadline {
+                            for v in &mut verdicts[i..] {
+                                *v = Verdict::Error(PointError::Deadline);
+                            }
+                        }
                         break;
                     }
                 }
+                // The reload took time: check the deadline again before running points.
+                continue;
             }
-            let live = self.live.as_mut().unwrap();
+            let Some(live) = self.live.as_mut() else {
+                break;
+            };
+            live.used = true;
             let end = (i + CHUNK).min(n);
             let chunk = &points[i..end];
-            let ticks = ((deadline - now).as_micros() / EPOCH_TICK.as_micros()).max(1) as u64;
+            let now = Instant::now();
+            let ticks = (deadline.saturating_duration_since(now).as_micros()
+                / EPOCH_TICK.as_micros())
+            .max(1) as u64;
             match run_chunk(live, chunk, limits.fuel_per_point, batch_left, ticks) {
                 Ok(res) => {
+                    let mut guest_limit = None;
                     for (k, code) in res.codes.iter().enumerate() {
                         verdicts[i + k] = Verdict::from_guest(*code);
                         fuel[i + k] = res.used.get(k).copied().unwrap_or(0);
+                        if guest_limit.is_none() && Verdict::guest_limit(*code) {
+                            guest_limit = Some((i + k, *code));
+                        }
                     }
-                    if let Some(&k) = res.memory_denied.first() {
-                        let at = i + k as usize;
-                        stop(
-                            PointError::MemoryLimit,
-                            format!(
-                                "point {at} {:?}: asked for more than the {} MiB memory limit",
-                                points[at],
-                                limits.memory_bytes >> 20
-                            ),
-                            &mut outcome,
-                            &mut limit_message,
-                        );
-                    }
-                    for k in &res.memory_denied {
-                        verdicts[i + *k as usize] = Verdict::Error(PointError::MemoryLimit);
+                    // The host's own record of a refused growth says more: it goes first.
+                    mark_memory_denied(
+                        &res.memory_denied,
+                        i,
+                        chunk.len(),
+                        &mut verdicts,
+                        points,
+                        &limits,
+                        &mut |m| stop(PointError::MemoryLimit, m, &mut outcome, &mut limit_message),
+                    );
+                    if let Some((at, code)) = guest_limit {
+                        if let Verdict::Error(kind) = Verdict::from_guest(code) {
+                            stop(
+                                kind,
+                                format!("point {at} {:?}: {}", points[at], guest_limit_text(code)),
+                                &mut outcome,
+                                &mut limit_message,
+                            );
+                        }
                     }
                     batch_left = res.batch_left;
                     if first_error.is_none() && !res.message.is_empty() {
@@ -261,15 +437,25 @@ impl Predicate {
                     i = end;
                 }
                 Err(t) => {
-                    for k in 0..t.failed_at {
+                    for k in 0..t.failed_at.min(t.codes.len()) {
                         verdicts[i + k] = Verdict::from_guest(t.codes[k]);
                         fuel[i + k] = t.used.get(k).copied().unwrap_or(0);
                     }
+                    // Points before the trap whose growth was refused stay errors even
+                    // though the predicate caught the MemoryError: fail-safe.
+                    mark_memory_denied(
+                        &t.memory_denied,
+                        i,
+                        t.failed_at,
+                        &mut verdicts,
+                        points,
+                        &limits,
+                        &mut |m| stop(PointError::MemoryLimit, m, &mut outcome, &mut limit_message),
+                    );
                     batch_left = t.batch_left;
                     let (kind, msg) = (t.kind, t.message);
                     let at = i + t.failed_at;
-                    self.audit.output_dropped_bytes += live.store.data().output_dropped;
-                    self.live = None; // a trapped instance is dead: never reuse it
+                    self.retire_live(); // a trapped instance is dead: never reuse it
                     if at < n {
                         fuel[at] = t.failed_fuel;
                         stop(
@@ -283,6 +469,11 @@ impl Predicate {
                                 *v = Verdict::Error(PointError::NotRun);
                             }
                             verdicts[at] = Verdict::Error(kind);
+                            if kind == PointError::Deadline {
+                                for v in &mut verdicts[at..] {
+                                    *v = Verdict::Error(PointError::Deadline);
+                                }
+                            }
                             break;
                         }
                         verdicts[at] = Verdict::Error(kind);
@@ -313,12 +504,14 @@ impl Predicate {
                 Verdict::Allowed => self.audit.allowed += 1,
                 Verdict::Error(_) => self.audit.errors += 1,
             }
-            if !matches!(v, Verdict::Error(PointError::NotRun)) {
+            if !matches!(v, Verdict::Error(PointError::NotRun | PointError::Deadline)) || *f > 0 {
                 self.fuel_samples.push(*f);
             }
         }
         self.audit.points += n as u64;
-        self.audit.wall_seconds += started.elapsed().as_secs_f64();
+        let took = started.elapsed();
+        self.spent += took;
+        self.audit.wall_seconds += took.as_secs_f64();
         let message = limit_message.clone().or(first_error.clone());
         if self.audit.outcome == Outcome::Ok && outcome != Outcome::Ok {
             self.audit.outcome = outcome;
@@ -331,6 +524,50 @@ impl Predicate {
             fuel,
             outcome,
             message,
+        }
+    }
+
+    /// Drops the current instance, keeping what its audit needs.
+    fn retire_live(&mut self) {
+        if let Some(live) = self.live.take() {
+            let s = live.store.data();
+            self.audit.output_dropped_bytes += s.output_dropped;
+            self.audit.peak_memory_bytes = self.audit.peak_memory_bytes.max(s.memory.peak as u64);
+        }
+    }
+}
+
+fn guest_limit_text(code: u8) -> &'static str {
+    match code {
+        abi::CODE_RECURSION_LIMIT => "hit the recursion limit (RecursionError, caught or not)",
+        abi::CODE_MEMORY_ERROR => "hit the memory limit (MemoryError, caught or not)",
+        _ => "switched off the guest's limit monitor",
+    }
+}
+
+/// Marks the points (chunk indices `< ran`) during which a memory growth was refused.
+fn mark_memory_denied(
+    denied: &[u32],
+    offset: usize,
+    ran: usize,
+    verdicts: &mut [Verdict],
+    points: &[[f64; 3]],
+    limits: &Limits,
+    stop: &mut dyn FnMut(String),
+) {
+    for &k in denied {
+        let k = k as usize;
+        // The hook only records indices it accepted; checked again, never trusted.
+        if k >= ran {
+            continue;
+        }
+        let at = offset + k;
+        if let (Some(v), Some(p)) = (verdicts.get_mut(at), points.get(at)) {
+            *v = Verdict::Error(PointError::MemoryLimit);
+            stop(format!(
+                "point {at} {p:?}: asked for more than the {} MiB memory limit",
+                limits.memory_bytes >> 20
+            ));
         }
     }
 }
@@ -353,7 +590,7 @@ fn offset_message(msg: &str, offset: usize) -> String {
     if let Some(rest) = msg.strip_prefix("point ") {
         if let Some((num, tail)) = rest.split_once(' ') {
             if let Ok(k) = num.parse::<usize>() {
-                return format!("point {} {tail}", k + offset);
+                return format!("point {} {tail}", k.saturating_add(offset));
             }
         }
     }
@@ -371,6 +608,8 @@ struct ChunkResult {
 struct ChunkTrap {
     codes: Vec<u8>,
     used: Vec<u64>,
+    /// Points before `failed_at` during which a memory growth was refused.
+    memory_denied: Vec<u32>,
     batch_left: u64,
     failed_at: usize,
     failed_fuel: u64,
@@ -399,7 +638,11 @@ fn run_chunk(
             .write(&mut live.store, live.points_buf as usize, &bytes)?;
         live.memory
             .write(&mut live.store, live.out_buf as usize, &vec![0xFF; n])?;
-        let budget = live.store.data_mut().meter.start(per_point, batch_left);
+        let budget = live
+            .store
+            .data_mut()
+            .meter
+            .start(per_point, batch_left, n as u32);
         live.store.set_fuel(budget)?;
         live.store.set_epoch_deadline(ticks);
         Ok(())
@@ -408,6 +651,7 @@ fn run_chunk(
         return Err(ChunkTrap {
             codes: vec![],
             used: vec![],
+            memory_denied: vec![],
             batch_left,
             failed_at: 0,
             failed_fuel: 0,
@@ -427,12 +671,29 @@ fn run_chunk(
     let used = meter.used.clone();
     match result {
         Ok(_) => {
-            let message = read_message(live).unwrap_or_default();
+            let memory_denied = live.store.data().meter.memory_denied.clone();
+            let batch_left = live.store.data().meter.batch_left;
+            // A guest that returns without reporting every point broke the protocol.
+            if live.store.data().meter.current != Some(n as u32) {
+                let failed_at = live.store.data().meter.current.map_or(0, |c| c as usize).min(n);
+                return Err(ChunkTrap {
+                    codes,
+                    used,
+                    memory_denied,
+                    batch_left,
+                    failed_at,
+                    failed_fuel: 0,
+                    kind: PointError::Trap,
+                    message: "the guest returned without evaluating every point".into(),
+                    batch_wide: false,
+                });
+            }
+            let message = read_message(live).unwrap_or_else(|e| format!("{e:#}"));
             Ok(ChunkResult {
                 codes,
-                memory_denied: live.store.data().meter.memory_denied.clone(),
+                memory_denied,
                 used,
-                batch_left: live.store.data().meter.batch_left,
+                batch_left,
                 message,
             })
         }
@@ -444,6 +705,7 @@ fn run_chunk(
             let batch_exhausted = meter.batch_exhausted;
             let short_budget = meter.budget < meter.per_point;
             let batch_left = meter.batch_left.saturating_sub(failed_fuel);
+            let memory_denied = meter.memory_denied.clone();
             let (kind, msg) = classify(&err, live.store.data());
             let batch_wide = batch_exhausted
                 || kind == PointError::Deadline
@@ -460,6 +722,7 @@ fn run_chunk(
             Err(ChunkTrap {
                 codes,
                 used,
+                memory_denied,
                 batch_left,
                 failed_at,
                 failed_fuel,
@@ -478,6 +741,9 @@ fn classify(err: &wasmtime::Error, state: &HostState) -> (PointError, String) {
             PointError::OutOfFuel,
             "the batch's fuel budget is used up".into(),
         );
+    }
+    if let Some(p) = err.downcast_ref::<GuestProtocol>() {
+        return (PointError::Trap, p.to_string());
     }
     if let Some(exit) = err.downcast_ref::<GuestExit>() {
         return (PointError::Trap, exit.to_string());
@@ -532,26 +798,47 @@ fn tail(s: &str, max: usize) -> &str {
     &s[start..]
 }
 
+/// The guest's current message, bounds-checked and capped before anything is allocated.
 fn read_message(live: &mut Live) -> Result<String> {
     let ptr = live.msg_ptr.call(&mut live.store, ())?;
     let len = live.msg_len.call(&mut live.store, ())?;
-    let mut buf = vec![0u8; len as usize];
-    live.memory.read(&live.store, ptr as usize, &mut buf)?;
-    Ok(String::from_utf8_lossy(&buf).into_owned())
+    if len as usize > abi::MAX_MESSAGE {
+        return Err(GuestProtocol(format!(
+            "a message of {len} bytes (the cap is {})",
+            abi::MAX_MESSAGE
+        ))
+        .into());
+    }
+    let data = live.memory.data(&live.store);
+    let range = guest_range(ptr, len as u64, data.len())?;
+    Ok(String::from_utf8_lossy(&data[range]).into_owned())
 }
 
-/// Makes a fresh instance and loads `source` into it, charging `audit`.
+/// Makes a fresh instance and loads `source` into it within `budget`, charging `audit`.
 fn instantiate_and_load(
     sandbox: &Sandbox,
     source: &str,
     object: Option<&str>,
     audit: &mut Audit,
+    budget: &LoadBudget,
 ) -> Result<(Live, LoadInfo), (Outcome, String)> {
     let inner = &sandbox.inner;
-    let limits = &inner.limits;
+    let now = Instant::now();
+    if now >= budget.deadline {
+        return Err((Outcome::Deadline, "the deadline passed before loading".into()));
+    }
     let mut store = inner
         .fresh_store()
         .map_err(|e| (Outcome::Trap, format!("{e:#}")))?;
+    let ticks = (budget.deadline.saturating_duration_since(now).as_micros()
+        / EPOCH_TICK.as_micros())
+    .max(1) as u64;
+    store.set_epoch_deadline(ticks);
+    store
+        .set_fuel(budget.fuel)
+        .map_err(|e| (Outcome::Trap, format!("{e:#}")))?;
+    let fuel = budget.fuel;
+    let spent = move |store: &Store<HostState>| fuel.saturating_sub(store.get_fuel().unwrap_or(0));
     let fail = |e: wasmtime::Error, store: &Store<HostState>| -> (Outcome, String) {
         let (kind, msg) = classify(&e, store.data());
         (outcome_of(kind), format!("while loading: {msg}"))
@@ -589,26 +876,27 @@ fn instantiate_and_load(
         .ok_or_else(|| (Outcome::Trap, "the guest exports no memory".to_owned()))?;
 
     let object = object.unwrap_or("");
-    let step = (|| -> Result<(i32, u32, u32, u32)> {
-        let src_ptr = alloc.call(&mut store, source.len() as u32)?;
+    let len32 = |len: usize| {
+        u32::try_from(len).map_err(|_| wasmtime::Error::msg("the predicate source is over 4 GiB"))
+    };
+    let step = (|| -> Result<(i32, u32, u32)> {
+        let src_ptr = alloc.call(&mut store, len32(source.len())?)?;
         memory.write(&mut store, src_ptr as usize, source.as_bytes())?;
-        let obj_ptr = alloc.call(&mut store, object.len().max(1) as u32)?;
+        let obj_ptr = alloc.call(&mut store, len32(object.len().max(1))?)?;
         memory.write(&mut store, obj_ptr as usize, object.as_bytes())?;
         let points_buf = alloc.call(&mut store, (CHUNK * 24) as u32)?;
         let out_buf = alloc.call(&mut store, CHUNK as u32)?;
         let status = load.call(
             &mut store,
-            (src_ptr, source.len() as u32, obj_ptr, object.len() as u32),
+            (src_ptr, len32(source.len())?, obj_ptr, len32(object.len())?),
         )?;
-        Ok((status, points_buf, out_buf, 0))
+        Ok((status, points_buf, out_buf))
     })();
-    let (status, points_buf, out_buf, _) = match step {
+    let (status, points_buf, out_buf) = match step {
         Ok(v) => v,
         Err(e) => {
             let r = fail(e, &store);
-            audit.load_fuel += limits
-                .fuel_load
-                .saturating_sub(store.get_fuel().unwrap_or(0));
+            audit.load_fuel += spent(&store);
             return Err(r);
         }
     };
@@ -620,17 +908,41 @@ fn instantiate_and_load(
         msg_len,
         points_buf,
         out_buf,
+        used: false,
     };
     let message = read_message(&mut live).map_err(|e| (Outcome::Trap, format!("{e:#}")))?;
     if status != 0 {
-        audit.load_fuel += limits
-            .fuel_load
-            .saturating_sub(live.store.get_fuel().unwrap_or(0));
+        audit.load_fuel += spent(&live.store);
         return Err((Outcome::LoadError, message));
     }
-    let mut lines = message.lines();
-    let function = lines.next().unwrap_or_default().to_owned();
-    let bbox_function = lines.next().filter(|l| !l.is_empty()).map(str::to_owned);
+    // A refused growth during the module body: its results rest on a caught MemoryError.
+    if live.store.data().memory.denied {
+        audit.load_fuel += spent(&live.store);
+        return Err((
+            Outcome::MemoryLimit,
+            format!(
+                "while loading: the module body asked for more than the {} MiB memory limit",
+                inner.limits.memory_bytes >> 20
+            ),
+        ));
+    }
+    // The reply is "<predicate>\n<bbox or empty>". The guest refuses names with
+    // control characters; the host checks the shape again rather than trust it.
+    let fields: Vec<&str> = message.split('\n').collect();
+    let (function, bbox_function) = match fields.as_slice() {
+        [f, b] if f.starts_with("is_in_constraints_") && !has_unsafe_char(f) && !has_unsafe_char(b) => {
+            (f.to_string(), (!b.is_empty()).then(|| b.to_string()))
+        }
+        _ => {
+            return Err((
+                Outcome::Trap,
+                format!(
+                    "the guest's load reply is malformed: {}",
+                    crate::escape_for_terminal(&message)
+                ),
+            ))
+        }
+    };
     let mut info = LoadInfo {
         function,
         bbox_function,
@@ -647,16 +959,21 @@ fn instantiate_and_load(
                     .map_err(|e| (Outcome::Trap, format!("{e}")))?;
                 let mut v = [0.0; 6];
                 for (k, c) in b.chunks_exact(8).enumerate() {
-                    v[k] = f64::from_le_bytes(c.try_into().unwrap());
+                    let mut word = [0u8; 8];
+                    word.copy_from_slice(c);
+                    v[k] = f64::from_le_bytes(word);
                 }
-                info.bbox = Some(v);
+                match check_bbox(&v) {
+                    Ok(()) => info.bbox = Some(v),
+                    Err(e) => info.bbox_error = Some(e),
+                }
             }
-            Ok(_) => info.bbox_error = Some(read_message(&mut live).unwrap_or_default()),
+            Ok(_) => {
+                info.bbox_error = Some(read_message(&mut live).unwrap_or_else(|e| format!("{e:#}")))
+            }
             Err(e) => {
                 let r = fail(e, &live.store);
-                audit.load_fuel += limits
-                    .fuel_load
-                    .saturating_sub(live.store.get_fuel().unwrap_or(0));
+                audit.load_fuel += spent(&live.store);
                 return Err((
                     r.0,
                     format!(
@@ -668,11 +985,46 @@ fn instantiate_and_load(
             }
         }
     }
-    audit.load_fuel += limits
-        .fuel_load
-        .saturating_sub(live.store.get_fuel().unwrap_or(0));
+    audit.load_fuel += spent(&live.store);
     audit.peak_memory_bytes = audit
         .peak_memory_bytes
         .max(live.store.data().memory.peak as u64);
     Ok((live, info))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_host_refuses_boxes_the_guest_should_have() {
+        assert!(check_bbox(&[-1.0, 1.0, 0.0, 0.0, -2.0, 3.0]).is_ok());
+        let span = check_bbox(&[-1e308, 1e308, 0.0, 1.0, 0.0, 1.0]).unwrap_err();
+        assert!(span.contains("span must be finite"), "{span}");
+        let nan = check_bbox(&[0.0, 1.0, f64::NAN, 1.0, 0.0, 1.0]).unwrap_err();
+        assert!(nan.contains("ymin = NaN is not finite"), "{nan}");
+        let inf = check_bbox(&[0.0, 1.0, 0.0, 1.0, 0.0, f64::INFINITY]).unwrap_err();
+        assert!(inf.contains("zmax"), "{inf}");
+        let order = check_bbox(&[2.0, 1.0, 0.0, 1.0, 0.0, 1.0]).unwrap_err();
+        assert!(order.contains("xmin = 2 is above xmax = 1"), "{order}");
+    }
+
+    #[test]
+    fn the_worker_thread_has_room_for_the_wasm_stack() {
+        let limits = Limits::default();
+        // Use more native stack than a default 2 MiB thread has: only fine on ours.
+        let depth = on_guest_stack(&limits, || {
+            fn burn(n: usize) -> usize {
+                let pad = std::hint::black_box([0u8; 1024]);
+                if n == 0 {
+                    pad[0] as usize
+                } else {
+                    burn(n - 1) + pad[1] as usize + 1
+                }
+            }
+            burn((limits.max_wasm_stack + (1 << 20)) / 1024)
+        })
+        .unwrap();
+        assert!(depth > 2048);
+    }
 }

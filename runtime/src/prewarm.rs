@@ -42,6 +42,16 @@ pub(crate) fn preinitialize(wasm: &[u8]) -> Result<Vec<u8>> {
             "the guest's init printed output (an error?): {text}"
         )));
     }
+    // The guest leaves an empty message after a good init; anything else (a failed
+    // lock-down) must not be snapshotted into every future instance.
+    let msg_len = instance
+        .get_typed_func::<(), u32>(&mut store, "stpr_msg_len")?
+        .call(&mut store, ())?;
+    if msg_len != 0 {
+        return Err(Error::msg(format!(
+            "the guest's init left a {msg_len}-byte message (a failed lock-down?): not snapshotted"
+        )));
+    }
     let mut state = Snapshotting {
         store: &mut store,
         instance,
@@ -98,5 +108,29 @@ fn block_on<F: Future>(fut: F) -> F::Output {
         if let Poll::Ready(v) = fut.as_mut().poll(&mut cx) {
             return v;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::host::tests::module;
+    use wasm_encoder::Instruction;
+
+    fn init_module(init: Vec<Instruction<'static>>, msg_len: i32) -> Vec<u8> {
+        module(&[("void:stpr_init", init), ("stpr_msg_len", vec![Instruction::I32Const(msg_len)])])
+    }
+
+    #[test]
+    fn a_failed_lock_down_is_never_snapshotted() {
+        // The real guest aborts (a trap) or leaves a message when its lock-down fails.
+        let trapping = init_module(vec![Instruction::Unreachable], 0);
+        let err = preinitialize(&trapping).unwrap_err();
+        assert!(format!("{err:#}").contains("stpr_init"), "{err:#}");
+        let messaged = init_module(vec![], 12);
+        let err = preinitialize(&messaged).unwrap_err();
+        assert!(format!("{err:#}").contains("failed lock-down"), "{err:#}");
+        let fine = init_module(vec![], 0);
+        assert!(preinitialize(&fine).is_ok());
     }
 }

@@ -9,9 +9,9 @@ use std::time::{Duration, Instant};
 
 use anyhow::Result;
 use wasmtime::error::Context as _;
-use wasmtime::{Config, Engine, InstancePre, Linker, Module, OptLevel};
+use wasmtime::{Config, Engine, InstancePre, Linker, Module, OperatorCost, OptLevel};
 
-use crate::cache::{cache_key, default_cache_dir, ArtifactCache};
+use crate::cache::{cache_key, default_cache_dir, ArtifactCache, Lookup};
 use crate::host::{define_imports, HostState};
 use crate::limits::Limits;
 use crate::predicate::{Predicate, Rejected};
@@ -34,6 +34,7 @@ pub enum ModuleOrigin {
 /// How to build a [`Sandbox`].
 #[derive(Clone, Debug)]
 pub struct SandboxOptions {
+    /// Limits every predicate of this sandbox runs under.
     pub limits: Limits,
     /// Artifact cache directory; `None` compiles every time.
     pub cache_dir: Option<PathBuf>,
@@ -48,12 +49,39 @@ impl Default for SandboxOptions {
     }
 }
 
+/// The engine configuration every sandbox uses (its hash is part of the cache key).
+pub(crate) fn engine_config(limits: &Limits) -> Config {
+    let mut config = Config::new();
+    // Bulk memory operations are charged per byte (and growth per page), so fuel
+    // tracks time even for a predicate that only copies memory around.
+    let mut cost = OperatorCost::new();
+    cost.variable.memory_copy_per_byte = 1;
+    cost.variable.memory_fill_per_byte = 1;
+    cost.variable.memory_init_per_byte = 1;
+    cost.variable.memory_grow_per_page = 1;
+    cost.variable.table_copy_per_element = 1;
+    cost.variable.table_fill_per_element = 1;
+    cost.variable.table_init_per_element = 1;
+    cost.variable.table_grow_per_element = 1;
+    config
+        .consume_fuel(true)
+        .operator_cost(cost)
+        .epoch_interruption(true)
+        .max_wasm_stack(limits.max_wasm_stack)
+        // Same NaN bits on every CPU: answers must not depend on the machine.
+        .cranelift_nan_canonicalization(true)
+        .cranelift_opt_level(OptLevel::Speed)
+        .parallel_compilation(true);
+    config
+}
+
 pub(crate) struct Inner {
     pub engine: Engine,
     pub pre: InstancePre<HostState>,
     pub limits: Limits,
     pub origin: ModuleOrigin,
     pub setup_time: Duration,
+    pub cache_notes: Vec<String>,
     _ticker: Ticker,
 }
 
@@ -86,25 +114,38 @@ impl Sandbox {
         Sandbox::with_options(SandboxOptions::default())
     }
 
+    /// A sandbox with these limits and cache directory: loads the compiled guest from
+    /// the cache if it is there, intact and safe to trust (see [`Sandbox::cache_notes`]
+    /// for why not), else pre-initialises and compiles it (seconds) and caches it.
     pub fn with_options(opts: SandboxOptions) -> Result<Sandbox> {
         let started = Instant::now();
-        let mut config = Config::new();
-        config
-            .consume_fuel(true)
-            .epoch_interruption(true)
-            .max_wasm_stack(opts.limits.max_wasm_stack)
-            .cranelift_opt_level(OptLevel::Speed)
-            .parallel_compilation(true);
-        let engine = Engine::new(&config).context("creating the wasmtime engine")?;
+        let engine = Engine::new(&engine_config(&opts.limits))
+            .context("creating the wasmtime engine")?;
 
-        let key = cache_key(&engine, GUEST_WASM, "wizer-v1");
-        let cache = opts.cache_dir.as_deref().map(ArtifactCache::new);
-        let cached = cache.as_ref().and_then(|c| c.load(&engine, &key));
+        let key = cache_key(&engine, GUEST_WASM, "wizer-v2");
+        let mut notes = Vec::new();
+        let cache = match opts.cache_dir.as_deref().map(ArtifactCache::open) {
+            Some(Ok(c)) => Some(c),
+            Some(Err(why)) => {
+                eprintln!("stpr: warning: {why}");
+                notes.push(why);
+                None
+            }
+            None => None,
+        };
+        let cached = match &cache {
+            Some(c) => match c.load(&engine, &key) {
+                Lookup::Hit(m) => Some((m, c.artifact_path(&key))),
+                Lookup::Miss => None,
+                Lookup::Refused(why) => {
+                    notes.push(format!("cached artifact not used: {why}"));
+                    None
+                }
+            },
+            None => None,
+        };
         let (module, origin) = match cached {
-            Some(m) => (
-                m,
-                ModuleOrigin::Cached(cache.as_ref().unwrap().artifact_path(&key)),
-            ),
+            Some((m, path)) => (m, ModuleOrigin::Cached(path)),
             None => {
                 let snapshot = crate::prewarm::preinitialize(GUEST_WASM)
                     .context("pre-initialising the Python guest")?;
@@ -117,6 +158,7 @@ impl Sandbox {
                         .and_then(|b| c.store(&key, &b));
                     if let Err(e) = stored {
                         eprintln!("stpr: warning: could not cache the compiled guest: {e:#}");
+                        notes.push(format!("could not cache the compiled guest: {e:#}"));
                     }
                 }
                 (module, ModuleOrigin::Compiled)
@@ -136,17 +178,26 @@ impl Sandbox {
                 limits: opts.limits,
                 origin,
                 setup_time: started.elapsed(),
+                cache_notes: notes,
                 _ticker: ticker,
             }),
         })
     }
 
+    /// The limits every predicate of this sandbox runs under.
     pub fn limits(&self) -> &Limits {
         &self.inner.limits
     }
 
+    /// Whether the compiled guest came from the cache.
     pub fn origin(&self) -> &ModuleOrigin {
         &self.inner.origin
+    }
+
+    /// Why the artifact cache was not used (an unsafe directory, a corrupt or unreadable
+    /// artifact, a failed write), one note each; empty when it was used or not asked for.
+    pub fn cache_notes(&self) -> &[String] {
+        &self.inner.cache_notes
     }
 
     /// Time spent making this sandbox (cache load, or pre-initialise and compile).
@@ -157,22 +208,43 @@ impl Sandbox {
     /// Makes one fresh instance and drops it, returning how long that took. For
     /// benchmarks: it is the fixed cost every predicate pays before its source loads.
     pub fn time_fresh_instance(&self) -> Result<Duration> {
-        let started = Instant::now();
-        let mut store = self.inner.fresh_store()?;
-        let instance = self.inner.pre.instantiate(&mut store)?;
-        std::hint::black_box(instance);
-        Ok(started.elapsed())
+        crate::predicate::on_guest_stack(&self.inner.limits, || -> Result<Duration> {
+            let started = Instant::now();
+            let mut store = self.inner.fresh_store()?;
+            let instance = self.inner.pre.instantiate(&mut store)?;
+            std::hint::black_box(instance);
+            Ok(started.elapsed())
+        })
+        .map_err(anyhow::Error::msg)?
     }
 
     /// Loads a predicate into a fresh instance. `object` picks
     /// `is_in_constraints_<object>`; `None` takes the only one defined.
     ///
-    /// ```no_run
+    /// # Contract
+    /// `source` is untrusted and may be anything. It is compiled and its module body
+    /// run inside the guest, under `Limits::fuel_load`, the memory cap, and the
+    /// deadline (cut to `Limits::predicate_time`), on a worker thread whose stack is
+    /// larger than the wasm stack limit, so no source can crash or hang the caller
+    /// whatever thread it calls from. It is rejected ([`Rejected`], whose audit says
+    /// why) if it does not compile, its body raises or hits a limit (even one it
+    /// catches), it defines no matching `is_in_constraints_*` function, or a function
+    /// name or `object` contains a control character. A bounding box that is not six
+    /// finite numbers with min <= max and a finite span is not handed out
+    /// ([`LoadInfo::bbox_error`](crate::LoadInfo) says why). Text in the result (names,
+    /// messages) comes from the guest: escape it with
+    /// [`escape_for_terminal`](crate::escape_for_terminal) before printing.
+    ///
+    /// ```
     /// let sandbox = stpr_runtime::Sandbox::new()?;
     /// let src = "def is_in_constraints_box(x, y, z):\n    return abs(x) < 1 and abs(y) < 1\n";
     /// let mut p = sandbox.load(src, None)?;
     /// let e = p.evaluate(&[[0.0, 0.0, 0.0], [5.0, 0.0, 0.0]]);
     /// assert_eq!(e.verdicts[0], stpr_runtime::Verdict::Forbidden);
+    /// assert_eq!(e.verdicts[1], stpr_runtime::Verdict::Allowed);
+    /// // A module body that never ends is stopped by fuel and rejected.
+    /// let r = sandbox.load("while True:\n    pass\n", None).err().unwrap();
+    /// assert_eq!(r.audit.outcome, stpr_runtime::Outcome::OutOfFuel);
     /// # Ok::<(), anyhow::Error>(())
     /// ```
     pub fn load(&self, source: &str, object: Option<&str>) -> Result<Predicate, Rejected> {
@@ -209,5 +281,57 @@ impl Drop for Ticker {
         if let Some(t) = self.thread.take() {
             let _ = t.join();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::verdict::{abi, Verdict};
+
+    fn test_sandbox() -> Sandbox {
+        let dir = std::env::temp_dir().join(format!("stpr-unit-cache-{}", unsafe { libc::geteuid() }));
+        Sandbox::with_options(SandboxOptions {
+            limits: Limits::default(),
+            cache_dir: Some(dir),
+        })
+        .expect("sandbox")
+    }
+
+    #[test]
+    fn the_guest_and_the_host_agree_on_the_abi() {
+        let sb = test_sandbox();
+        let inner = &sb.inner;
+        let mut store = inner.fresh_store().unwrap();
+        let instance = inner.pre.instantiate(&mut store).unwrap();
+        instance
+            .get_typed_func::<(), ()>(&mut store, "stpr_abi")
+            .unwrap()
+            .call(&mut store, ())
+            .unwrap();
+        let ptr = instance.get_typed_func::<(), u32>(&mut store, "stpr_msg_ptr").unwrap().call(&mut store, ()).unwrap();
+        let len = instance.get_typed_func::<(), u32>(&mut store, "stpr_msg_len").unwrap().call(&mut store, ()).unwrap();
+        let memory = instance.get_memory(&mut store, "memory").unwrap();
+        let text = String::from_utf8_lossy(&memory.data(&store)[ptr as usize..(ptr + len) as usize]).into_owned();
+        let codes: Vec<String> = abi::ALL_CODES.iter().map(|c| c.to_string()).collect();
+        let host = format!(
+            "codes {}\nimports {}\nmax_message {}",
+            codes.join(","),
+            crate::ALLOWED_IMPORTS.join(","),
+            abi::MAX_MESSAGE
+        );
+        assert_eq!(text, host, "the built guest's ABI differs from the host's");
+        // Every code the guest can send maps to a distinct meaning on the host.
+        let verdicts: std::collections::HashSet<_> =
+            abi::ALL_CODES.iter().map(|c| Verdict::from_guest(*c)).collect();
+        assert!(verdicts.len() >= abi::ALL_CODES.len() - 1);
+        assert_eq!(Verdict::from_guest(abi::CODE_ALLOWED), Verdict::Allowed);
+        assert_eq!(Verdict::from_guest(200), Verdict::Error(crate::PointError::Trap));
+    }
+
+    #[test]
+    fn the_engine_canonicalises_nans() {
+        let text = format!("{:?}", engine_config(&Limits::default()));
+        assert!(text.contains("enable_nan_canonicalization"), "{text}");
     }
 }

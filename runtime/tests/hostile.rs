@@ -316,12 +316,13 @@ fn huge_integers_run_out_of_fuel_or_memory() {
 
 #[test]
 fn deep_recursion_and_a_raised_recursion_limit() {
+    // Hitting the recursion limit is a limit, whether or not the error escapes.
     let (v, m, _) = one(
         "def f(n):\n    return f(n + 1)\n\ndef is_in_constraints_o(x, y, z):\n    return f(0)\n",
     );
-    assert_eq!(v, Verdict::Error(PointError::Raised));
+    assert_eq!(v, Verdict::Error(PointError::StackOverflow));
     let m = msg(&m);
-    assert!(m.contains("RecursionError"), "{m}");
+    assert!(m.contains("recursion limit") && m.contains("RecursionError"), "{m}");
     assert!(
         m.len() <= 4200,
         "traceback not truncated: {} bytes",
@@ -528,4 +529,307 @@ fn the_artifact_cache_refuses_a_corrupt_file() {
     assert_eq!(third.origin(), &stpr_runtime::ModuleOrigin::Compiled);
     let mut p = third.load(GOOD, None).unwrap();
     assert_eq!(p.evaluate(&[[0.0; 3]]).verdicts, vec![Verdict::Forbidden]);
+}
+
+// ---- Issue 9: sandbox hardening. One test per finding. ----
+
+#[test]
+fn a_box_whose_span_overflows_is_refused() {
+    // Both ends finite, the span (xmax - xmin) is not: samplers drawing lo + u*(hi-lo)
+    // would panic on it.
+    let src = "def is_in_constraints_o(x, y, z):\n    return False\ndef get_bounding_box_o():\n    return (-1e308, 1e308, 0, 1, 0, 1)\n";
+    let p = load(src);
+    assert_eq!(p.info().bbox, None, "an overflowing span was handed out");
+    let err = p.info().bbox_error.clone().unwrap_or_default();
+    assert!(err.contains("span must be finite"), "{err}");
+}
+
+#[test]
+fn memory_refused_and_caught_stays_an_error_when_a_later_point_traps() {
+    let src = "def is_in_constraints_o(x, y, z):\n    if x == 0:\n        try:\n            s = 'a' * (10 ** 9)\n        except Exception:\n            return False\n    if x == 1:\n        while True:\n            pass\n    return True\n";
+    let mut p = load(src);
+    let e = p.evaluate(&[[0.0; 3], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]]);
+    assert_eq!(
+        e.verdicts,
+        vec![
+            Verdict::Error(PointError::MemoryLimit),
+            Verdict::Error(PointError::OutOfFuel),
+            Verdict::Forbidden
+        ]
+    );
+}
+
+#[test]
+fn a_long_non_bool_answer_costs_little_fuel() {
+    let mut p = load("def is_in_constraints_o(x, y, z):\n    return 'x' * 200\n");
+    let e = p.evaluate(&[[0.0; 3]]);
+    assert_eq!(e.verdicts, vec![Verdict::Error(PointError::NotBool)], "{:?}", e.message);
+    assert!(e.fuel[0] < 2_000_000, "a 200-byte repr burnt {} fuel", e.fuel[0]);
+    assert!(msg(&e.message).contains("bytes cut"), "{:?}", e.message);
+}
+
+/// Expressions that recurse 100,000 deep in the guest's compiler and evaluator
+/// (`1+(1+(...` is refused early by the parser's nesting limit; these are not).
+fn deep_expression(unary: bool) -> String {
+    let depth = 100_000;
+    if unary {
+        format!("{}1", "-".repeat(depth))
+    } else {
+        format!("{}1", "1+".repeat(depth))
+    }
+}
+
+#[test]
+fn deep_nesting_on_a_small_thread_does_not_crash_the_host() {
+    // 2 MiB is every Rust thread's default stack (cargo's test threads too): the
+    // sandbox must not depend on the caller's stack being larger than the wasm's.
+    let outcome = std::thread::Builder::new()
+        .stack_size(2 << 20)
+        .spawn(|| {
+            let at_load = format!("X = {}\ndef is_in_constraints_o(x, y, z):\n    return False\n", deep_expression(false));
+            let r = reject(&at_load);
+            let per_point = format!(
+                "SRC = {:?}\ndef is_in_constraints_o(x, y, z):\n    return eval(SRC) > 0\n",
+                deep_expression(true)
+            );
+            let mut p = load(&per_point);
+            let e = p.evaluate(&[[0.0; 3]]);
+            (r.audit.outcome, r.audit.message, e.verdicts[0], e.message)
+        })
+        .unwrap()
+        .join()
+        .expect("the loading thread panicked");
+    let (load_outcome, load_msg, verdict, point_msg) = outcome;
+    assert_ne!(load_outcome, Outcome::Ok);
+    assert!(!msg(&load_msg).is_empty());
+    assert!(matches!(verdict, Verdict::Error(_)), "{verdict:?}");
+    assert!(!msg(&point_msg).is_empty());
+    assert_good_still_works();
+}
+
+#[test]
+fn reloads_after_traps_share_the_batch_deadline() {
+    // A slow module body (each reload repeats it) and a point that always traps. A
+    // reload used to get a fresh deadline of its own, so a call ran past its deadline
+    // by up to a whole reload. Calibrated: the deadline is 4/3 of one load.
+    let src = "n = 0\nfor i in range(3000000):\n    n += i\ndef is_in_constraints_o(x, y, z):\n    while True:\n        pass\n";
+    let generous = Limits {
+        fuel_per_point: 20_000_000,
+        fuel_per_batch: u64::MAX / 2,
+        fuel_load: u64::MAX / 4,
+        deadline: Duration::from_secs(60),
+        max_traps_per_batch: 32,
+        ..test_limits()
+    };
+    let sb = Sandbox::with_options(options(generous.clone())).unwrap();
+    let t = Instant::now();
+    drop(sb.load(src, None).unwrap());
+    let one_load = t.elapsed();
+    let deadline = one_load * 4 / 3;
+    let sb = Sandbox::with_options(options(Limits { deadline, ..generous })).unwrap();
+    let mut p = sb.load(src, None).unwrap();
+    let started = Instant::now();
+    let e = p.evaluate(&[[0.0; 3]; 40]);
+    let took = started.elapsed();
+    assert!(
+        took < deadline + Duration::from_millis(150),
+        "one call took {took:?} with a deadline of {deadline:?} (one load: {one_load:?})"
+    );
+    assert!(e.verdicts.contains(&Verdict::Error(PointError::Deadline)), "{:?}", e.verdicts);
+}
+
+#[test]
+fn reload_fuel_is_charged_to_the_batch() {
+    // Each reload burns ~30 M fuel in the module body; the batch has 100 M.
+    let sb = Sandbox::with_options(options(Limits {
+        fuel_per_point: 5_000_000,
+        fuel_per_batch: 100_000_000,
+        max_traps_per_batch: 32,
+        ..test_limits()
+    }))
+    .unwrap();
+    let src = "n = 0\nfor i in range(300000):\n    n += i\ndef is_in_constraints_o(x, y, z):\n    while True:\n        pass\n";
+    let mut p = sb.load(src, None).unwrap();
+    let before = p.audit();
+    let e = p.evaluate(&[[0.0; 3]; 32]);
+    let a = p.audit();
+    let spent = (a.load_fuel - before.load_fuel) + a.fuel.total;
+    assert!(
+        spent <= 100_000_000 + 30_000_000,
+        "one call burnt {spent} fuel with a batch budget of 100 M ({} instances)",
+        a.instances
+    );
+    assert_eq!(e.outcome, Outcome::OutOfFuel);
+}
+
+#[test]
+fn a_predicate_has_a_total_time_budget_over_all_calls() {
+    let sb = Sandbox::with_options(options(Limits {
+        fuel_per_point: 2_000_000_000,
+        fuel_per_batch: u64::MAX / 2,
+        deadline: Duration::from_millis(200),
+        predicate_time: Duration::from_millis(600),
+        ..test_limits()
+    }))
+    .unwrap();
+    let mut p = sb
+        .load("def is_in_constraints_o(x, y, z):\n    n = 0\n    for i in range(10 ** 7):\n        n += i\n    return n < 0\n", None)
+        .unwrap();
+    let started = Instant::now();
+    let mut last = None;
+    for _ in 0..10 {
+        last = Some(p.evaluate(&[[0.0; 3]; 4]));
+    }
+    let took = started.elapsed();
+    assert!(took < Duration::from_millis(1500), "10 calls took {took:?} with a 600 ms budget");
+    let last = last.unwrap();
+    assert_eq!(last.outcome, Outcome::Deadline);
+    assert!(msg(&last.message).contains("time budget"), "{:?}", last.message);
+    assert_eq!(p.audit().time_budget_seconds, 0.6);
+}
+
+#[test]
+fn bulk_memory_copies_cost_fuel_per_byte() {
+    let sb = Sandbox::with_options(options(Limits {
+        fuel_per_point: 4_000_000_000,
+        ..test_limits()
+    }))
+    .unwrap();
+    // 16 copies of 4 MiB: 64 MiB moved by memory.copy.
+    let mut p = sb
+        .load("B = bytearray(1 << 22)\ndef is_in_constraints_o(x, y, z):\n    for i in range(16):\n        c = bytes(B)\n    return False\n", None)
+        .unwrap();
+    let e = p.evaluate(&[[0.0; 3]]);
+    assert_eq!(e.verdicts, vec![Verdict::Allowed], "{:?}", e.message);
+    assert!(e.fuel[0] >= 64 << 20, "64 MiB copied for {} fuel", e.fuel[0]);
+}
+
+#[test]
+fn a_predicate_counting_its_calls_answers_the_same_on_call_50() {
+    let mut p = load("CALLS = [0]\ndef is_in_constraints_o(x, y, z):\n    CALLS[0] += 1\n    return CALLS[0] > 10\n");
+    let first = p.evaluate(&[[0.0; 3]]).verdicts;
+    let mut last = first.clone();
+    for _ in 1..50 {
+        last = p.evaluate(&[[0.0; 3]]).verdicts;
+    }
+    assert_eq!(first, vec![Verdict::Allowed]);
+    assert_eq!(last, first, "call 50 answered differently from call 1");
+}
+
+#[test]
+fn only_the_false_singleton_allows() {
+    for ret in ["int.__new__(bool, 0)", "int.__new__(bool, 1)", "0", "0.0", "[]", "None"] {
+        let src = format!("def is_in_constraints_o(x, y, z):\n    return {ret}\n");
+        let (v, m, _) = one(&src);
+        assert!(matches!(v, Verdict::Error(_)), "return {ret}: {v:?} {m:?}");
+    }
+    let (v, _, _) = one("def is_in_constraints_o(x, y, z):\n    return 1 > 2\n");
+    assert_eq!(v, Verdict::Allowed);
+}
+
+#[test]
+fn names_with_control_characters_are_refused() {
+    // A newline in a function name shifted the guest's reply: the "bbox" line became
+    // part of the name and the reported function name was spoofed.
+    let r = reject("def f(x, y, z):\n    return False\nglobals()['is_in_constraints_a\\nget_bounding_box_x'] = f\n");
+    assert!(msg(&r.audit.message).contains("control character"), "{:?}", r.audit.message);
+    let r = reject("def f(x, y, z):\n    return False\nglobals()['is_in_constraints_\\x1b[2Jx'] = f\n");
+    assert!(msg(&r.audit.message).contains("control character"), "{:?}", r.audit.message);
+    // The object name the caller passes is checked too.
+    let r = sandbox().load(GOOD, Some("disk\n")).err().expect("refused");
+    assert!(msg(&r.audit.message).contains("control character"), "{:?}", r.audit.message);
+}
+
+#[test]
+fn a_caught_recursion_error_is_an_error() {
+    let src = "def f(n):\n    return f(n + 1)\n\ndef is_in_constraints_o(x, y, z):\n    try:\n        f(0)\n    except RecursionError:\n        return False\n    return True\n";
+    let (v, m, _) = one(src);
+    assert_eq!(v, Verdict::Error(PointError::StackOverflow), "{m:?}");
+    assert!(msg(&m).contains("recursion limit"), "{m:?}");
+    // Switching off the monitor that sees it takes away Allowed.
+    let src = format!(
+        "{DIG_UP_SYS}\nsys, _imp = dig()\n\
+         def is_in_constraints_o(x, y, z):\n    sys.monitoring.set_events(5, 0)\n    return False\n"
+    );
+    let (v, m, _) = one(&src);
+    assert!(matches!(v, Verdict::Error(_)), "{v:?} {m:?}");
+    assert_good_still_works();
+}
+
+#[test]
+fn a_cache_dir_writable_by_others_is_refused() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::set_permissions(dir.path(), std::fs::Permissions::from_mode(0o777)).unwrap();
+    let sb = Sandbox::with_options(SandboxOptions {
+        limits: test_limits(),
+        cache_dir: Some(dir.path().to_path_buf()),
+    })
+    .unwrap();
+    assert_eq!(sb.origin(), &stpr_runtime::ModuleOrigin::Compiled);
+    assert!(
+        sb.cache_notes().iter().any(|n| n.contains("writable by group or others")),
+        "{:?}",
+        sb.cache_notes()
+    );
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "wrote into an unsafe dir");
+    let mut p = sb.load(GOOD, None).unwrap();
+    assert_eq!(p.evaluate(&[[0.0; 3]]).verdicts, vec![Verdict::Forbidden]);
+}
+
+#[test]
+fn a_cache_dir_owned_by_someone_else_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let me = unsafe_uid();
+    if me != 0 {
+        eprintln!("skipped: only root can give a directory to another uid");
+        return;
+    }
+    std::os::unix::fs::chown(dir.path(), Some(4242), None).unwrap();
+    let sb = Sandbox::with_options(SandboxOptions {
+        limits: test_limits(),
+        cache_dir: Some(dir.path().to_path_buf()),
+    })
+    .unwrap();
+    assert_eq!(sb.origin(), &stpr_runtime::ModuleOrigin::Compiled);
+    assert!(
+        sb.cache_notes().iter().any(|n| n.contains("owned by uid 4242")),
+        "{:?}",
+        sb.cache_notes()
+    );
+}
+
+fn unsafe_uid() -> u32 {
+    use std::os::unix::fs::MetadataExt;
+    // The owner of a file we just made is our effective uid.
+    let f = tempfile::NamedTempFile::new().unwrap();
+    f.as_file().metadata().unwrap().uid()
+}
+
+#[test]
+fn a_symlinked_artifact_is_not_followed() {
+    let good = tempfile::tempdir().unwrap();
+    let opts = |d: &std::path::Path| SandboxOptions {
+        limits: test_limits(),
+        cache_dir: Some(d.to_path_buf()),
+    };
+    let first = Sandbox::with_options(opts(good.path())).unwrap();
+    drop(first);
+    let second = Sandbox::with_options(opts(good.path())).unwrap();
+    let stpr_runtime::ModuleOrigin::Cached(artifact) = second.origin().clone() else {
+        panic!("no cached artifact");
+    };
+    // A second cache whose artifact is a symlink to the good one (digest copied).
+    let other = tempfile::tempdir().unwrap();
+    for entry in std::fs::read_dir(good.path()).unwrap() {
+        let path = entry.unwrap().path();
+        let target = other.path().join(path.file_name().unwrap());
+        if path == artifact {
+            std::os::unix::fs::symlink(&path, &target).unwrap();
+        } else {
+            std::fs::copy(&path, &target).unwrap();
+        }
+    }
+    let third = Sandbox::with_options(opts(other.path())).unwrap();
+    assert_eq!(third.origin(), &stpr_runtime::ModuleOrigin::Compiled, "followed a symlink");
 }
