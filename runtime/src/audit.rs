@@ -11,16 +11,24 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Outcome {
+    /// No limit was hit.
     Ok,
+    /// The source did not load (syntax error, raising module body, no predicate...).
     LoadError,
+    /// A point's, the batch's or the load's fuel ran out.
     OutOfFuel,
+    /// The memory cap refused a growth, or a MemoryError was raised.
     MemoryLimit,
+    /// A call's deadline or the predicate's time budget passed.
     Deadline,
+    /// The wasm stack overflowed or Python's recursion limit was hit.
     StackOverflow,
+    /// Any other trap, or the guest broke its protocol with the host.
     Trap,
 }
 
 impl Outcome {
+    /// The snake_case name used in the JSON log.
     pub fn as_str(self) -> &'static str {
         match self {
             Outcome::Ok => "ok",
@@ -43,9 +51,13 @@ impl std::fmt::Display for Outcome {
 /// Fuel spent per point.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct FuelStats {
+    /// Sum over the points.
     pub total: u64,
+    /// Median.
     pub p50: u64,
+    /// 99th percentile.
     pub p99: u64,
+    /// Largest.
     pub max: u64,
 }
 
@@ -74,12 +86,17 @@ pub struct Audit {
     pub function: String,
     /// Hex sha256 of the predicate's source text.
     pub source_sha256: String,
+    /// Points asked about, over all `evaluate` calls.
     pub points: u64,
+    /// Points answered `True`.
     pub forbidden: u64,
+    /// Points answered `False` with no limit hit.
     pub allowed: u64,
+    /// Points without a trustworthy answer (errors, limits, not run).
     pub errors: u64,
     /// Fuel spent evaluating points (loading is counted in `load_fuel`).
     pub fuel: FuelStats,
+    /// Fuel spent loading: the first load, each call's fresh reload, reloads after traps.
     pub load_fuel: u64,
     /// Largest linear memory any of the predicate's instances grew to, in bytes.
     pub peak_memory_bytes: u64,
@@ -88,8 +105,9 @@ pub struct Audit {
     /// The predicate's total wall-clock budget (`Limits::predicate_time`), in seconds.
     #[serde(default)]
     pub time_budget_seconds: f64,
-    /// How many fresh instances were made (1 + one per trap).
+    /// How many fresh instances were made (1, plus one per later call, plus one per trap).
     pub instances: u32,
+    /// The first limit hit, or `Ok`.
     pub outcome: Outcome,
     /// The reason for a non-ok outcome, or the first per-point error.
     pub message: Option<String>,

@@ -625,7 +625,7 @@ fn run_chunk(
     per_point: u64,
     batch_left: u64,
     ticks: u64,
-) -> Result<ChunkResult, ChunkTrap> {
+) -> Result<ChunkResult, Box<ChunkTrap>> {
     let n = chunk.len();
     let mut bytes = Vec::with_capacity(n * 24);
     for p in chunk {
@@ -648,7 +648,7 @@ fn run_chunk(
         Ok(())
     })();
     if let Err(e) = setup {
-        return Err(ChunkTrap {
+        return Err(Box::new(ChunkTrap {
             codes: vec![],
             used: vec![],
             memory_denied: vec![],
@@ -658,7 +658,7 @@ fn run_chunk(
             kind: PointError::Trap,
             message: format!("host error: {e:#}"),
             batch_wide: true,
-        });
+        }));
     }
     let result = live
         .eval
@@ -676,7 +676,7 @@ fn run_chunk(
             // A guest that returns without reporting every point broke the protocol.
             if live.store.data().meter.current != Some(n as u32) {
                 let failed_at = live.store.data().meter.current.map_or(0, |c| c as usize).min(n);
-                return Err(ChunkTrap {
+                return Err(Box::new(ChunkTrap {
                     codes,
                     used,
                     memory_denied,
@@ -686,7 +686,7 @@ fn run_chunk(
                     kind: PointError::Trap,
                     message: "the guest returned without evaluating every point".into(),
                     batch_wide: false,
-                });
+                }));
             }
             let message = read_message(live).unwrap_or_else(|e| format!("{e:#}"));
             Ok(ChunkResult {
@@ -719,7 +719,7 @@ fn run_chunk(
             } else {
                 msg
             };
-            Err(ChunkTrap {
+            Err(Box::new(ChunkTrap {
                 codes,
                 used,
                 memory_denied,
@@ -729,7 +729,7 @@ fn run_chunk(
                 kind,
                 message: msg,
                 batch_wide,
-            })
+            }))
         }
     }
 }
