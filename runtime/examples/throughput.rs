@@ -78,6 +78,16 @@ fn main() -> anyhow::Result<()> {
         "one-point evaluate call: {:.1} us each ({calls} calls)",
         total.as_secs_f64() * 1e6 / calls as f64
     );
+    // An empty call runs no guest code: what is left is the worker thread and the
+    // bookkeeping around it.
+    let t = Instant::now();
+    for _ in 0..calls {
+        std::hint::black_box(p.evaluate(&[]));
+    }
+    println!(
+        "empty evaluate call: {:.1} us each",
+        t.elapsed().as_secs_f64() * 1e6 / calls as f64
+    );
     let a = p.audit();
     println!(
         "fuel per point: p50 {} max {}; instances {}",

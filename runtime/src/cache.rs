@@ -109,8 +109,10 @@ impl ArtifactCache {
             ));
         }
         if meta.mode() & 0o022 != 0 {
+            // Not tightened here: whoever could write it may already have planted an
+            // artifact. The user decides (empty it, then `chmod go-w`).
             return refuse(format!(
-                "it is writable by group or others (mode {:o})",
+                "it is writable by group or others (mode {:o}; empty it and run `chmod go-w` on it, or set STPR_CACHE_DIR)",
                 meta.mode() & 0o7777
             ));
         }
