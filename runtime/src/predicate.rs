@@ -3,8 +3,9 @@
 //!
 //! # Isolation between calls
 //! Every [`Predicate::evaluate`] call starts from a fresh instance (the load's own
-//! instance for the first call, a re-instantiated one with the source loaded again
-//! after that), so nothing a predicate does in one call, such as counting its calls,
+//! instance for the first call; after that a new instance given the memory image
+//! taken right after the load, see `Pristine`, or if there is none one that loads the
+//! source again), so nothing a predicate does in one call, such as counting its calls,
 //! can change its answers in a later one. Within one call the points share one
 //! instance (until a trap replaces it): a predicate that keeps state can make a point's
 //! answer depend on the points before it in the same call.
@@ -136,6 +137,99 @@ pub struct Predicate {
     fuel_samples: Vec<u64>,
     /// Wall time used so far against `Limits::predicate_time`.
     spent: Duration,
+    /// The state right after loading, to start later instances from.
+    pristine: Option<Pristine>,
+}
+
+/// Bytes per wasm page.
+const WASM_PAGE: usize = 64 << 10;
+
+/// A predicate's state right after its load, as the linear-memory pages that differ
+/// from a fresh instance's. Writing them into a new (copy-on-write) instance gives the
+/// state a fresh load would, in a fraction of its time and with no guest code run.
+/// That is all the state there is: the guest's only global, its stack pointer, is
+/// back at its initial value between calls, and its table never changes.
+struct Pristine {
+    size: usize,
+    pages: Vec<(usize, Vec<u8>)>,
+    points_buf: u32,
+    out_buf: u32,
+}
+
+impl Pristine {
+    fn capture(sandbox: &Sandbox, live: &Live) -> Result<Pristine> {
+        let inner = &sandbox.inner;
+        let mut store = inner.fresh_store()?;
+        let instance = inner.pre.instantiate(&mut store)?;
+        let fresh = instance
+            .get_memory(&mut store, "memory")
+            .ok_or_else(|| wasmtime::Error::msg("the guest exports no memory"))?;
+        let fresh = fresh.data(&store);
+        let loaded = live.memory.data(&live.store);
+        let mut pages = Vec::new();
+        for off in (0..loaded.len()).step_by(WASM_PAGE) {
+            let page = &loaded[off..(off + WASM_PAGE).min(loaded.len())];
+            let same = match fresh.get(off..off + page.len()) {
+                Some(f) => f == page,
+                None => page.iter().all(|&b| b == 0),
+            };
+            if !same {
+                pages.push((off, page.to_vec()));
+            }
+        }
+        Ok(Pristine {
+            size: loaded.len(),
+            pages,
+            points_buf: live.points_buf,
+            out_buf: live.out_buf,
+        })
+    }
+
+    /// A new instance in this state, ready for points.
+    fn restore(
+        &self,
+        sandbox: &Sandbox,
+        audit: &mut Audit,
+        deadline: Instant,
+    ) -> Result<Live, (Outcome, String)> {
+        let inner = &sandbox.inner;
+        let err = |e: wasmtime::Error| (Outcome::Trap, format!("restoring a fresh instance: {e:#}"));
+        let mut store = inner.fresh_store().map_err(err)?;
+        let ticks = (deadline.saturating_duration_since(Instant::now()).as_micros()
+            / EPOCH_TICK.as_micros())
+        .max(1) as u64;
+        store.set_epoch_deadline(ticks);
+        audit.instances += 1;
+        let instance = inner.pre.instantiate(&mut store).map_err(err)?;
+        let memory = instance
+            .get_memory(&mut store, "memory")
+            .ok_or_else(|| (Outcome::Trap, "the guest exports no memory".to_owned()))?;
+        let have = memory.data_size(&store);
+        if self.size > have {
+            // Through the limiter like any growth: the cap still holds.
+            memory
+                .grow(&mut store, ((self.size - have) / WASM_PAGE) as u64)
+                .map_err(|e| (Outcome::MemoryLimit, format!("restoring a fresh instance: {e:#}")))?;
+        }
+        for (off, bytes) in &self.pages {
+            memory.write(&mut store, *off, bytes).map_err(|e| err(e.into()))?;
+        }
+        let eval = instance
+            .get_typed_func::<(u32, u32, u32), u32>(&mut store, "stpr_eval")
+            .map_err(err)?;
+        let msg_ptr = instance.get_typed_func::<(), u32>(&mut store, "stpr_msg_ptr").map_err(err)?;
+        let msg_len = instance.get_typed_func::<(), u32>(&mut store, "stpr_msg_len").map_err(err)?;
+        Ok(Live {
+            store,
+            memory,
+            eval,
+            msg_ptr,
+            msg_len,
+            points_buf: self.points_buf,
+            out_buf: self.out_buf,
+            used: false,
+        })
+    }
 }
 
 /// What one load may use: fuel (capped by the batch's when reloading) and a deadline.
@@ -216,14 +310,21 @@ impl Predicate {
                 deadline: started + limits.deadline.min(limits.predicate_time),
             };
             on_guest_stack(&limits, || {
-                instantiate_and_load(&sandbox, source, object, &mut audit, &budget)
+                instantiate_and_load(&sandbox, source, object, &mut audit, &budget).map(
+                    |(live, info)| {
+                        // Without a snapshot later calls load the source again: slower,
+                        // the same answers.
+                        let pristine = Pristine::capture(&sandbox, &live).ok();
+                        (live, info, pristine)
+                    },
+                )
             })
             .unwrap_or_else(|e| Err((Outcome::Trap, e)))
         };
         let spent = started.elapsed();
         audit.wall_seconds += spent.as_secs_f64();
         match result {
-            Ok((live, info)) => {
+            Ok((live, info, pristine)) => {
                 audit.function = info.function.clone();
                 Ok(Predicate {
                     sandbox,
@@ -234,6 +335,7 @@ impl Predicate {
                     audit,
                     fuel_samples: Vec::new(),
                     spent,
+                    pristine,
                 })
             }
             Err((outcome, message)) => {
@@ -347,16 +449,20 @@ impl Predicate {
                     deadline,
                 };
                 let before = self.audit.load_fuel;
-                let reload = instantiate_and_load(
-                    &self.sandbox,
-                    &self.source,
-                    self.object.as_deref(),
-                    &mut self.audit,
-                    &budget,
-                );
+                let reload = match &self.pristine {
+                    Some(p) => p.restore(&self.sandbox, &mut self.audit, deadline),
+                    None => instantiate_and_load(
+                        &self.sandbox,
+                        &self.source,
+                        self.object.as_deref(),
+                        &mut self.audit,
+                        &budget,
+                    )
+                    .map(|(live, _)| live),
+                };
                 batch_left = batch_left.saturating_sub(self.audit.load_fuel - before);
                 match reload {
-                    Ok((live, _)) => self.live = Some(live),
+                    Ok(live) => self.live = Some(live),
                     Err((o, m)) => {
                         // The same source loaded before; failing now means a limit.
                         let kind = match o {
@@ -995,6 +1101,86 @@ fn instantiate_and_load(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::SandboxOptions;
+
+    fn sandbox(limits: Limits) -> Sandbox {
+        let dir = std::env::temp_dir().join(format!("stpr-unit-cache-{}", unsafe { libc::geteuid() }));
+        Sandbox::with_options(SandboxOptions {
+            limits,
+            cache_dir: Some(dir),
+        })
+        .unwrap()
+    }
+
+    /// Without the post-load snapshot every new instance loads the source again: those
+    /// reloads must come out of the call's deadline and the batch's fuel (they used to
+    /// get a fresh deadline and the full load fuel each).
+    #[test]
+    fn reloads_share_the_call_deadline_and_the_batch_fuel() {
+        let src = "n = 0\nfor i in range(3000000):\n    n += i\ndef is_in_constraints_o(x, y, z):\n    while True:\n        pass\n";
+        let generous = Limits {
+            fuel_per_point: 20_000_000,
+            fuel_per_batch: u64::MAX / 2,
+            fuel_load: u64::MAX / 4,
+            deadline: Duration::from_secs(60),
+            max_traps_per_batch: 32,
+            ..Limits::default()
+        };
+        let t = Instant::now();
+        drop(sandbox(generous.clone()).load(src, None).unwrap());
+        let one_load = t.elapsed();
+        let deadline = one_load * 4 / 3;
+        // The load itself has only 4/3 of a load's time: on a busy machine, try again.
+        let sb = sandbox(Limits { deadline, ..generous });
+        let mut p = (0..5)
+            .find_map(|_| sb.load(src, None).ok())
+            .expect("the calibrated load never fit its deadline");
+        p.pristine = None;
+        let started = Instant::now();
+        let e = p.evaluate(&[[0.0; 3]; 40]);
+        let took = started.elapsed();
+        assert!(
+            took < deadline + Duration::from_millis(150),
+            "one call took {took:?} with a deadline of {deadline:?} (one load: {one_load:?})"
+        );
+        assert!(e.verdicts.contains(&Verdict::Error(PointError::Deadline)), "{:?}", e.verdicts);
+
+        // Fuel: each reload burns ~300 M in the module body; the batch has 400 M.
+        let mut p = sandbox(Limits {
+            fuel_per_point: 5_000_000,
+            fuel_per_batch: 400_000_000,
+            fuel_load: u64::MAX / 4,
+            deadline: Duration::from_secs(60),
+            max_traps_per_batch: 32,
+            ..Limits::default()
+        })
+        .load(src, None)
+        .unwrap();
+        p.pristine = None;
+        let before = p.audit();
+        let e = p.evaluate(&[[0.0; 3]; 32]);
+        let a = p.audit();
+        let spent = (a.load_fuel - before.load_fuel) + a.fuel.total;
+        assert!(spent <= 400_000_000, "one call burnt {spent} fuel with a batch of 400 M");
+        assert_eq!(e.outcome, Outcome::OutOfFuel);
+        assert!(e.count(|v| *v == Verdict::Error(PointError::NotRun)) > 0, "the batch never stopped");
+    }
+
+    #[test]
+    fn a_restored_instance_answers_like_a_reloaded_one() {
+        let src = "import math\nT = [math.sin(i) for i in range(5000)]\nC = [0]\ndef is_in_constraints_o(x, y, z):\n    C[0] += 1\n    return T[int(abs(x)) % 5000] > 0 and C[0] < 15\n";
+        let pts: Vec<[f64; 3]> = (0..20).map(|i| [i as f64 * 37.0, 0.0, 0.0]).collect();
+        let mut restored = sandbox(Limits::default()).load(src, None).unwrap();
+        assert!(restored.pristine.as_ref().is_some_and(|p| !p.pages.is_empty()));
+        let mut reloaded = sandbox(Limits::default()).load(src, None).unwrap();
+        reloaded.pristine = None;
+        let first = restored.evaluate(&pts).verdicts;
+        for _ in 0..3 {
+            assert_eq!(restored.evaluate(&pts).verdicts, first);
+            assert_eq!(reloaded.evaluate(&pts).verdicts, first);
+        }
+        assert!(first.contains(&Verdict::Allowed) && first.contains(&Verdict::Forbidden));
+    }
 
     #[test]
     fn the_host_refuses_boxes_the_guest_should_have() {

@@ -608,13 +608,15 @@ fn deep_nesting_on_a_small_thread_does_not_crash_the_host() {
 }
 
 #[test]
-fn reloads_after_traps_share_the_batch_deadline() {
-    // A slow module body (each reload repeats it) and a point that always traps. A
-    // reload used to get a fresh deadline of its own, so a call ran past its deadline
-    // by up to a whole reload. Calibrated: the deadline is 4/3 of one load.
-    let src = "n = 0\nfor i in range(3000000):\n    n += i\ndef is_in_constraints_o(x, y, z):\n    while True:\n        pass\n";
+fn a_call_never_outlives_its_deadline_whatever_its_traps_cost() {
+    // A slow module body and a point that always traps: a call's new instances (after
+    // each trap) must come out of its deadline. (The reload path, which repeats the
+    // body, is tested in predicate.rs; here new instances come from the post-load
+    // image.) The deadline is four loads, at least 500 ms; 40 traps at 400 M fuel each
+    // take several seconds.
+    let src = "n = 0\nfor i in range(300000):\n    n += i\ndef is_in_constraints_o(x, y, z):\n    while True:\n        pass\n";
     let generous = Limits {
-        fuel_per_point: 20_000_000,
+        fuel_per_point: 400_000_000,
         fuel_per_batch: u64::MAX / 2,
         fuel_load: u64::MAX / 4,
         deadline: Duration::from_secs(60),
@@ -625,7 +627,7 @@ fn reloads_after_traps_share_the_batch_deadline() {
     let t = Instant::now();
     drop(sb.load(src, None).unwrap());
     let one_load = t.elapsed();
-    let deadline = one_load * 4 / 3;
+    let deadline = (one_load * 4).max(Duration::from_millis(500));
     let sb = Sandbox::with_options(options(Limits { deadline, ..generous })).unwrap();
     let mut p = sb.load(src, None).unwrap();
     let started = Instant::now();
@@ -635,12 +637,13 @@ fn reloads_after_traps_share_the_batch_deadline() {
         took < deadline + Duration::from_millis(150),
         "one call took {took:?} with a deadline of {deadline:?} (one load: {one_load:?})"
     );
-    assert!(e.verdicts.contains(&Verdict::Error(PointError::Deadline)), "{:?}", e.verdicts);
+    assert_ne!(e.outcome, Outcome::Ok);
 }
 
 #[test]
-fn reload_fuel_is_charged_to_the_batch() {
-    // Each reload burns ~30 M fuel in the module body; the batch has 100 M.
+fn new_instances_after_traps_stay_within_the_batch_fuel() {
+    // Each reload of this source burns ~30 M fuel in its module body; the batch has
+    // 100 M. A call's new instances must not run past the batch's budget.
     let sb = Sandbox::with_options(options(Limits {
         fuel_per_point: 5_000_000,
         fuel_per_batch: 100_000_000,
@@ -655,7 +658,7 @@ fn reload_fuel_is_charged_to_the_batch() {
     let a = p.audit();
     let spent = (a.load_fuel - before.load_fuel) + a.fuel.total;
     assert!(
-        spent <= 100_000_000 + 30_000_000,
+        spent <= 100_000_000,
         "one call burnt {spent} fuel with a batch budget of 100 M ({} instances)",
         a.instances
     );
