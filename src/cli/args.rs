@@ -85,10 +85,12 @@ impl From<&LimitArgs> for stpr_runtime::Limits {
 impl LimitArgs {
     /// A sandbox with these limits.
     pub fn sandbox(&self) -> anyhow::Result<stpr_runtime::Sandbox> {
-        stpr_runtime::Sandbox::with_options(stpr_runtime::SandboxOptions {
-            limits: self.into(),
-            ..Default::default()
-        })
+        super::noted(stpr_runtime::Sandbox::with_options(
+            stpr_runtime::SandboxOptions {
+                limits: self.into(),
+                ..Default::default()
+            },
+        ))
     }
 }
 

@@ -58,7 +58,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
 
 /// Runs an evaluation with a progress bar and prints its tables.
 pub fn run_config(cfg: &EvalConfig) -> anyhow::Result<ExitCode> {
-    let sandbox = stpr_runtime::Sandbox::new()?;
+    let sandbox = super::default_sandbox()?;
     let bar = ProgressBar::new(0);
     bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} {msg} [{elapsed}]")?);
     let mut started = false;

@@ -46,7 +46,7 @@ pub struct GenerateArgs {
 
 pub fn generate(args: &GenerateArgs) -> anyhow::Result<ExitCode> {
     let (s, world) = Scenario::load_with_world(&args.scenario)?;
-    let sandbox = stpr_runtime::Sandbox::new()?;
+    let sandbox = super::default_sandbox()?;
     let (results, transcript) = generate_predicates(&s, &world, &(&args.llm).into(), &sandbox)?;
     std::fs::create_dir_all(&args.out)
         .map_err(|e| InputError(format!("cannot create {}: {e}", args.out.display())))?;
@@ -119,7 +119,7 @@ pub fn replies_add(args: &RepliesArgs) -> anyhow::Result<ExitCode> {
     let sandbox = if args.previous.is_empty() {
         None
     } else {
-        Some(stpr_runtime::Sandbox::new()?)
+        Some(super::default_sandbox()?)
     };
     for prev in &args.previous {
         let text = read(prev)?;

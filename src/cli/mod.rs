@@ -59,6 +59,21 @@ enum RepliesCommand {
     Add(generate::RepliesArgs),
 }
 
+/// A sandbox whose set-up notes (an unsafe or read-only cache directory: the guest
+/// was compiled in memory) are printed as warnings.
+fn noted(sandbox: anyhow::Result<stpr_runtime::Sandbox>) -> anyhow::Result<stpr_runtime::Sandbox> {
+    let sandbox = sandbox?;
+    for note in sandbox.cache_notes() {
+        eprintln!("stpr: warning: {}", term::clean(note));
+    }
+    Ok(sandbox)
+}
+
+/// A sandbox with the default limits.
+fn default_sandbox() -> anyhow::Result<stpr_runtime::Sandbox> {
+    noted(stpr_runtime::Sandbox::new())
+}
+
 /// Parses the command line, runs the command and maps errors to exit codes: 2 for
 /// [`InputError`]s (and clap's own usage errors), 1 for every other failure.
 pub fn main() -> ExitCode {

@@ -72,7 +72,7 @@ impl From<&PlanArgs> for PlanOptions {
 }
 
 pub fn run(args: &PlanArgs) -> anyhow::Result<ExitCode> {
-    let sandbox = stpr_runtime::Sandbox::new()?;
+    let sandbox = super::default_sandbox()?;
     let mut ran = match plan_scenario(&args.scenario, &(&args.llm).into(), &args.into(), &sandbox) {
         Ok(r) => r,
         Err(e) if e.downcast_ref::<InputError>().is_some() => return Err(e),
