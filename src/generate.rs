@@ -29,10 +29,13 @@ pub enum Validation {
         function: String,
         bbox: [f64; 6],
     },
-    /// `stage`: request, extract, load, probe.
+    /// `stage`: `request`, or the first problem's stage (`extract`, `parse`, `names`,
+    /// `load`, `box`, `answers`); `error`: the problems as the repair turn lists them.
     Failed {
         stage: String,
         error: String,
+        #[serde(skip_serializing_if = "Vec::is_empty")]
+        problems: Vec<Problem>,
     },
 }
 
@@ -48,6 +51,9 @@ pub struct Exchange {
     pub latency_seconds: f64,
     pub usage: Option<Usage>,
     pub validation: Validation,
+    /// Textual fixes made before validation (an added `import math`, a reordered box).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -68,6 +74,13 @@ pub struct Transcript {
     pub exchanges: Vec<Exchange>,
     pub results: Vec<ObjectResult>,
     pub prompting_seconds: f64,
+    /// The requests' own latencies, summed (cache and replay answer in 0 s).
+    pub llm_latency_seconds: f64,
+    /// Token counts the server reported, summed over every exchange.
+    pub prompt_tokens: u64,
+    pub completion_tokens: u64,
+    /// Repair turns sent, over every constraint.
+    pub repair_rounds: u32,
 }
 
 /// The code of a reply: its fenced blocks (```python, ```py or bare ```) that define
@@ -113,15 +126,231 @@ fn defined_functions(code: &str, prefix: &str) -> Vec<String> {
         .collect()
 }
 
-/// Runs the code in the sandbox: it must load, define both functions, give a valid
-/// box, answer only bools on probe points, and forbid nothing outside its box.
-pub fn validate(
-    sandbox: &Sandbox,
-    code: &str,
-    object: &str,
-) -> Result<(String, [f64; 6]), (String, String)> {
+/// One thing wrong with a reply, and what shows it (a line, a point).
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Problem {
+    /// In the order they are reported: `extract`, `parse`, `names`, `load`, `box`,
+    /// `answers`.
+    pub stage: String,
+    /// One line that names the problem and where.
+    pub message: String,
+    /// The traceback or other evidence, when there is more than one line of it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub detail: Option<String>,
+}
+
+impl Problem {
+    fn new(stage: &str, message: impl Into<String>) -> Problem {
+        Problem {
+            stage: stage.into(),
+            message: message.into(),
+            detail: None,
+        }
+    }
+}
+
+/// A reply that passed validation, as it will be loaded.
+#[derive(Clone, Debug)]
+pub struct Accepted {
+    /// The code as the pipeline loads it (the extracted code plus any textual fix in
+    /// `notes`).
+    pub source: String,
+    pub function: String,
+    pub bbox: [f64; 6],
+    /// Textual fixes stpr made, in words; none of them changes what is forbidden.
+    pub notes: Vec<String>,
+}
+
+/// Why a reply was refused: every problem found, most basic first, and the textual
+/// fixes already made.
+#[derive(Clone, Debug)]
+pub struct Refused {
+    pub problems: Vec<Problem>,
+    pub notes: Vec<String>,
+}
+
+const STAGES: [&str; 6] = ["extract", "parse", "names", "load", "box", "answers"];
+
+/// A repair turn's text may list this much, so a huge traceback cannot crowd out the
+/// other problems or the model's context.
+const REPAIR_CAP: usize = 4000;
+const DETAIL_CAP: usize = 900;
+
+fn cut(s: &str, max: usize) -> String {
+    if s.len() <= max {
+        return s.to_owned();
+    }
+    let mut end = max;
+    while !s.is_char_boundary(end) {
+        end -= 1;
+    }
+    format!("{}\n[... cut at {max} characters]", &s[..end])
+}
+
+/// The problems as the repair turn lists them: numbered, most basic first, each with
+/// its evidence, within [`REPAIR_CAP`] characters.
+pub fn problems_text(problems: &[Problem]) -> String {
+    let mut out = String::new();
+    for (i, p) in problems.iter().enumerate() {
+        let mut item = format!("{}. [{}] {}", i + 1, p.stage, p.message);
+        if let Some(d) = &p.detail {
+            for l in cut(d, DETAIL_CAP).lines() {
+                item.push_str("\n   ");
+                item.push_str(l);
+            }
+        }
+        if out.len() + item.len() + 1 > REPAIR_CAP && i > 0 {
+            out.push_str(&format!(
+                "\n({} more problem(s) not shown)",
+                problems.len() - i
+            ));
+            break;
+        }
+        if i > 0 {
+            out.push('\n');
+        }
+        out.push_str(&item);
+    }
+    out
+}
+
+/// The first problem in one line, and how many others there were.
+pub fn first_problem(problems: &[Problem]) -> String {
+    match problems {
+        [] => "no problem recorded".into(),
+        [p] => format!("{}: {}", p.stage, p.message),
+        [p, rest @ ..] => format!(
+            "{}: {} (and {} more problem(s))",
+            p.stage,
+            p.message,
+            rest.len()
+        ),
+    }
+}
+
+/// True when some line imports `math` as `math` (`import math`, `import math, x`).
+fn imports_math(code: &str) -> bool {
+    code.lines().any(|l| {
+        l.trim_start()
+            .strip_prefix("import ")
+            .is_some_and(|rest| rest.split(',').any(|m| m.trim() == "math"))
+    })
+}
+
+/// Uses of `math.` that are not part of a longer name.
+fn uses_math(code: &str) -> bool {
+    code.match_indices("math.").any(|(i, _)| {
+        code[..i]
+            .chars()
+            .next_back()
+            .is_none_or(|c| !(c.is_alphanumeric() || c == '_' || c == '.'))
+    })
+}
+
+const MATH_NOTE: &str = "added `import math` before the code: it uses math without importing it (a textual fix: it binds the module the sandbox allows and cannot change what is forbidden)";
+
+/// The sandbox's line numbers count the added `import math` line: give the model its
+/// own.
+fn shift_lines(msg: &str, by: usize) -> String {
+    if by == 0 {
+        return msg.to_owned();
+    }
+    let key = "\"<predicate>\", line ";
+    let mut out = String::new();
+    let mut rest = msg;
+    while let Some(i) = rest.find(key) {
+        out.push_str(&rest[..i + key.len()]);
+        rest = &rest[i + key.len()..];
+        let digits: String = rest.chars().take_while(char::is_ascii_digit).collect();
+        if let Ok(n) = digits.parse::<usize>() {
+            out.push_str(&n.saturating_sub(by).max(1).to_string());
+            rest = &rest[digits.len()..];
+        }
+    }
+    out.push_str(rest);
+    out
+}
+
+/// The last line number a traceback names in the predicate's code.
+fn traceback_line(msg: &str) -> Option<usize> {
+    let key = "\"<predicate>\", line ";
+    msg.rmatch_indices(key).next().and_then(|(i, _)| {
+        msg[i + key.len()..]
+            .chars()
+            .take_while(char::is_ascii_digit)
+            .collect::<String>()
+            .parse()
+            .ok()
+    })
+}
+
+/// A traceback as one problem: its last line (the exception) with the line it points
+/// at, and the whole traceback as evidence.
+fn traceback_problem(stage: &str, msg: &str) -> Problem {
+    let last = msg
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| !l.is_empty() && !l.starts_with('^'))
+        .unwrap_or("the sandbox gave no message");
+    let message = match traceback_line(msg) {
+        Some(n) => format!("line {n}: {last}"),
+        None => last.to_owned(),
+    };
+    Problem {
+        stage: stage.into(),
+        message,
+        detail: (msg.lines().count() > 1).then(|| msg.trim().to_owned()),
+    }
+}
+
+fn fmt_point(q: [f64; 3]) -> String {
+    format!("({}, {}, {})", q[0], q[1], q[2])
+}
+
+/// The six numbers read as (xmin, ymin, zmin, xmax, ymax, zmax), if that is a box.
+fn as_min_max_order(b: [f64; 6]) -> Option<[f64; 6]> {
+    let r = [b[0], b[3], b[1], b[4], b[2], b[5]];
+    (r[0] <= r[1] && r[2] <= r[3] && r[4] <= r[5]).then_some(r)
+}
+
+/// Python appended to code whose box function returned min/max order when only that
+/// reading is a box: the function is wrapped, not edited, and the predicate is untouched.
+fn reorder_wrapper(object: &str) -> String {
+    format!(
+        "\n\n# Added by stpr: get_bounding_box_{object}() returned (xmin, ymin, zmin, xmax, ymax, zmax);\n# reordered to (xmin, xmax, ymin, ymax, zmin, zmax). The predicate is unchanged.\n_stpr_box_as_written_{object} = get_bounding_box_{object}\n\ndef get_bounding_box_{object}():\n    b = tuple(_stpr_box_as_written_{object}())\n    return (b[0], b[3], b[1], b[4], b[2], b[5])\n"
+    )
+}
+
+/// Extracts the code of a reply and validates it; see [`validate`].
+pub fn check_reply(sandbox: &Sandbox, reply: &str, object: &str) -> Result<Accepted, Refused> {
+    match extract_code(reply) {
+        Ok(code) => validate(sandbox, &code, object),
+        Err(e) => Err(Refused {
+            problems: vec![Problem::new("extract", e)],
+            notes: vec![],
+        }),
+    }
+}
+
+/// Runs the code in the sandbox: it must parse, define both functions, load, give a
+/// valid box, answer only bools on probe points, and forbid nothing outside its box.
+/// Every problem found is returned, most basic first. Two textual fixes are made, each
+/// reported in `notes`: `import math` before code that uses math without it, and a box
+/// given in (xmin, ymin, zmin, xmax, ymax, zmax) order when only that reading is a box.
+pub fn validate(sandbox: &Sandbox, code: &str, object: &str) -> Result<Accepted, Refused> {
     let want = format!("is_in_constraints_{object}");
     let want_box = format!("get_bounding_box_{object}");
+    let mut notes = Vec::new();
+    let mut problems = Vec::new();
+    let (mut source, offset) = if !imports_math(code) && uses_math(code) {
+        notes.push(MATH_NOTE.to_owned());
+        (format!("import math\n{code}"), 1)
+    } else {
+        (code.to_owned(), 0)
+    };
+    // Names as written, for when the sandbox cannot say (the code does not load).
+    let mut name_problems = Vec::new();
     let defs = defined_functions(code, "is_in_constraints_");
     if !defs.contains(&want) {
         let found = if defs.is_empty() {
@@ -129,87 +358,208 @@ pub fn validate(
         } else {
             defs.join(", ")
         };
-        return Err((
-            "extract".into(),
+        name_problems.push(Problem::new(
+            "names",
             format!("the code must define {want}(x, y, z); it defines: {found}"),
         ));
     }
+    let missing_box = Problem::new(
+        "names",
+        format!(
+            "the code must also define {want_box}() returning (xmin, xmax, ymin, ymax, zmin, zmax)"
+        ),
+    );
     if !defined_functions(code, "get_bounding_box_").contains(&want_box) {
-        return Err(("extract".into(), format!("the code must also define {want_box}() returning (xmin, xmax, ymin, ymax, zmin, zmax)")));
+        name_problems.push(missing_box.clone());
     }
-    let mut p = sandbox.load(code, Some(object)).map_err(|r| {
-        (
-            "load".to_owned(),
-            format!(
-                "{}: {}",
-                r.audit.outcome,
-                r.audit.message.unwrap_or_default()
-            ),
-        )
-    })?;
-    let info = p.info().clone();
-    if let Some(e) = &info.bbox_error {
-        return Err(("load".into(), format!("{want_box}() failed: {e}")));
-    }
-    let b = info
-        .bbox
-        .ok_or_else(|| ("load".to_owned(), format!("{want_box}() is missing")))?;
-    // Probes: a 12^3 lattice in the box, and points around it in a box twice as large.
-    let mut probes = Vec::new();
-    let n = 12;
-    for i in 0..n {
-        for j in 0..n {
-            for k in 0..n {
-                let f = |lo: f64, hi: f64, t: usize| lo + (hi - lo) * (t as f64 + 0.5) / n as f64;
-                probes.push([f(b[0], b[1], i), f(b[2], b[3], j), f(b[4], b[5], k)]);
-            }
-        }
-    }
-    let inside = probes.len();
-    let grow = |lo: f64, hi: f64| {
-        let m = ((hi - lo) / 2.0).max(0.5);
-        (lo - m, hi + m)
+    let refused = |mut problems: Vec<Problem>, notes: Vec<String>| {
+        problems.sort_by_key(|p| STAGES.iter().position(|s| *s == p.stage));
+        Err(Refused { problems, notes })
     };
-    let (gx, gy, gz) = (grow(b[0], b[1]), grow(b[2], b[3]), grow(b[4], b[5]));
-    for i in 0..n {
-        for j in 0..n {
-            for k in 0..n {
-                let f = |r: (f64, f64), t: usize| r.0 + (r.1 - r.0) * (t as f64 + 0.5) / n as f64;
-                let q = [f(gx, i), f(gy, j), f(gz, k)];
-                let out = q[0] < b[0]
-                    || q[0] > b[1]
-                    || q[1] < b[2]
-                    || q[1] > b[3]
-                    || q[2] < b[4]
-                    || q[2] > b[5];
-                if out {
-                    probes.push(q);
+    let mut p = match sandbox.load(&source, Some(object)) {
+        Ok(p) => p,
+        Err(r) => {
+            let msg = shift_lines(&r.audit.message.clone().unwrap_or_default(), offset);
+            if msg.starts_with("no function named") {
+                // The text's account names what is defined instead; the sandbox's is the
+                // fallback (a predicate bound by assignment, say).
+                if !name_problems.iter().any(|p| p.message.contains(&want)) {
+                    problems.push(Problem::new("names", msg));
+                }
+                problems.extend(name_problems);
+            } else {
+                let parse = ["SyntaxError", "IndentationError", "TabError"]
+                    .iter()
+                    .any(|k| msg.contains(k))
+                    && !msg.starts_with("running the module failed");
+                if r.audit.outcome == stpr_runtime::Outcome::LoadError {
+                    problems.push(traceback_problem(
+                        if parse { "parse" } else { "load" },
+                        &msg,
+                    ));
+                } else {
+                    problems.push(Problem::new(
+                        "load",
+                        format!(
+                            "the sandbox stopped the code while loading it ({}): {msg}",
+                            r.audit.outcome
+                        ),
+                    ));
+                }
+                problems.extend(name_problems);
+            }
+            return refused(problems, notes);
+        }
+    };
+    let mut info = p.info().clone();
+    if info.bbox_function.is_none() {
+        problems.push(missing_box);
+    }
+    let mut bbox = info.bbox;
+    let mut reordered = false;
+    if let Some(e) = info.bbox_error.clone() {
+        let e = shift_lines(&e, offset);
+        if e.contains(" is above ") {
+            // Stated order is not a box; try reading it in min/max order, in the sandbox.
+            let wrapped = format!("{source}{}", reorder_wrapper(object));
+            if let Ok(q) = sandbox.load(&wrapped, Some(object)) {
+                if let Some(b) = q.info().bbox {
+                    notes.push(format!(
+                        "{want_box}() returned its numbers in (xmin, ymin, zmin, xmax, ymax, zmax) order: read as written they are not a box ({e}), read in that order they are ({}, {}, {}, {}, {}, {}); a wrapper reorders them, the predicate is unchanged",
+                        b[0], b[1], b[2], b[3], b[4], b[5]
+                    ));
+                    info = q.info().clone();
+                    bbox = Some(b);
+                    p = q;
+                    source = wrapped;
+                    reordered = true;
                 }
             }
         }
-    }
-    let e = p.evaluate(&probes);
-    for (i, v) in e.verdicts.iter().enumerate() {
-        let q = probes[i];
-        match v {
-            Verdict::Error(PointError::Raised | PointError::NotBool) => {
-                let m = p.evaluate(&[q]).message.unwrap_or_default();
-                return Err(("probe".into(), format!("at the point ({}, {}, {}): {}", q[0], q[1], q[2], m.split_once(": ").map(|x| x.1).unwrap_or(&m))));
+        if !reordered {
+            let mut pr = traceback_problem("box", &e);
+            if pr.detail.is_none() {
+                pr.message = format!("{want_box}() failed: {}", pr.message);
+            } else {
+                pr.message = format!("{want_box}() raised: {}", pr.message);
             }
-            Verdict::Error(kind) => return Err(("probe".into(), format!("at the point ({}, {}, {}) the sandbox stopped it: {kind:?}. {}", q[0], q[1], q[2], e.message.clone().unwrap_or_default()))),
-            Verdict::Forbidden if i >= inside => {
-                return Err((
-                    "probe".into(),
-                    format!(
-                        "{want}({}, {}, {}) is True, but that point is outside the box {want_box}() returned ({}, {}, {}, {}, {}, {}): the box must contain every forbidden point",
-                        q[0], q[1], q[2], b[0], b[1], b[2], b[3], b[4], b[5]
-                    ),
-                ))
-            }
-            _ => {}
+            problems.push(pr);
         }
     }
-    Ok((info.function, b))
+    // Probes: a 12^3 lattice in the box and points around it in a box twice as large;
+    // with no valid box, a coarse lattice over a 20 m floor, for the answers alone.
+    let n = 12;
+    let lattice = |r: [(f64, f64); 3], n: usize| {
+        let mut v = Vec::with_capacity(n * n * n);
+        for i in 0..n {
+            for j in 0..n {
+                for k in 0..n {
+                    let f =
+                        |r: (f64, f64), t: usize| r.0 + (r.1 - r.0) * (t as f64 + 0.5) / n as f64;
+                    v.push([f(r[0], i), f(r[1], j), f(r[2], k)]);
+                }
+            }
+        }
+        v
+    };
+    let (probes, inside) = match bbox {
+        Some(b) => {
+            let mut probes = lattice([(b[0], b[1]), (b[2], b[3]), (b[4], b[5])], n);
+            let inside = probes.len();
+            let grow = |lo: f64, hi: f64| {
+                let m = ((hi - lo) / 2.0).max(0.5);
+                (lo - m, hi + m)
+            };
+            probes.extend(
+                lattice([grow(b[0], b[1]), grow(b[2], b[3]), grow(b[4], b[5])], n)
+                    .into_iter()
+                    .filter(|q| {
+                        q[0] < b[0]
+                            || q[0] > b[1]
+                            || q[1] < b[2]
+                            || q[1] > b[3]
+                            || q[2] < b[4]
+                            || q[2] > b[5]
+                    }),
+            );
+            (probes, inside)
+        }
+        None => {
+            let probes = lattice([(-10.0, 10.0), (-10.0, 10.0), (0.0, 2.0)], 8);
+            let inside = probes.len();
+            (probes, inside)
+        }
+    };
+    let e = p.evaluate(&probes);
+    // Per kind (raised, not a bool, stopped, forbidden outside): the first point, a count.
+    let mut firsts: [Option<([f64; 3], Verdict)>; 4] = [None; 4];
+    let mut counts = [0usize; 4];
+    for (i, v) in e.verdicts.iter().enumerate() {
+        let slot = match v {
+            Verdict::Error(PointError::Raised) => 0,
+            Verdict::Error(PointError::NotBool) => 1,
+            Verdict::Error(PointError::NotRun) => continue,
+            Verdict::Error(_) => 2,
+            Verdict::Forbidden if i >= inside && bbox.is_some() => 3,
+            _ => continue,
+        };
+        counts[slot] += 1;
+        firsts[slot].get_or_insert((probes[i], *v));
+    }
+    let [raised, not_bool, stopped, outside] = firsts;
+    let more = |c: usize| {
+        if c > 1 {
+            format!(" ({} of {} probe points)", c, probes.len())
+        } else {
+            String::new()
+        }
+    };
+    for (slot, first) in [raised, not_bool].into_iter().enumerate() {
+        if let Some((q, _)) = first {
+            let m = shift_lines(&p.evaluate(&[q]).message.unwrap_or_default(), offset);
+            let mut pr = traceback_problem("answers", &m);
+            pr.message = format!(
+                "{want}{}: {}{}",
+                fmt_point(q),
+                pr.message,
+                more(counts[slot])
+            );
+            problems.push(pr);
+        }
+    }
+    if let Some((q, v)) = stopped {
+        problems.push(Problem::new(
+            "answers",
+            format!(
+                "at the point {} the sandbox stopped {want}: {v:?}{}. {}",
+                fmt_point(q),
+                more(counts[2]),
+                e.message.clone().unwrap_or_default()
+            ),
+        ));
+    }
+    if let (Some((q, _)), Some(b)) = (outside, bbox) {
+        let hint = match as_min_max_order(b) {
+            Some(_) if !reordered => " (if these six numbers are meant as (xmin, ymin, zmin, xmax, ymax, zmax), return them as (xmin, xmax, ymin, ymax, zmin, zmax))",
+            _ => "",
+        };
+        problems.push(Problem::new(
+            "answers",
+            format!(
+                "{want}{} is True, but that point is outside the box {want_box}() returned ({}, {}, {}, {}, {}, {}){}: the box must contain every forbidden point{hint}",
+                fmt_point(q), b[0], b[1], b[2], b[3], b[4], b[5], more(counts[3])
+            ),
+        ));
+    }
+    match (problems.is_empty(), bbox) {
+        (true, Some(bbox)) => Ok(Accepted {
+            source,
+            function: info.function,
+            bbox,
+            notes,
+        }),
+        _ => refused(problems, notes),
+    }
 }
 
 pub struct Generator<'a> {
@@ -238,6 +588,10 @@ impl Generator<'_> {
             exchanges: Vec::new(),
             results: Vec::new(),
             prompting_seconds: 0.0,
+            llm_latency_seconds: 0.0,
+            prompt_tokens: 0,
+            completion_tokens: 0,
+            repair_rounds: 0,
         };
         let mut out = Vec::new();
         for c in &s.constraints {
@@ -245,13 +599,22 @@ impl Generator<'_> {
             let mut messages = vec![Message::system(prompt.system), Message::user(prompt.user)];
             let mut result = Err(String::new());
             let mut attempt = 0;
+            // One line per failed attempt: the first and the last end up in the error.
+            let mut failures: Vec<String> = Vec::new();
             while attempt <= self.max_repairs {
                 attempt += 1;
                 let hash = conversation_hash(&messages);
                 let reply = match backend.complete(&messages, &self.params) {
                     Ok(r) => r,
                     Err(e) => {
-                        let error = format!("{e:#}");
+                        let mut error = format!("{e:#}");
+                        if let Some(last) = failures.last() {
+                            // A replay miss on a repair turn is caused by this.
+                            error.push_str(&format!(
+                                "; attempt {} failed validation: {last}",
+                                attempt - 1
+                            ));
+                        }
                         transcript.exchanges.push(Exchange {
                             object: c.object.clone(),
                             attempt,
@@ -265,26 +628,35 @@ impl Generator<'_> {
                             validation: Validation::Failed {
                                 stage: "request".into(),
                                 error: error.clone(),
+                                problems: vec![],
                             },
+                            notes: vec![],
                         });
-                        result = Err(error);
+                        result = Err(format!("attempt {attempt}: {error}"));
                         break; // a failed request is not the model's mistake: no repair turn
                     }
                 };
-                let checked = extract_code(&reply.content)
-                    .map_err(|e| ("extract".to_owned(), e))
-                    .and_then(|code| {
-                        validate(self.sandbox, &code, &c.object).map(|(f, b)| (code, f, b))
-                    });
-                let validation = match &checked {
-                    Ok((_, f, b)) => Validation::Ok {
-                        function: f.clone(),
-                        bbox: *b,
-                    },
-                    Err((stage, e)) => Validation::Failed {
-                        stage: stage.clone(),
-                        error: e.clone(),
-                    },
+                let checked = check_reply(self.sandbox, &reply.content, &c.object);
+                let (validation, notes) = match &checked {
+                    Ok(a) => (
+                        Validation::Ok {
+                            function: a.function.clone(),
+                            bbox: a.bbox,
+                        },
+                        a.notes.clone(),
+                    ),
+                    Err(r) => (
+                        Validation::Failed {
+                            stage: r
+                                .problems
+                                .first()
+                                .map(|p| p.stage.clone())
+                                .unwrap_or_default(),
+                            error: problems_text(&r.problems),
+                            problems: r.problems.clone(),
+                        },
+                        r.notes.clone(),
+                    ),
                 };
                 transcript.exchanges.push(Exchange {
                     object: c.object.clone(),
@@ -297,22 +669,38 @@ impl Generator<'_> {
                     latency_seconds: reply.latency_seconds,
                     usage: reply.usage.clone(),
                     validation,
+                    notes,
                 });
                 match checked {
-                    Ok((code, function, bbox)) => {
+                    Ok(a) => {
                         result = Ok(Generated {
                             object: c.object.clone(),
-                            source: code,
-                            function,
-                            bbox,
+                            source: a.source,
+                            function: a.function,
+                            bbox: a.bbox,
                             attempts: attempt,
                         });
                         break;
                     }
-                    Err((_, e)) => {
-                        result = Err(format!("attempt {attempt}: {e}"));
-                        messages.push(Message::assistant(reply.content));
-                        messages.push(Message::user(repair_message(self.templates, &e)?));
+                    Err(r) => {
+                        failures.push(first_problem(&r.problems));
+                        let mut e = format!(
+                            "no valid predicate for '{}' after {attempt} attempt(s); attempt {attempt} failed at {}",
+                            c.object,
+                            failures.last().expect("just pushed")
+                        );
+                        if attempt > 1 {
+                            e.push_str(&format!("; attempt 1 failed at {}", failures[0]));
+                        }
+                        result = Err(e);
+                        if attempt <= self.max_repairs {
+                            transcript.repair_rounds += 1;
+                            messages.push(Message::assistant(reply.content));
+                            messages.push(Message::user(repair_message(
+                                self.templates,
+                                &problems_text(&r.problems),
+                            )?));
+                        }
                     }
                 }
             }
@@ -323,6 +711,13 @@ impl Generator<'_> {
                 error: result.as_ref().err().cloned(),
             });
             out.push(result);
+        }
+        for x in &transcript.exchanges {
+            transcript.llm_latency_seconds += x.latency_seconds;
+            if let Some(u) = &x.usage {
+                transcript.prompt_tokens += u.prompt_tokens.unwrap_or(0);
+                transcript.completion_tokens += u.completion_tokens.unwrap_or(0);
+            }
         }
         transcript.prompting_seconds = started.elapsed().as_secs_f64();
         Ok((out, transcript))
@@ -381,5 +776,63 @@ mod tests {
             defined_functions(code, "get_bounding_box_"),
             vec!["get_bounding_box_fire"]
         );
+    }
+
+    #[test]
+    fn math_is_added_only_where_it_is_used_and_missing() {
+        assert!(imports_math("import math\n") && imports_math("  import os, math\n"));
+        assert!(!imports_math("import mathutils\n") && !imports_math("from math import pi\n"));
+        assert!(uses_math("return math.hypot(x, y)") && uses_math("(math.pi)"));
+        assert!(!uses_math("mymath.pi") && !uses_math("np.math.pi") && !uses_math("no"));
+    }
+
+    #[test]
+    fn line_numbers_are_the_models_own() {
+        let m =
+            "  File \"<predicate>\", line 5, in f\n  File \"<predicate>\", line 12\nSyntaxError: x";
+        assert_eq!(
+            shift_lines(m, 1),
+            "  File \"<predicate>\", line 4, in f\n  File \"<predicate>\", line 11\nSyntaxError: x"
+        );
+        assert_eq!(shift_lines(m, 0), m);
+        let p = traceback_problem("parse", &shift_lines(m, 1));
+        assert_eq!(p.message, "line 11: SyntaxError: x");
+        assert!(p.detail.unwrap().contains("line 4, in f"));
+    }
+
+    #[test]
+    fn a_box_is_read_in_min_max_order_only_when_that_is_a_box() {
+        // Stated order: x 0.5..-0.5 is not a box; min/max order is.
+        assert_eq!(
+            as_min_max_order([0.5, -0.5, 0.0, 1.5, 0.5, 0.5]),
+            Some([0.5, 1.5, -0.5, 0.5, 0.0, 0.5])
+        );
+        assert_eq!(as_min_max_order([0.5, 1.5, -0.5, 0.5, 0.0, 0.5]), None);
+    }
+
+    #[test]
+    fn the_repair_text_lists_every_problem_within_its_cap() {
+        let ps = vec![
+            Problem::new("parse", "line 3: SyntaxError: expected ':'"),
+            Problem::new("names", "the code must also define get_bounding_box_a()"),
+        ];
+        let t = problems_text(&ps);
+        assert!(t.starts_with("1. [parse] line 3: SyntaxError"), "{t}");
+        assert!(t.contains("\n2. [names] the code must also define get_bounding_box_a()"));
+        assert_eq!(
+            first_problem(&ps),
+            "parse: line 3: SyntaxError: expected ':' (and 1 more problem(s))"
+        );
+        let big: Vec<Problem> = (0..50)
+            .map(|i| Problem {
+                stage: "answers".into(),
+                message: format!("problem {i}"),
+                detail: Some("x".repeat(5000)),
+            })
+            .collect();
+        let t = problems_text(&big);
+        assert!(t.len() <= REPAIR_CAP + 100, "{}", t.len());
+        assert!(t.contains("1. [answers] problem 0") && t.contains("more problem(s) not shown"));
+        assert!(t.contains("[... cut at 900 characters]"));
     }
 }

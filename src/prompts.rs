@@ -181,6 +181,7 @@ pub fn render(
             ("world", world.name.clone()),
             ("objects", environment_objects(s, world).join("\n")),
             ("facts", facts),
+            ("object", c.object.clone()),
         ],
     )?;
     let mut params = Vec::new();

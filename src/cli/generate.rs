@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::Args;
-use stpr::generate::{extract_code, generate_predicates, validate};
+use stpr::generate::{check_reply, generate_predicates, problems_text};
 use stpr::llm::replay::{ReplyBook, StoredReply};
 use stpr::llm::{conversation_hash, Message};
 use stpr::prompts::{self, Templates};
@@ -68,6 +68,11 @@ pub fn generate(args: &GenerateArgs) -> anyhow::Result<ExitCode> {
             }
         }
     }
+    for x in &transcript.exchanges {
+        for n in &x.notes {
+            println!("note    {} (attempt {}): {}", x.object, x.attempt, clean(n));
+        }
+    }
     let tpath = args.out.join("transcript.json");
     std::fs::write(&tpath, serde_json::to_string_pretty(&transcript)?)?;
     println!("transcript -> {}", tpath.display());
@@ -123,19 +128,17 @@ pub fn replies_add(args: &RepliesArgs) -> anyhow::Result<ExitCode> {
     };
     for prev in &args.previous {
         let text = read(prev)?;
-        let error = extract_code(&text)
-            .map_err(|e| e.to_string())
-            .and_then(|code| {
-                validate(sandbox.as_ref().expect("made when there are previous replies"), &code, &c.object)
-                    .map_err(|(_, e)| e)
-            });
-        let Err(error) = error else {
+        let sandbox = sandbox
+            .as_ref()
+            .expect("made when there are previous replies");
+        let Err(refused) = check_reply(sandbox, &text, &c.object) else {
             return Err(InputError(format!(
                 "{} passes validation, so no repair turn would follow it",
                 prev.display()
             ))
             .into());
         };
+        let error = problems_text(&refused.problems);
         messages.push(Message::assistant(text));
         messages.push(Message::user(prompts::repair_message(&t, &error)?));
     }

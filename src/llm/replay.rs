@@ -76,8 +76,16 @@ impl Backend for ReplayBackend {
     fn complete(&mut self, messages: &[Message], _params: &Params) -> anyhow::Result<Reply> {
         let key = conversation_hash(messages);
         let stored = self.book.replies.get(&key).ok_or_else(|| {
+            // Which turn missed says why: a first turn's prompt changed; a repair turn
+            // exists only because the stored reply before it failed validation.
+            let repairs = messages.iter().filter(|m| m.role == "assistant").count();
+            let why = if repairs == 0 {
+                "for the first turn: the prompt changed since it was recorded (the templates, the scenario or its world). Re-store the reply with `stpr replies add`, or record one with `stpr generate --llm openai --record`".to_owned()
+            } else {
+                format!("for repair turn {repairs}: the stored reply to attempt {repairs} failed validation, so a repair was asked for, and no reply to it is stored. Fix that reply (its error follows) and re-store it with `stpr replies add`, or store the repaired reply with `--previous`")
+            };
             InputError(format!(
-                "no stored reply in {} for this conversation (hash {}); the prompt or templates changed since it was recorded. Record one with `stpr generate --llm openai`, or store a reply with `stpr replies add`",
+                "no stored reply in {} (hash {}) {why}",
                 self.path.display(),
                 &key[..16]
             ))
