@@ -470,18 +470,29 @@ pub fn validate(sandbox: &Sandbox, code: &str, object: &str) -> Result<Accepted,
                 let m = ((hi - lo) / 2.0).max(0.5);
                 (lo - m, hi + m)
             };
+            let outside = |q: &[f64; 3]| {
+                q[0] < b[0]
+                    || q[0] > b[1]
+                    || q[1] < b[2]
+                    || q[1] > b[3]
+                    || q[2] < b[4]
+                    || q[2] > b[5]
+            };
             probes.extend(
                 lattice([grow(b[0], b[1]), grow(b[2], b[3]), grow(b[4], b[5])], n)
                     .into_iter()
-                    .filter(|q| {
-                        q[0] < b[0]
-                            || q[0] > b[1]
-                            || q[1] < b[2]
-                            || q[1] > b[3]
-                            || q[2] < b[4]
-                            || q[2] > b[5]
-                    }),
+                    .filter(outside),
             );
+            // Six numbers that are a box in both orders: the min/max reading is probed too,
+            // so a box meant that way shows up as forbidden points outside the stated
+            // one (and goes back for repair) instead of passing by luck.
+            if let Some(r) = as_min_max_order(b).filter(|r| !reordered && *r != b) {
+                probes.extend(
+                    lattice([(r[0], r[1]), (r[2], r[3]), (r[4], r[5])], n)
+                        .into_iter()
+                        .filter(outside),
+                );
+            }
             (probes, inside)
         }
         None => {
