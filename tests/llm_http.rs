@@ -145,7 +145,6 @@ fn generate(server: &Server, extra: &[&str]) -> Run {
             "openai",
             "--base-url",
             &server.url,
-            "--no-cache",
             "--out",
             out_dir.to_str().unwrap(),
         ])

@@ -133,9 +133,10 @@ pub struct LlmArgs {
     /// Repair turns after a reply fails validation.
     #[arg(long, default_value_t = defaults::MAX_REPAIRS)]
     pub max_repairs: u32,
-    /// Do not use the reply cache of live runs.
+    /// Answer repeated live requests from the reply cache (off by default: a cached
+    /// reply is not a new answer; `stpr eval` never uses it).
     #[arg(long)]
-    pub no_cache: bool,
+    pub cache: bool,
     /// Store live replies in the scenario's replies file, for replay.
     #[arg(long)]
     pub record: bool,
@@ -162,7 +163,7 @@ impl From<&LlmArgs> for LlmConfig {
             read_timeout: Duration::from_secs_f64(a.read_timeout_s),
             retries: a.retries,
             max_repairs: a.max_repairs,
-            cache: !a.no_cache,
+            cache: a.cache,
             record: a.record,
             prompts: a.prompts.clone(),
         }

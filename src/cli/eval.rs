@@ -33,6 +33,10 @@ pub struct EvalArgs {
     /// model).
     #[arg(long, value_parser = body_parser())]
     pub body: Option<BodyModel>,
+    /// With --llm openai: compare these models (comma-separated), each asked --runs
+    /// times per scenario, instead of the tables of --model alone.
+    #[arg(long, value_delimiter = ',')]
+    pub models: Vec<String>,
     #[command(flatten)]
     pub llm: LlmArgs,
 }
@@ -48,6 +52,7 @@ impl From<&EvalArgs> for EvalConfig {
             rrt_iterations: a.rrt_iterations,
             body: a.body,
             llm: (&a.llm).into(),
+            models: a.models.clone(),
         }
     }
 }
@@ -60,7 +65,9 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
 pub fn run_config(cfg: &EvalConfig) -> anyhow::Result<ExitCode> {
     let sandbox = stpr_runtime::Sandbox::new()?;
     let bar = ProgressBar::new(0);
-    bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} {msg} [{elapsed}]")?);
+    bar.set_style(ProgressStyle::with_template(
+        "{bar:40} {pos}/{len} {msg} [{elapsed}]",
+    )?);
     let mut started = false;
     let result = run_eval(cfg, &sandbox, &mut |label, total| {
         if !started {
@@ -74,9 +81,17 @@ pub fn run_config(cfg: &EvalConfig) -> anyhow::Result<ExitCode> {
     bar.finish_and_clear();
     let result = result?;
     print!("{}", result.markdown);
-    println!(
-        "\nwrote {}/tables.md, table1.csv, k_density.csv, eval.json and one plot per scenario",
-        cfg.out.display()
-    );
+    if !result.models.is_empty() {
+        println!(
+            "\nwrote {}/models.md, models.csv, models.json and runs.json (every request)",
+            cfg.out.display()
+        );
+    } else {
+        println!(
+            "\nwrote {}/tables.md, table1.csv, k_density.csv, eval.json{} and one plot per scenario",
+            cfg.out.display(),
+            if result.runs.is_empty() { "" } else { ", runs.json (every request)" }
+        );
+    }
     Ok(ExitCode::SUCCESS)
 }

@@ -49,7 +49,8 @@ pub struct LlmConfig {
     pub retries: u32,
     /// Repair turns after a reply fails validation.
     pub max_repairs: u32,
-    /// Use the reply cache of live runs.
+    /// Answer repeated live requests from the reply cache (opt-in: a cached reply is
+    /// the same answer again, not a new one).
     pub cache: bool,
     /// Store live replies in the scenario's replies file, for replay.
     pub record: bool,
@@ -72,7 +73,7 @@ impl Default for LlmConfig {
             read_timeout: Duration::from_secs_f64(defaults::LLM_READ_TIMEOUT_S),
             retries: defaults::LLM_RETRIES,
             max_repairs: defaults::MAX_REPAIRS,
-            cache: true,
+            cache: false,
             record: false,
             prompts: None,
         }
