@@ -2,130 +2,15 @@
 //! starts and scripts: every case ends in a validated predicate or a clear error, and
 //! the transcript records it.
 
-use std::io::{BufRead, BufReader, Read, Write};
-use std::net::{TcpListener, TcpStream};
-use std::path::{Path, PathBuf};
+mod scripted;
+
+use std::net::TcpListener;
+use std::path::Path;
 use std::process::{Command, Output};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-/// What the server does with one request.
-#[derive(Clone)]
-enum Answer {
-    /// A chat-completions reply with this content (finish_reason "stop").
-    Reply(String),
-    Status(u16, &'static str, Vec<(&'static str, &'static str)>),
-    Raw(&'static str),
-    /// Accept, read the request, and never answer (until the test is long gone).
-    Hang,
-}
-
-struct Server {
-    url: String,
-    requests: Arc<Mutex<Vec<serde_json::Value>>>,
-}
-
-fn reply_json(content: &str, finish: &str) -> String {
-    serde_json::json!({
-        "id": "x", "object": "chat.completion", "model": "test-model",
-        "choices": [{"index": 0, "message": {"role": "assistant", "content": content}, "finish_reason": finish}],
-        "usage": {"prompt_tokens": 100, "completion_tokens": 50, "total_tokens": 150}
-    })
-    .to_string()
-}
-
-fn read_request(stream: &mut TcpStream) -> Option<serde_json::Value> {
-    let mut reader = BufReader::new(stream.try_clone().ok()?);
-    let mut len = 0usize;
-    loop {
-        let mut line = String::new();
-        if reader.read_line(&mut line).ok()? == 0 {
-            return None;
-        }
-        let l = line.trim_end();
-        if l.is_empty() {
-            break;
-        }
-        if let Some(v) = l.to_ascii_lowercase().strip_prefix("content-length:") {
-            len = v.trim().parse().ok()?;
-        }
-    }
-    let mut body = vec![0u8; len];
-    reader.read_exact(&mut body).ok()?;
-    serde_json::from_slice(&body).ok()
-}
-
-fn serve(script: Vec<Answer>) -> Server {
-    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
-    let url = format!("http://{}/v1", listener.local_addr().unwrap());
-    let requests = Arc::new(Mutex::new(Vec::new()));
-    let seen = requests.clone();
-    std::thread::spawn(move || {
-        // Bounded: one connection per scripted answer, then the thread ends.
-        for answer in script {
-            let Ok((mut stream, _)) = listener.accept() else {
-                return;
-            };
-            if let Some(body) = read_request(&mut stream) {
-                seen.lock().unwrap().push(body);
-            }
-            let (status, reason, headers, body): (u16, &str, Vec<(&str, &str)>, String) =
-                match answer {
-                    Answer::Reply(c) => (200, "OK", vec![], reply_json(&c, "stop")),
-                    Answer::Status(s, body, h) => (s, "Status", h, body.to_owned()),
-                    Answer::Raw(b) => (200, "OK", vec![], b.to_owned()),
-                    Answer::Hang => {
-                        std::thread::spawn(move || {
-                            std::thread::sleep(Duration::from_secs(20));
-                            drop(stream);
-                        });
-                        continue;
-                    }
-                };
-            let mut head = format!("HTTP/1.1 {status} {reason}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n", body.len());
-            for (k, v) in headers {
-                head.push_str(&format!("{k}: {v}\r\n"));
-            }
-            head.push_str("\r\n");
-            let _ = stream.write_all(head.as_bytes());
-            let _ = stream.write_all(body.as_bytes());
-        }
-    });
-    Server { url, requests }
-}
-
-const GOOD: &str = "import math\n\ndef is_in_constraints_crate(x, y, z):\n    return abs(x - 1.0) <= 0.5 and abs(y) <= 0.5 and 0.0 <= z <= 0.5\n\ndef get_bounding_box_crate():\n    return (0.5, 1.5, -0.5, 0.5, 0.0, 0.5)\n";
-
-fn scenario(dir: &Path) -> PathBuf {
-    std::fs::write(
-        dir.join("w.sdf"),
-        "<sdf version='1.7'><world name='room'></world></sdf>",
-    )
-    .unwrap();
-    let s = dir.join("s.toml");
-    std::fs::write(
-        &s,
-        r#"
-name = "http test"
-world = "w.sdf"
-role = "You are a robot in a room."
-start = [0, 0, 0.1]
-goal = [3, 0, 0.1]
-robot_radius = 0.2
-planning_height = 0.1
-expected = "solvable"
-[[objects]]
-name = "crate"
-position = [1.0, 0.0, 0.0]
-size = [1.0, 1.0, 0.5]
-[[constraints]]
-object = "crate"
-instruction = "Do not touch the crate."
-"#,
-    )
-    .unwrap();
-    s
-}
+use scripted::{crate_scenario as scenario, reply_json, serve_script as serve, Answer, Server, GOOD};
 
 struct Run {
     out: Output,
@@ -197,7 +82,7 @@ fn assert_failed(r: &Run, needle: &str) {
 
 #[test]
 fn a_good_fenced_reply_is_validated_and_recorded() {
-    let s = serve(vec![Answer::Reply(format!(
+    let s = serve(vec![Answer::now(format!(
         "Here you go:\n```python\n{GOOD}```\n"
     ))]);
     let r = generate(&s, &["--temperature", "0.3", "--llm-seed", "42"]);
@@ -213,14 +98,15 @@ fn a_good_fenced_reply_is_validated_and_recorded() {
         .contains("Do not touch the crate."));
     let ex = &r.transcript["exchanges"][0];
     assert_eq!(ex["usage"]["prompt_tokens"], 100);
-    assert_eq!(ex["model"], "test-model");
+    // The model the server says answered (the scripted server echoes the request's).
+    assert_eq!(ex["model"], stpr::defaults::LLM_MODEL);
     assert_eq!(ex["validation"]["result"], "ok");
     assert!(ex["latency_seconds"].as_f64().unwrap() > 0.0);
 }
 
 #[test]
 fn record_stores_live_replies_for_replay() {
-    let s = serve(vec![Answer::Reply(GOOD.to_owned())]);
+    let s = serve(vec![Answer::now(GOOD.to_owned())]);
     let r = generate(&s, &["--record"]);
     assert_validated(&r, 1);
     let book: serde_json::Value = serde_json::from_str(
@@ -252,10 +138,10 @@ fn record_stores_live_replies_for_replay() {
 
 #[test]
 fn unfenced_code_and_two_blocks_are_accepted() {
-    let s = serve(vec![Answer::Reply(GOOD.to_owned())]);
+    let s = serve(vec![Answer::now(GOOD.to_owned())]);
     assert_validated(&generate(&s, &[]), 1);
     let (pred, bbox) = GOOD.split_at(GOOD.find("def get_bounding_box").unwrap());
-    let s = serve(vec![Answer::Reply(format!(
+    let s = serve(vec![Answer::now(format!(
         "```python\n{pred}```\nAnd the box:\n```py\n{bbox}```"
     ))]);
     assert_validated(&generate(&s, &[]), 1);
@@ -269,9 +155,9 @@ fn a_wrong_name_and_a_syntax_error_are_repaired() {
         "def is_in_constraints_crate(x, y, z)",
     );
     let s = serve(vec![
-        Answer::Reply(wrong),
-        Answer::Reply(broken),
-        Answer::Reply(GOOD.to_owned()),
+        Answer::now(wrong),
+        Answer::now(broken),
+        Answer::now(GOOD.to_owned()),
     ]);
     let r = generate(&s, &[]);
     assert_validated(&r, 3);
@@ -295,7 +181,7 @@ fn a_wrong_name_and_a_syntax_error_are_repaired() {
 #[test]
 fn repairs_stop_at_the_limit() {
     let wrong = GOOD.replace("is_in_constraints_crate", "is_in_constraints_box");
-    let s = serve(vec![Answer::Reply(wrong.clone()), Answer::Reply(wrong)]);
+    let s = serve(vec![Answer::now(wrong.clone()), Answer::now(wrong)]);
     let r = generate(&s, &["--max-repairs", "1"]);
     assert_failed(&r, "attempt 2");
     assert_eq!(r.transcript["exchanges"].as_array().unwrap().len(), 2);
@@ -304,8 +190,8 @@ fn repairs_stop_at_the_limit() {
 #[test]
 fn a_429_is_retried_honouring_retry_after() {
     let s = serve(vec![
-        Answer::Status(429, "{\"error\":\"slow down\"}", vec![("Retry-After", "0")]),
-        Answer::Reply(GOOD.to_owned()),
+        Answer::StatusWith(429, "{\"error\":\"slow down\"}".into(), vec![("Retry-After", "0")]),
+        Answer::now(GOOD.to_owned()),
     ]);
     assert_validated(&generate(&s, &[]), 1);
     assert_eq!(s.requests.lock().unwrap().len(), 2);
@@ -313,7 +199,7 @@ fn a_429_is_retried_honouring_retry_after() {
 
 #[test]
 fn a_500_until_retries_run_out_is_a_clear_error() {
-    let e500 = || Answer::Status(500, "{\"error\":\"boom\"}", vec![("Retry-After", "0")]);
+    let e500 = || Answer::StatusWith(500, "{\"error\":\"boom\"}".into(), vec![("Retry-After", "0")]);
     let s = serve(vec![e500(), e500(), e500()]);
     let r = generate(&s, &["--retries", "2"]);
     assert_failed(&r, "kept answering 500 after 3 attempts");
@@ -334,13 +220,13 @@ fn a_server_that_never_answers_times_out() {
 
 #[test]
 fn invalid_json_unauthorized_cut_off_and_no_choices_are_named() {
-    let s = serve(vec![Answer::Raw("this is not json")]);
+    let s = serve(vec![Answer::Raw("this is not json".into())]);
     assert_failed(&generate(&s, &[]), "not chat-completions JSON");
-    let s = serve(vec![Answer::Status(401, "{\"error\":\"bad key\"}", vec![])]);
+    let s = serve(vec![Answer::Status(401, "{\"error\":\"bad key\"}".into())]);
     assert_failed(&generate(&s, &[]), "check the API key in $STPR_TEST_KEY");
-    let s = serve(vec![Answer::Raw("{\"choices\": []}")]);
+    let s = serve(vec![Answer::Raw("{\"choices\": []}".into())]);
     assert_failed(&generate(&s, &[]), "no choices");
-    let cut = Box::leak(reply_json("def is_in_constraints_crate(x, y", "length").into_boxed_str());
+    let cut = reply_json("test-model", "def is_in_constraints_crate(x, y", "length");
     let s = serve(vec![Answer::Raw(cut)]);
     assert_failed(
         &generate(&s, &["--max-tokens", "16"]),

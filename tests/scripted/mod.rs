@@ -9,10 +9,14 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-/// One answer: a reply's content after a delay, or an HTTP status.
+/// One answer: a reply's content after a delay, an HTTP status (with headers), a raw
+/// 200 body, or a connection that is accepted and never answered.
 pub enum Answer {
     Reply { content: String, delay: Duration },
     Status(u16, String),
+    StatusWith(u16, String, Vec<(&'static str, &'static str)>),
+    Raw(String),
+    Hang,
 }
 
 impl Answer {
@@ -68,25 +72,55 @@ pub fn serve(
             };
             let body = read_request(&mut stream).unwrap_or(serde_json::Value::Null);
             seen.lock().unwrap().push(body.clone());
-            let (status, text) = match handler(&body, i) {
+            let model = body["model"].as_str().unwrap_or("test-model").to_owned();
+            let (status, headers, text) = match handler(&body, i) {
                 Answer::Reply { content, delay } => {
                     std::thread::sleep(delay);
-                    let model = body["model"].as_str().unwrap_or("test-model").to_owned();
-                    let json = serde_json::json!({
-                        "id": format!("r{i}"), "object": "chat.completion", "model": model,
-                        "choices": [{"index": 0, "message": {"role": "assistant", "content": content}, "finish_reason": "stop"}],
-                        "usage": {"prompt_tokens": 100, "completion_tokens": 50, "total_tokens": 150}
-                    });
-                    (200, json.to_string())
+                    (200, vec![], reply_json(&model, &content, "stop"))
                 }
-                Answer::Status(s, b) => (s, b),
+                Answer::Status(s, b) => (s, vec![], b),
+                Answer::StatusWith(s, b, h) => (s, h, b),
+                Answer::Raw(b) => (200, vec![], b),
+                Answer::Hang => {
+                    // Hold the connection open past any client timeout, then let go.
+                    std::thread::spawn(move || {
+                        std::thread::sleep(Duration::from_secs(20));
+                        drop(stream);
+                    });
+                    continue;
+                }
             };
-            let head = format!("HTTP/1.1 {status} X\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n", text.len());
+            let mut head = format!("HTTP/1.1 {status} X\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n", text.len());
+            for (k, v) in headers {
+                head.push_str(&format!("{k}: {v}\r\n"));
+            }
+            head.push_str("\r\n");
             let _ = stream.write_all(head.as_bytes());
             let _ = stream.write_all(text.as_bytes());
         }
     });
     Server { url, requests }
+}
+
+/// A chat-completions body with this content and finish reason.
+pub fn reply_json(model: &str, content: &str, finish: &str) -> String {
+    serde_json::json!({
+        "id": "x", "object": "chat.completion", "model": model,
+        "choices": [{"index": 0, "message": {"role": "assistant", "content": content}, "finish_reason": finish}],
+        "usage": {"prompt_tokens": 100, "completion_tokens": 50, "total_tokens": 150}
+    })
+    .to_string()
+}
+
+/// Serves these answers in order, one per request, then stops.
+pub fn serve_script(script: Vec<Answer>) -> Server {
+    let n = script.len();
+    let queue = Mutex::new(script.into_iter().map(Some).collect::<Vec<_>>());
+    serve(n, move |_, i| {
+        queue.lock().unwrap()[i]
+            .take()
+            .expect("one scripted answer per request")
+    })
 }
 
 /// A good reply for the `crate` scenario of [`crate_scenario`].
