@@ -1,0 +1,999 @@
+//! Interval semantics of the IR: the predicate over a box `[x]×[y]×[z]`.
+//!
+//! [`eval_box`] answers [`BoxVerdict::Forbidden`] only when every point of the box
+//! returns True, [`BoxVerdict::Allowed`] only when every point returns False, and
+//! [`BoxVerdict::Unknown`] otherwise. A point that may raise or return a non-bool
+//! makes the box neither (so an error point never lies in an Allowed box).
+//!
+//! Soundness rests on three facts about the point semantics ([`crate::eval`]):
+//! * `+ - * /`, `sqrt`, conversions and `floor`-like ops are IEEE correctly rounded and
+//!   monotone (rounding to nearest is monotone), so evaluating them at the interval's
+//!   extreme corners gives bounds that hold for every point inside, bit for bit. We
+//!   widen those by one ulp anyway ([`BASIC_ULPS`]): free, and it covers a compiled tier
+//!   that fused or reordered an op.
+//! * The transcendental functions of [`crate::mathlib`] (musl's libm, CPython's
+//!   `vector_norm`) are documented to within 1 ulp of the true function. The true
+//!   function is monotone between the corners we evaluate, so for any `x` inside,
+//!   `f̃(x) >= f(x) - 1ulp >= f(lo) - 1ulp >= f̃(lo) - 2ulp`. We widen by
+//!   [`TRANS_ULPS`] = 8 steps of `next_down`/`next_up`: four times that bound, which also
+//!   absorbs the halving of the ulp when a step crosses a power of two.
+//! * Periodic functions are widened to `[-1, 1]` (or everything, for `tan`) when the
+//!   argument is wide or large; otherwise every critical point the interval could
+//!   contain (found with slack) contributes its extreme value.
+//!
+//! A float interval carries a "may be NaN" flag; its range may be empty (only NaN).
+//! Ints are exact `i64` intervals (a wrapping op that may wrap gives all of `i64`).
+//! `if` on an unknown condition runs both branches and joins their locals.
+//! No I/O, threads or allocation beyond `alloc` vectors: usable inside a wasm guest.
+
+use crate::{mathlib, BinOp, Expr, Fun, Func, Module, Ret, Stmt, Ty, UnOp};
+
+/// Extra ulps added on each side of a correctly rounded op's result.
+pub const BASIC_ULPS: u32 = 1;
+/// Ulps added on each side of a transcendental function's result (see the module docs).
+pub const TRANS_ULPS: u32 = 8;
+/// Above this magnitude or width, `sin`/`cos` give `[-1, 1]` and `tan` everything.
+const TRIG_MAX_ARG: f64 = 1.0e6;
+const TRIG_MAX_WIDTH: f64 = 1.0;
+
+/// What the predicate does on every point of a box.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum BoxVerdict {
+    /// Every point returns True.
+    Forbidden,
+    /// Every point returns False.
+    Allowed,
+    /// Either answer, or an error (raise, non-bool), may occur somewhere in the box.
+    Unknown,
+}
+
+/// A set of floats: `[lo, hi]` (empty when `lo > hi`) plus NaN when `nan`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FI {
+    /// Lower bound (may be `-inf`).
+    pub lo: f64,
+    /// Upper bound (may be `+inf`).
+    pub hi: f64,
+    /// May the value be NaN?
+    pub nan: bool,
+}
+
+/// A set of ints: `lo..=hi`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct II {
+    /// Lower bound.
+    pub lo: i64,
+    /// Upper bound.
+    pub hi: i64,
+}
+
+/// A set of bools: which of True and False may occur.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BI {
+    /// True may occur.
+    pub t: bool,
+    /// False may occur.
+    pub f: bool,
+}
+
+/// An abstract value of one of the three types.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AVal {
+    /// A float set.
+    F(FI),
+    /// An int set.
+    I(II),
+    /// A bool set.
+    B(BI),
+}
+
+const INF: f64 = f64::INFINITY;
+
+fn down(v: f64, n: u32) -> f64 {
+    if v.is_nan() {
+        return -INF;
+    }
+    let mut v = v;
+    for _ in 0..n {
+        v = v.next_down();
+    }
+    v
+}
+
+fn up(v: f64, n: u32) -> f64 {
+    if v.is_nan() {
+        return INF;
+    }
+    let mut v = v;
+    for _ in 0..n {
+        v = v.next_up();
+    }
+    v
+}
+
+impl FI {
+    /// Every float and NaN.
+    pub const TOP: FI = FI { lo: -INF, hi: INF, nan: true };
+    /// Only NaN.
+    pub const NAN: FI = FI { lo: INF, hi: -INF, nan: true };
+
+    /// `[lo, hi]` without NaN; NaN bounds give [`FI::TOP`].
+    pub fn new(lo: f64, hi: f64) -> FI {
+        if lo.is_nan() || hi.is_nan() {
+            return FI::TOP;
+        }
+        FI { lo, hi, nan: false }
+    }
+    /// The single value `v` (NaN gives [`FI::NAN`]).
+    pub fn point(v: f64) -> FI {
+        if v.is_nan() {
+            FI::NAN
+        } else {
+            FI { lo: v, hi: v, nan: false }
+        }
+    }
+    fn empty(&self) -> bool {
+        self.lo > self.hi || self.lo.is_nan() || self.hi.is_nan()
+    }
+    /// Does the set hold `v`?
+    pub fn contains(&self, v: f64) -> bool {
+        if v.is_nan() {
+            self.nan
+        } else {
+            self.lo <= v && v <= self.hi
+        }
+    }
+    fn join(a: FI, b: FI) -> FI {
+        let nan = a.nan || b.nan;
+        if a.empty() {
+            return FI { nan, ..b };
+        }
+        if b.empty() {
+            return FI { nan, ..a };
+        }
+        FI { lo: a.lo.min(b.lo), hi: a.hi.max(b.hi), nan }
+    }
+    /// Range `[lo, hi]` widened by `n` ulps each side (a NaN bound means unbounded).
+    fn widened(lo: f64, hi: f64, nan: bool, n: u32) -> FI {
+        FI { lo: down(lo, n), hi: up(hi, n), nan }
+    }
+    fn has_inf(&self) -> bool {
+        !self.empty() && (self.lo == -INF || self.hi == INF)
+    }
+    fn has_zero(&self) -> bool {
+        !self.empty() && self.lo <= 0.0 && self.hi >= 0.0
+    }
+}
+
+impl II {
+    const TOP: II = II { lo: i64::MIN, hi: i64::MAX };
+    fn join(a: II, b: II) -> II {
+        II { lo: a.lo.min(b.lo), hi: a.hi.max(b.hi) }
+    }
+    /// From an exact i128 range: all of i64 when it may not fit (the op wraps).
+    fn from_i128(lo: i128, hi: i128) -> II {
+        if lo < i64::MIN as i128 || hi > i64::MAX as i128 {
+            II::TOP
+        } else {
+            II { lo: lo as i64, hi: hi as i64 }
+        }
+    }
+    fn contains(&self, v: i64) -> bool {
+        self.lo <= v && v <= self.hi
+    }
+}
+
+impl BI {
+    const TOP: BI = BI { t: true, f: true };
+    fn of(t: bool, f: bool) -> BI {
+        BI { t, f }
+    }
+    fn point(v: bool) -> BI {
+        BI { t: v, f: !v }
+    }
+}
+
+impl AVal {
+    fn f(self) -> FI {
+        match self {
+            AVal::F(v) => v,
+            _ => FI::TOP,
+        }
+    }
+    fn i(self) -> II {
+        match self {
+            AVal::I(v) => v,
+            _ => II::TOP,
+        }
+    }
+    fn b(self) -> BI {
+        match self {
+            AVal::B(v) => v,
+            _ => BI::TOP,
+        }
+    }
+    fn join(a: AVal, b: AVal) -> AVal {
+        match (a, b) {
+            (AVal::F(x), AVal::F(y)) => AVal::F(FI::join(x, y)),
+            (AVal::I(x), AVal::I(y)) => AVal::I(II::join(x, y)),
+            (AVal::B(x), AVal::B(y)) => AVal::B(BI::of(x.t || y.t, x.f || y.f)),
+            // Ill-typed: the reference evaluator would read a default; anything goes.
+            (AVal::F(_), _) => AVal::F(FI::TOP),
+            (AVal::I(_), _) => AVal::I(II::TOP),
+            (AVal::B(_), _) => AVal::B(BI::TOP),
+        }
+    }
+}
+
+// ---------- float ops ----------
+
+fn fadd(a: FI, b: FI) -> FI {
+    let nan = a.nan
+        || b.nan
+        || (!a.empty() && !b.empty() && ((a.lo == -INF && b.hi == INF) || (a.hi == INF && b.lo == -INF)));
+    if a.empty() || b.empty() {
+        return FI::NAN;
+    }
+    FI::widened(a.lo + b.lo, a.hi + b.hi, nan, BASIC_ULPS)
+}
+
+fn fneg(a: FI) -> FI {
+    FI { lo: -a.hi, hi: -a.lo, nan: a.nan }
+}
+
+fn mul0(x: f64, y: f64) -> f64 {
+    // 0 * inf: NaN is flagged separately; for the range the limit 0 is right.
+    if x == 0.0 || y == 0.0 {
+        0.0
+    } else {
+        x * y
+    }
+}
+
+fn fmul(a: FI, b: FI) -> FI {
+    if a.empty() || b.empty() {
+        return FI::NAN;
+    }
+    let nan = a.nan || b.nan || (a.has_zero() && b.has_inf()) || (b.has_zero() && a.has_inf());
+    let c = [mul0(a.lo, b.lo), mul0(a.lo, b.hi), mul0(a.hi, b.lo), mul0(a.hi, b.hi)];
+    let lo = c.iter().copied().fold(INF, f64::min);
+    let hi = c.iter().copied().fold(-INF, f64::max);
+    FI::widened(lo, hi, nan, BASIC_ULPS)
+}
+
+fn fsqr(a: FI) -> FI {
+    if a.empty() {
+        return FI::NAN;
+    }
+    let (m, n) = (a.lo.abs(), a.hi.abs());
+    let hi = m.max(n);
+    let lo = if a.has_zero() { 0.0 } else { m.min(n) };
+    FI { lo: down(lo * lo, BASIC_ULPS).max(0.0), hi: up(hi * hi, BASIC_ULPS), nan: a.nan }
+}
+
+fn fdiv(a: FI, b: FI) -> FI {
+    if a.empty() || b.empty() {
+        return FI::NAN;
+    }
+    if b.has_zero() {
+        return FI::TOP;
+    }
+    let c = [a.lo / b.lo, a.lo / b.hi, a.hi / b.lo, a.hi / b.hi];
+    if c.iter().any(|v| v.is_nan()) {
+        return FI::TOP;
+    }
+    let lo = c.iter().copied().fold(INF, f64::min);
+    let hi = c.iter().copied().fold(-INF, f64::max);
+    FI::widened(lo, hi, a.nan || b.nan, BASIC_ULPS)
+}
+
+fn fabs(a: FI) -> FI {
+    if a.empty() {
+        return a;
+    }
+    if a.lo >= 0.0 {
+        a
+    } else if a.hi <= 0.0 {
+        fneg(a)
+    } else {
+        FI { lo: 0.0, hi: (-a.lo).max(a.hi), nan: a.nan }
+    }
+}
+
+fn fcopysign(a: FI, b: FI) -> FI {
+    let m = fabs(a);
+    // Zeros and NaNs carry a sign the interval does not track: take both.
+    if !b.nan && !b.empty() && b.lo > 0.0 {
+        m
+    } else if !b.nan && !b.empty() && b.hi < 0.0 {
+        fneg(m)
+    } else {
+        FI::join(m, fneg(m))
+    }
+}
+
+/// A monotone nondecreasing exact op (floor, ceil, trunc, nearest) on the range.
+fn fmono_exact(a: FI, f: fn(f64) -> f64) -> FI {
+    if a.empty() {
+        return a;
+    }
+    FI { lo: f(a.lo), hi: f(a.hi), nan: a.nan }
+}
+
+fn fsqrt(a: FI) -> FI {
+    let nan = a.nan || (!a.empty() && a.lo < 0.0);
+    if a.empty() || a.hi < 0.0 {
+        return FI { nan, ..FI::NAN };
+    }
+    let lo = a.lo.max(0.0);
+    FI { lo: down(lo.sqrt(), BASIC_ULPS).max(0.0), hi: up(a.hi.sqrt(), BASIC_ULPS), nan }
+}
+
+/// A monotone nondecreasing libm function on the part of `a` in `[dlo, dhi]`;
+/// NaN when `a` leaves the domain.
+fn trans_inc(a: FI, dlo: f64, dhi: f64, f: fn(f64) -> f64) -> FI {
+    let nan = a.nan || (!a.empty() && (a.lo < dlo || a.hi > dhi));
+    let (lo, hi) = (a.lo.max(dlo), a.hi.min(dhi));
+    if a.empty() || lo > hi {
+        return FI { nan, ..FI::NAN };
+    }
+    FI::widened(f(lo), f(hi), nan, TRANS_ULPS)
+}
+
+fn trans_dec(a: FI, dlo: f64, dhi: f64, f: fn(f64) -> f64) -> FI {
+    let nan = a.nan || (!a.empty() && (a.lo < dlo || a.hi > dhi));
+    let (lo, hi) = (a.lo.max(dlo), a.hi.min(dhi));
+    if a.empty() || lo > hi {
+        return FI { nan, ..FI::NAN };
+    }
+    FI::widened(f(hi), f(lo), nan, TRANS_ULPS)
+}
+
+/// `sin` (`shift` = 0) or `cos` (`shift` = pi/2, as cos x = sin(x + pi/2)).
+/// Critical points of sin: pi/2 + k pi, a maximum for even k, a minimum for odd k.
+fn fsincos(a: FI, cos: bool) -> FI {
+    if a.empty() {
+        return a;
+    }
+    let nan = a.nan || a.has_inf();
+    if !(a.lo.abs() <= TRIG_MAX_ARG && a.hi.abs() <= TRIG_MAX_ARG) || a.hi - a.lo > TRIG_MAX_WIDTH {
+        return FI { lo: -1.0, hi: 1.0, nan };
+    }
+    let f = if cos { mathlib::cos } else { mathlib::sin };
+    let (fl, fh) = (f(a.lo), f(a.hi));
+    let mut r = FI::widened(fl.min(fh), fl.max(fh), nan, TRANS_ULPS);
+    // cos has its critical points at k pi (max for even k); sin at pi/2 + k pi.
+    let off = if cos { 0.0 } else { core::f64::consts::FRAC_PI_2 };
+    let pi = core::f64::consts::PI;
+    // Slack of 1e-6 in k: far above the rounding error of these divisions at |x| <= 1e6.
+    let k0 = ((a.lo - off) / pi - 1e-6).ceil() as i64;
+    let k1 = ((a.hi - off) / pi + 1e-6).floor() as i64;
+    for k in k0..=k1 {
+        let v = if k.rem_euclid(2) == 0 { 1.0 } else { -1.0 };
+        r = FI::join(r, FI::point(v));
+    }
+    r
+}
+
+fn ftan(a: FI) -> FI {
+    if a.empty() {
+        return a;
+    }
+    if !(a.lo.abs() <= TRIG_MAX_ARG && a.hi.abs() <= TRIG_MAX_ARG) || a.hi - a.lo > TRIG_MAX_WIDTH {
+        return FI::TOP;
+    }
+    let pi = core::f64::consts::PI;
+    let off = core::f64::consts::FRAC_PI_2;
+    let k0 = ((a.lo - off) / pi - 1e-6).ceil() as i64;
+    let k1 = ((a.hi - off) / pi + 1e-6).floor() as i64;
+    if k0 <= k1 {
+        return FI::TOP; // a pole may be inside
+    }
+    FI::widened(mathlib::tan(a.lo), mathlib::tan(a.hi), a.nan, TRANS_ULPS)
+}
+
+fn fatan2(y: FI, x: FI) -> FI {
+    let nan = y.nan || x.nan;
+    if y.empty() || x.empty() {
+        return FI { nan: true, ..FI::NAN };
+    }
+    let pi = core::f64::consts::PI;
+    // atan2 is monotone along each axis inside an open half-plane that excludes the
+    // branch cut (the negative x axis, where -0.0 and 0.0 differ): extrema at corners.
+    if x.lo > 0.0 || y.lo > 0.0 || y.hi < 0.0 {
+        let c = [
+            mathlib::atan2(y.lo, x.lo),
+            mathlib::atan2(y.lo, x.hi),
+            mathlib::atan2(y.hi, x.lo),
+            mathlib::atan2(y.hi, x.hi),
+        ];
+        let lo = c.iter().copied().fold(INF, f64::min);
+        let hi = c.iter().copied().fold(-INF, f64::max);
+        FI::widened(lo, hi, nan, TRANS_ULPS)
+    } else {
+        FI::widened(-pi, pi, nan, TRANS_ULPS)
+    }
+}
+
+fn fpow(a: FI, b: FI) -> FI {
+    if a.empty() || b.empty() {
+        return FI::TOP;
+    }
+    let nan = a.nan || b.nan;
+    let finite = a.lo.is_finite() && a.hi.is_finite() && b.lo.is_finite() && b.hi.is_finite();
+    if a.lo > 0.0 {
+        if !finite {
+            return FI { lo: 0.0, hi: INF, nan };
+        }
+        // x^y = exp(y ln x) with y ln x bilinear in (y, ln x): extrema at corners.
+        let c = [
+            mathlib::pow(a.lo, b.lo),
+            mathlib::pow(a.lo, b.hi),
+            mathlib::pow(a.hi, b.lo),
+            mathlib::pow(a.hi, b.hi),
+        ];
+        let lo = c.iter().copied().fold(INF, f64::min);
+        let hi = c.iter().copied().fold(-INF, f64::max);
+        let r = FI::widened(lo, hi, nan, TRANS_ULPS);
+        return FI { lo: r.lo.max(0.0), ..r };
+    }
+    // A fixed small integer exponent over any base: x^n is monotone on each side of 0.
+    if b.lo == b.hi && b.lo.fract() == 0.0 && b.lo.abs() <= 64.0 && finite {
+        let n = b.lo;
+        if n == 0.0 {
+            return FI::point(1.0);
+        }
+        if n < 0.0 && a.has_zero() {
+            return FI::TOP;
+        }
+        let (pl, ph) = (mathlib::pow(a.lo, n), mathlib::pow(a.hi, n));
+        let mut lo = pl.min(ph);
+        let mut hi = pl.max(ph);
+        if a.has_zero() {
+            // Even n: minimum 0 at 0; odd n: monotone, the ends suffice.
+            lo = lo.min(0.0);
+            hi = hi.max(0.0);
+        }
+        return FI::widened(lo, hi, nan, TRANS_ULPS);
+    }
+    FI::TOP
+}
+
+fn ffmod(a: FI, b: FI) -> FI {
+    if a.empty() || b.empty() || b.has_zero() || b.nan {
+        return FI::TOP;
+    }
+    let nan = a.nan || a.has_inf();
+    let m = b.lo.abs().max(b.hi.abs());
+    let mmin = b.lo.abs().min(b.hi.abs());
+    let (lo, hi) = (a.lo, a.hi);
+    if lo > -mmin && hi < mmin {
+        return a; // |x| < |y|: fmod is the identity (fmod is exact)
+    }
+    let r = if lo >= 0.0 {
+        FI::new(0.0, hi.min(m))
+    } else if hi <= 0.0 {
+        FI::new(lo.max(-m), 0.0)
+    } else {
+        FI::new(lo.max(-m), hi.min(m))
+    };
+    FI { nan, ..r }
+}
+
+fn fpymod(a: FI, b: FI) -> FI {
+    if a.empty() || b.empty() || b.has_zero() || b.nan {
+        return FI::TOP;
+    }
+    let nan = a.nan || a.has_inf();
+    // The result takes the divisor's sign; `m + y` rounds, so |r| <= |y| inclusive.
+    if b.lo > 0.0 {
+        if !a.empty() && a.lo >= 0.0 && a.hi < b.lo {
+            return a;
+        }
+        FI { lo: 0.0, hi: b.hi, nan }
+    } else {
+        if !a.empty() && a.hi <= 0.0 && a.lo > b.hi {
+            return a;
+        }
+        FI { lo: b.lo, hi: 0.0, nan }
+    }
+}
+
+fn fpyfloordiv(a: FI, b: FI) -> FI {
+    if a.empty() || b.empty() || b.has_zero() || b.nan {
+        return FI::TOP;
+    }
+    let q = fdiv(a, b);
+    if q.empty() {
+        return q;
+    }
+    // CPython's result is within 1 of floor of the rounded quotient.
+    FI {
+        lo: down(down(q.lo, TRANS_ULPS).floor() - 1.0, BASIC_ULPS),
+        hi: up(up(q.hi, TRANS_ULPS).ceil() + 1.0, BASIC_ULPS),
+        nan: true,
+    }
+}
+
+fn fnorm(args: &[FI]) -> FI {
+    let mut lo = [0.0f64; 4];
+    let mut hi = [0.0f64; 4];
+    let mut nan = false;
+    let n = args.len().min(4);
+    for i in 0..n {
+        let a = fabs(args[i]);
+        nan |= a.nan;
+        if a.empty() {
+            return FI { lo: 0.0, hi: INF, nan: true };
+        }
+        lo[i] = a.lo;
+        hi[i] = a.hi;
+    }
+    // Monotone in every |coordinate| (norm is within 1 ulp of the true norm).
+    let (l, h) = (mathlib::norm(&lo[..n]), mathlib::norm(&hi[..n]));
+    let r = FI::widened(l, h, nan, TRANS_ULPS);
+    FI { lo: r.lo.max(0.0), ..r }
+}
+
+fn fhypot(a: FI, b: FI) -> FI {
+    let (a, b) = (fabs(a), fabs(b));
+    if a.empty() || b.empty() {
+        return FI { lo: 0.0, hi: INF, nan: true };
+    }
+    let r = FI::widened(mathlib::hypot(a.lo, b.lo), mathlib::hypot(a.hi, b.hi), a.nan || b.nan, TRANS_ULPS);
+    FI { lo: r.lo.max(0.0), ..r }
+}
+
+// ---------- comparisons ----------
+
+fn fcmp(op: BinOp, a: FI, b: FI) -> BI {
+    let any_nan = a.nan || b.nan;
+    if a.empty() || b.empty() {
+        // Only NaN on a side: every ordered comparison is False, != is True.
+        return if op == BinOp::FNe { BI::point(true) } else { BI::point(false) };
+    }
+    let (t, f) = match op {
+        BinOp::FLt => (a.lo < b.hi, a.hi >= b.lo),
+        BinOp::FLe => (a.lo <= b.hi, a.hi > b.lo),
+        BinOp::FGt => (a.hi > b.lo, a.lo <= b.hi),
+        BinOp::FGe => (a.hi >= b.lo, a.lo < b.hi),
+        BinOp::FEq | BinOp::FNe => {
+            let may_eq = a.lo <= b.hi && b.lo <= a.hi;
+            let may_ne = !(a.lo == a.hi && b.lo == b.hi && a.lo == b.lo);
+            if op == BinOp::FEq {
+                (may_eq, may_ne)
+            } else {
+                (may_ne || any_nan, may_eq)
+            }
+        }
+        _ => (true, true),
+    };
+    // NaN makes ordered comparisons and == False, != True.
+    if op == BinOp::FNe {
+        BI::of(t, f)
+    } else {
+        BI::of(t, f || any_nan)
+    }
+}
+
+fn icmp(op: BinOp, a: II, b: II) -> BI {
+    let (t, f) = match op {
+        BinOp::ILt => (a.lo < b.hi, a.hi >= b.lo),
+        BinOp::ILe => (a.lo <= b.hi, a.hi > b.lo),
+        BinOp::IGt => (a.hi > b.lo, a.lo <= b.hi),
+        BinOp::IGe => (a.hi >= b.lo, a.lo < b.hi),
+        BinOp::IEq | BinOp::INe => {
+            let may_eq = a.lo <= b.hi && b.lo <= a.hi;
+            let may_ne = !(a.lo == a.hi && b.lo == b.hi && a.lo == b.lo);
+            if op == BinOp::IEq {
+                (may_eq, may_ne)
+            } else {
+                (may_ne, may_eq)
+            }
+        }
+        _ => (true, true),
+    };
+    BI::of(t, f)
+}
+
+// ---------- int helpers ----------
+
+fn i_arith(op: BinOp, a: II, b: II) -> II {
+    let (al, ah, bl, bh) = (a.lo as i128, a.hi as i128, b.lo as i128, b.hi as i128);
+    match op {
+        BinOp::IAdd => II::from_i128(al + bl, ah + bh),
+        BinOp::ISub => II::from_i128(al - bh, ah - bl),
+        _ => {
+            let c = [al * bl, al * bh, ah * bl, ah * bh];
+            II::from_i128(*c.iter().min().unwrap(), *c.iter().max().unwrap())
+        }
+    }
+}
+
+/// Whether the exact i128 result range of `op` may / may not leave i64.
+fn i_overflow(op: BinOp, a: II, b: II) -> BI {
+    let (al, ah, bl, bh) = (a.lo as i128, a.hi as i128, b.lo as i128, b.hi as i128);
+    let (lo, hi) = match op {
+        BinOp::IAdd => (al + bl, ah + bh),
+        BinOp::ISub => (al - bh, ah - bl),
+        _ => {
+            let c = [al * bl, al * bh, ah * bl, ah * bh];
+            (*c.iter().min().unwrap(), *c.iter().max().unwrap())
+        }
+    };
+    let (mn, mx) = (i64::MIN as i128, i64::MAX as i128);
+    // The range of a product is not all attained, but "may" only needs a superset.
+    BI::of(lo < mn || hi > mx, hi >= mn && lo <= mx)
+}
+
+fn i_floordiv(a: II, b: II) -> II {
+    let mut r: Option<II> = None;
+    let mut add = |v: II| r = Some(r.map_or(v, |w| II::join(w, v)));
+    if b.contains(0) {
+        add(II { lo: 0, hi: 0 }); // the reference evaluator gives 0 (the lowering raised)
+    }
+    if a.lo == i64::MIN && b.contains(-1) {
+        return II::TOP; // MIN // -1 wraps
+    }
+    // Floor division is monotone in a and, on each sign of b, extreme at the corners.
+    for (bl, bh) in [(b.lo.max(1), b.hi), (b.lo, b.hi.min(-1))] {
+        if bl <= bh {
+            let c = [
+                mathlib::i_floordiv(a.lo, bl),
+                mathlib::i_floordiv(a.lo, bh),
+                mathlib::i_floordiv(a.hi, bl),
+                mathlib::i_floordiv(a.hi, bh),
+            ];
+            add(II { lo: *c.iter().min().unwrap(), hi: *c.iter().max().unwrap() });
+        }
+    }
+    r.unwrap_or(II::TOP)
+}
+
+fn i_mod(a: II, b: II) -> II {
+    if a.lo == a.hi && b.lo == b.hi {
+        return II {
+            lo: if b.lo == 0 { 0 } else { mathlib::i_mod(a.lo, b.lo) },
+            hi: if b.lo == 0 { 0 } else { mathlib::i_mod(a.lo, b.lo) },
+        };
+    }
+    if b.lo > 0 && a.lo >= 0 && a.hi < b.lo {
+        return a;
+    }
+    // The result has the divisor's sign and |r| < |b| (0 for b == 0).
+    let lo = if b.lo < 0 { b.lo + 1 } else { 0 };
+    let hi = if b.hi > 0 { b.hi - 1 } else { 0 };
+    II { lo, hi }
+}
+
+fn i_cmp_f(i: II, f: FI) -> II {
+    let mut codes = [false; 4];
+    if f.nan {
+        codes[3] = true;
+    }
+    if !f.empty() {
+        let lo_vs_hi = mathlib::i_cmp_f(i.lo, f.hi);
+        let hi_vs_lo = mathlib::i_cmp_f(i.hi, f.lo);
+        codes[0] = lo_vs_hi == -1; // some i < some f
+        codes[2] = hi_vs_lo == 1; // some i > some f
+        codes[1] = lo_vs_hi <= 0 && hi_vs_lo >= 0; // ranges overlap
+    }
+    let vals = [-1i64, 0, 1, 2];
+    let mut r: Option<II> = None;
+    for (k, &on) in codes.iter().enumerate() {
+        if on {
+            let v = II { lo: vals[k], hi: vals[k] };
+            r = Some(r.map_or(v, |w| II::join(w, v)));
+        }
+    }
+    r.unwrap_or(II { lo: -1, hi: 2 })
+}
+
+// ---------- expressions ----------
+
+/// The set of values `e` takes when the locals range over `locals`.
+pub fn expr(e: &Expr, locals: &[AVal]) -> AVal {
+    match e {
+        Expr::F(v) => AVal::F(FI::point(*v)),
+        Expr::I(v) => AVal::I(II { lo: *v, hi: *v }),
+        Expr::B(v) => AVal::B(BI::point(*v)),
+        Expr::Local(s) => locals.get(*s as usize).copied().unwrap_or(AVal::F(FI::TOP)),
+        Expr::Un(op, a) => unop(*op, expr(a, locals)),
+        // x * x is a square (>= 0), not a product of two independent factors.
+        Expr::Bin(BinOp::FMul, a, b) if a == b => AVal::F(fsqr(expr(a, locals).f())),
+        Expr::Bin(op, a, b) => binop(*op, expr(a, locals), expr(b, locals)),
+        Expr::Call(f, args) => {
+            let vals: Vec<AVal> = args.iter().map(|a| expr(a, locals)).collect();
+            call(*f, &vals)
+        }
+        Expr::Select(c, a, b) => {
+            let (c, a, b) = (expr(c, locals).b(), expr(a, locals), expr(b, locals));
+            match (c.t, c.f) {
+                (true, false) => a,
+                (false, true) => b,
+                _ => AVal::join(a, b),
+            }
+        }
+    }
+}
+
+fn unop(op: UnOp, a: AVal) -> AVal {
+    use UnOp::*;
+    match op {
+        FNeg => AVal::F(fneg(a.f())),
+        FAbs => AVal::F(fabs(a.f())),
+        FSqrt => AVal::F(fsqrt(a.f())),
+        FFloor => AVal::F(fmono_exact(a.f(), f64::floor)),
+        FCeil => AVal::F(fmono_exact(a.f(), f64::ceil)),
+        FTrunc => AVal::F(fmono_exact(a.f(), f64::trunc)),
+        FNearest => AVal::F(fmono_exact(a.f(), f64::round_ties_even)),
+        FIsNan => {
+            let a = a.f();
+            AVal::B(BI::of(a.nan, !a.empty()))
+        }
+        FIsInf => {
+            let a = a.f();
+            let finite = !a.empty() && a.lo < INF && a.hi > -INF;
+            AVal::B(BI::of(a.has_inf(), a.nan || finite))
+        }
+        FIsFinite => {
+            let a = a.f();
+            let finite = !a.empty() && a.lo < INF && a.hi > -INF;
+            AVal::B(BI::of(finite, a.nan || a.has_inf()))
+        }
+        IToF => {
+            let a = a.i();
+            // Conversion rounds to nearest: monotone.
+            AVal::F(FI::widened(a.lo as f64, a.hi as f64, false, BASIC_ULPS))
+        }
+        FToI => {
+            let a = a.f();
+            // `as` saturates and is monotone; NaN gives 0.
+            let mut r = if a.empty() { II { lo: 0, hi: 0 } } else { II { lo: a.lo as i64, hi: a.hi as i64 } };
+            if a.nan {
+                r = II::join(r, II { lo: 0, hi: 0 });
+            }
+            AVal::I(r)
+        }
+        INeg => {
+            let a = a.i();
+            AVal::I(II::from_i128(-(a.hi as i128), -(a.lo as i128)))
+        }
+        IAbs => {
+            let a = a.i();
+            if a.lo == i64::MIN {
+                AVal::I(II::TOP)
+            } else if a.lo >= 0 {
+                AVal::I(a)
+            } else if a.hi <= 0 {
+                AVal::I(II { lo: -a.hi, hi: -a.lo })
+            } else {
+                AVal::I(II { lo: 0, hi: (-a.lo).max(a.hi) })
+            }
+        }
+        BToI => {
+            let a = a.b();
+            AVal::I(II { lo: if a.f { 0 } else { 1 }, hi: if a.t { 1 } else { 0 } })
+        }
+        Not => {
+            let a = a.b();
+            AVal::B(BI::of(a.f, a.t))
+        }
+    }
+}
+
+fn binop(op: BinOp, a: AVal, b: AVal) -> AVal {
+    use BinOp::*;
+    match op {
+        FAdd => AVal::F(fadd(a.f(), b.f())),
+        FSub => AVal::F(fadd(a.f(), fneg(b.f()))),
+        FMul => AVal::F(fmul(a.f(), b.f())),
+        FDiv => AVal::F(fdiv(a.f(), b.f())),
+        FCopysign => AVal::F(fcopysign(a.f(), b.f())),
+        FEq | FNe | FLt | FLe | FGt | FGe => AVal::B(fcmp(op, a.f(), b.f())),
+        IAdd | ISub | IMul => AVal::I(i_arith(op, a.i(), b.i())),
+        IEq | INe | ILt | ILe | IGt | IGe => AVal::B(icmp(op, a.i(), b.i())),
+        BAnd => {
+            let (a, b) = (a.b(), b.b());
+            AVal::B(BI::of(a.t && b.t, a.f || b.f))
+        }
+        BOr => {
+            let (a, b) = (a.b(), b.b());
+            AVal::B(BI::of(a.t || b.t, a.f && b.f))
+        }
+        BEq => {
+            let (a, b) = (a.b(), b.b());
+            AVal::B(BI::of((a.t && b.t) || (a.f && b.f), (a.t && b.f) || (a.f && b.t)))
+        }
+    }
+}
+
+fn call(f: Fun, args: &[AVal]) -> AVal {
+    let fa = |k: usize| args.get(k).map_or(FI::TOP, |v| v.f());
+    let ia = |k: usize| args.get(k).map_or(II::TOP, |v| v.i());
+    if args.len() != f.signature().0.len() {
+        return match f.signature().1 {
+            Ty::F64 => AVal::F(FI::TOP),
+            Ty::I64 => AVal::I(II::TOP),
+            Ty::Bool => AVal::B(BI::TOP),
+        };
+    }
+    let pi = core::f64::consts::PI;
+    let r = match f {
+        Fun::Exp => trans_inc(fa(0), -INF, INF, mathlib::exp),
+        Fun::Log => trans_inc(fa(0), 0.0, INF, mathlib::log),
+        Fun::Log2 => trans_inc(fa(0), 0.0, INF, mathlib::log2),
+        Fun::Log10 => trans_inc(fa(0), 0.0, INF, mathlib::log10),
+        Fun::Sin => fsincos(fa(0), false),
+        Fun::Cos => fsincos(fa(0), true),
+        Fun::Tan => ftan(fa(0)),
+        Fun::Asin => trans_inc(fa(0), -1.0, 1.0, mathlib::asin),
+        Fun::Acos => trans_dec(fa(0), -1.0, 1.0, mathlib::acos),
+        Fun::Atan => {
+            let r = trans_inc(fa(0), -INF, INF, mathlib::atan);
+            FI { lo: r.lo.max(down(-pi / 2.0, TRANS_ULPS)), hi: r.hi.min(up(pi / 2.0, TRANS_ULPS)), ..r }
+        }
+        Fun::Atan2 => fatan2(fa(0), fa(1)),
+        Fun::Pow => fpow(fa(0), fa(1)),
+        Fun::Fmod => ffmod(fa(0), fa(1)),
+        Fun::Hypot => fhypot(fa(0), fa(1)),
+        Fun::Norm2 | Fun::Norm3 | Fun::Norm4 => {
+            let v: Vec<FI> = (0..args.len()).map(fa).collect();
+            fnorm(&v)
+        }
+        Fun::PyMod => fpymod(fa(0), fa(1)),
+        Fun::PyFloorDiv => fpyfloordiv(fa(0), fa(1)),
+        Fun::IFloorDiv => return AVal::I(i_floordiv(ia(0), ia(1))),
+        Fun::IMod => return AVal::I(i_mod(ia(0), ia(1))),
+        Fun::IAddOv => return AVal::B(i_overflow(BinOp::IAdd, ia(0), ia(1))),
+        Fun::ISubOv => return AVal::B(i_overflow(BinOp::ISub, ia(0), ia(1))),
+        Fun::IMulOv => return AVal::B(i_overflow(BinOp::IMul, ia(0), ia(1))),
+        Fun::IDivOv => {
+            let (a, b) = (ia(0), ia(1));
+            let t = a.contains(i64::MIN) && b.contains(-1);
+            let only = a.lo == i64::MIN && a.hi == i64::MIN && b.lo == -1 && b.hi == -1;
+            return AVal::B(BI::of(t, !only));
+        }
+        Fun::ICmpF => return AVal::I(i_cmp_f(ia(0), fa(1))),
+    };
+    AVal::F(r)
+}
+
+// ---------- statements ----------
+
+/// What the returns reached so far may give.
+#[derive(Default, Clone, Copy)]
+struct Rets {
+    t: bool,
+    f: bool,
+    err: bool,
+}
+
+struct Flow {
+    /// The locals when control may fall through, `None` when it cannot.
+    next: Option<Vec<AVal>>,
+    /// `exits[n]`: locals when control may leave the n-th enclosing block.
+    exits: Vec<Option<Vec<AVal>>>,
+}
+
+fn join_locals(a: Option<Vec<AVal>>, b: Option<Vec<AVal>>) -> Option<Vec<AVal>> {
+    match (a, b) {
+        (None, x) | (x, None) => x,
+        (Some(a), Some(b)) => Some(a.into_iter().zip(b).map(|(x, y)| AVal::join(x, y)).collect()),
+    }
+}
+
+fn join_exits(a: &mut Vec<Option<Vec<AVal>>>, b: Vec<Option<Vec<AVal>>>) {
+    if a.len() < b.len() {
+        a.resize(b.len(), None);
+    }
+    for (k, e) in b.into_iter().enumerate() {
+        let cur = a[k].take();
+        a[k] = join_locals(cur, e);
+    }
+}
+
+fn stmts(body: &[Stmt], locals: Vec<AVal>, rets: &mut Rets) -> Flow {
+    let mut cur = Some(locals);
+    let mut exits: Vec<Option<Vec<AVal>>> = Vec::new();
+    for s in body {
+        let Some(mut l) = cur.take() else { break };
+        match s {
+            Stmt::Set(slot, e) => {
+                let v = expr(e, &l);
+                if let Some(x) = l.get_mut(*slot as usize) {
+                    *x = v;
+                }
+                cur = Some(l);
+            }
+            Stmt::If(c, a, b) => {
+                let c = expr(c, &l).b();
+                let mut next = None;
+                if c.t {
+                    let fl = stmts(a, l.clone(), rets);
+                    next = join_locals(next, fl.next);
+                    join_exits(&mut exits, fl.exits);
+                }
+                if c.f {
+                    let fl = stmts(b, l, rets);
+                    next = join_locals(next, fl.next);
+                    join_exits(&mut exits, fl.exits);
+                }
+                cur = next;
+            }
+            Stmt::Block(b) => {
+                let mut fl = stmts(b, l, rets);
+                let mut next = fl.next;
+                if !fl.exits.is_empty() {
+                    next = join_locals(next, fl.exits.remove(0));
+                }
+                join_exits(&mut exits, fl.exits);
+                cur = next;
+            }
+            Stmt::Exit(n) => {
+                let mut e = vec![None; *n as usize + 1];
+                e[*n as usize] = Some(l);
+                join_exits(&mut exits, e);
+            }
+            Stmt::Return(Ret::Value(es)) => {
+                if es.len() == 1 {
+                    match expr(&es[0], &l) {
+                        AVal::B(b) => {
+                            rets.t |= b.t;
+                            rets.f |= b.f;
+                        }
+                        _ => rets.err = true,
+                    }
+                } else {
+                    rets.err = true;
+                }
+            }
+            Stmt::Return(_) => rets.err = true,
+        }
+    }
+    Flow { next: cur, exits }
+}
+
+fn run(f: &Func, params: &[FI]) -> Rets {
+    let mut locals: Vec<AVal> = f
+        .locals
+        .iter()
+        .map(|t| match t {
+            Ty::F64 => AVal::F(FI::point(0.0)),
+            Ty::I64 => AVal::I(II { lo: 0, hi: 0 }),
+            Ty::Bool => AVal::B(BI::point(false)),
+        })
+        .collect();
+    for (l, p) in locals.iter_mut().zip(params) {
+        *l = AVal::F(*p);
+    }
+    let mut rets = Rets::default();
+    let fl = stmts(&f.body, locals, &mut rets);
+    // Falling off the end (or an exit past every block) returns None: not a bool.
+    if fl.next.is_some() || fl.exits.iter().any(|e| e.is_some()) {
+        rets.err = true;
+    }
+    rets
+}
+
+/// The predicate of `m` over the box `[x.0, x.1] × [y.0, y.1] × [z.0, z.1]`.
+///
+/// A box with a NaN or infinite bound, or with `lo > hi` on an axis, is [`BoxVerdict::Unknown`].
+pub fn eval_box(m: &Module, x: (f64, f64), y: (f64, f64), z: (f64, f64)) -> BoxVerdict {
+    let axes = [x, y, z];
+    if axes.iter().any(|&(lo, hi)| !(lo.is_finite() && hi.is_finite() && lo <= hi)) {
+        return BoxVerdict::Unknown;
+    }
+    let params: Vec<FI> = axes.iter().map(|&(lo, hi)| FI::new(lo, hi)).collect();
+    let r = run(&m.predicate, &params);
+    match (r.t, r.f, r.err) {
+        (true, false, false) => BoxVerdict::Forbidden,
+        (false, true, false) => BoxVerdict::Allowed,
+        _ => BoxVerdict::Unknown,
+    }
+}
+
+/// [`eval_box`] with the box as `[xmin, xmax, ymin, ymax, zmin, zmax]`.
+pub fn eval_bounds(m: &Module, b: [f64; 6]) -> BoxVerdict {
+    eval_box(m, (b[0], b[1]), (b[2], b[3]), (b[4], b[5]))
+}
