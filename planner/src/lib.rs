@@ -10,7 +10,9 @@
 
 pub mod astar;
 pub mod body;
+pub mod cells;
 pub mod certificate;
+pub mod certified;
 mod footprint;
 pub mod geometry;
 pub mod index;

@@ -1,0 +1,657 @@
+//! Certified planning: answers that are proofs, or `undecided`.
+//!
+//! An adaptive quadtree over the world's bounds at the planning height, cells labelled
+//! by [`crate::cells`]. Three answers:
+//! * **found**: a path through FREE cells, each segment checked to lie in the union of
+//!   the path's FREE cells. Every point within [`SLACK`] of a FREE cell is safe (its
+//!   queries were grown by `R + SLACK`), which absorbs the rounding of the check.
+//! * **infeasible**: the cells reachable from the start through FREE ∪ MIXED cells
+//!   (edge-adjacent) do not hold the goal. The cells tile the bounds, every point of a
+//!   BLOCKED cell is unsafe, and where a continuous path crosses from cell to cell at a
+//!   corner every cell around that point is unblocked, so they connect by edges: no
+//!   continuous path (staying inside the bounds) exists.
+//! * **undecided**: the budget (cells, minimum size, time) ran out first; the MIXED
+//!   cells that stand in the way are reported.
+//!
+//! Refinement is where the search needs it: the MIXED cells on the best FREE ∪ MIXED
+//! route, and when those are all at the minimum size, the MIXED cells of the component
+//! reachable from the start.
+//!
+//! [`certify_swept`] proves any planner's path safe by covering the disk of radius `R`
+//! swept along each segment with boxes on which every region answers Allowed.
+
+use std::collections::{BinaryHeap, HashMap, HashSet};
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+
+use crate::body::Body;
+use crate::cells::{Blocker, CellLabel, Labeller, Rect, SLACK};
+use crate::geometry::{Aabb, Point};
+use crate::region::{BoxVerdict, Region};
+use crate::shape::Shape;
+use crate::status::{path_length, secs};
+
+/// Budgets and resolutions of the certified planner.
+#[derive(Clone, Debug, Serialize)]
+pub struct CertifiedConfig {
+    /// Cells are not split below this side length (metres).
+    pub min_cell: f64,
+    /// Stop (undecided) when the quadtree has this many leaves.
+    pub max_cells: usize,
+    /// Stop (undecided) after this long.
+    pub time_limit: Duration,
+    /// Smallest box searched for when looking for a forbidden box that blocks a cell.
+    pub probe_min: f64,
+    /// Box queries per region per blocker search.
+    pub probe_budget: usize,
+}
+
+impl Default for CertifiedConfig {
+    fn default() -> Self {
+        CertifiedConfig {
+            min_cell: 0.01,
+            max_cells: 200_000,
+            time_limit: Duration::from_secs(30),
+            probe_min: 1e-4,
+            probe_budget: 400,
+        }
+    }
+}
+
+/// The problem: where, with what body, against what.
+pub struct CertifiedProblem<'r, 'a> {
+    /// The world's bounds; only x and y are used (states stay inside them).
+    pub bounds: Aabb,
+    /// The height of the states (the sphere's centre).
+    pub planning_height: f64,
+    /// The robot's body.
+    pub body: Body,
+    /// Static shapes with exact distances.
+    pub shapes: &'r [(String, Shape)],
+    /// Forbidden space that only answers point and box queries.
+    pub regions: &'r mut [&'a mut dyn Region],
+}
+
+/// What a found path rests on.
+#[derive(Clone, Debug, Serialize)]
+pub struct PathProof {
+    /// The FREE cells, in order, whose union holds every segment of the path.
+    pub cells: Vec<Rect>,
+}
+
+/// What an infeasibility rests on.
+#[derive(Clone, Debug, Serialize)]
+pub struct InfeasibilityProof {
+    /// Every FREE or MIXED cell reachable from the start; none holds the goal.
+    pub reachable: Vec<(Rect, CellLabel)>,
+    /// The BLOCKED cells bordering them, with what blocks each.
+    pub wall: Vec<(Rect, Blocker)>,
+}
+
+/// How certified planning ended.
+#[derive(Clone, Debug, Serialize)]
+#[serde(tag = "status", rename_all = "snake_case")]
+pub enum CertifiedStatus {
+    /// Proved: the path is safe.
+    Found {
+        /// Waypoints from start to goal (at the planning height).
+        path: Vec<Point>,
+        /// Length, metres.
+        length: f64,
+        /// The FREE cells it runs through.
+        proof: PathProof,
+    },
+    /// Proved: no safe path inside the bounds exists.
+    Infeasible {
+        /// The separated component and its wall.
+        proof: InfeasibilityProof,
+    },
+    /// Neither was proved within the budget.
+    Undecided {
+        /// Which budget stopped it.
+        reason: String,
+        /// The MIXED cells standing in the way (on the best remaining route).
+        mixed_cells: Vec<Rect>,
+        /// The smallest cell side reached.
+        min_cell: f64,
+    },
+    /// Proved: the start state is unsafe (or outside the bounds).
+    InvalidStart {
+        /// Why.
+        reason: String,
+        /// What blocks it, when a blocker was found.
+        blocker: Option<Blocker>,
+    },
+    /// Proved: the goal state is unsafe (or outside the bounds).
+    InvalidGoal {
+        /// Why.
+        reason: String,
+        /// What blocks it, when a blocker was found.
+        blocker: Option<Blocker>,
+    },
+}
+
+impl CertifiedStatus {
+    /// `found`, `infeasible`, `undecided`, `invalid_start` or `invalid_goal`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            CertifiedStatus::Found { .. } => "found",
+            CertifiedStatus::Infeasible { .. } => "infeasible",
+            CertifiedStatus::Undecided { .. } => "undecided",
+            CertifiedStatus::InvalidStart { .. } => "invalid_start",
+            CertifiedStatus::InvalidGoal { .. } => "invalid_goal",
+        }
+    }
+}
+
+/// What certified planning cost.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct CertifiedStats {
+    /// Leaves of the quadtree at the end.
+    pub cells: usize,
+    /// Of which FREE.
+    pub free: usize,
+    /// Of which BLOCKED.
+    pub blocked: usize,
+    /// Of which MIXED.
+    pub mixed: usize,
+    /// Box queries asked of the regions.
+    pub box_queries: usize,
+    /// Refinement rounds.
+    pub rounds: usize,
+    /// The smallest cell side.
+    pub min_cell: f64,
+    /// Wall-clock time.
+    pub seconds: f64,
+}
+
+/// The outcome and its cost.
+#[derive(Clone, Debug, Serialize)]
+pub struct CertifiedResult {
+    /// The answer.
+    pub status: CertifiedStatus,
+    /// What it cost.
+    pub stats: CertifiedStats,
+}
+
+struct Leaf {
+    rect: Rect,
+    label: CellLabel,
+    blocker: Option<Blocker>,
+    alive: bool,
+    /// Index of the initial grid cell it lies in.
+    home: usize,
+}
+
+struct Tree {
+    leaves: Vec<Leaf>,
+    /// Alive leaves per initial grid cell.
+    homes: Vec<Vec<usize>>,
+    nx: usize,
+    ny: usize,
+    x: Vec<f64>,
+    y: Vec<f64>,
+}
+
+impl Tree {
+    fn home_of(&self, px: f64, py: f64) -> Vec<usize> {
+        // The initial cells whose closed rectangle holds the point (1, 2 or 4).
+        let find = |v: &[f64], p: f64| -> Vec<usize> {
+            let n = v.len() - 1;
+            (0..n).filter(|&i| v[i] <= p && p <= v[i + 1]).collect()
+        };
+        let (ix, iy) = (find(&self.x, px), find(&self.y, py));
+        let mut out = Vec::new();
+        for &i in &ix {
+            for &j in &iy {
+                out.push(j * self.nx + i);
+            }
+        }
+        out
+    }
+
+    fn leaves_at(&self, px: f64, py: f64) -> Vec<usize> {
+        let mut out = Vec::new();
+        for h in self.home_of(px, py) {
+            for &l in &self.homes[h] {
+                if self.leaves[l].rect.contains(px, py) {
+                    out.push(l);
+                }
+            }
+        }
+        out
+    }
+
+    /// Leaves sharing an edge segment of positive length with leaf `l`.
+    fn neighbours(&self, l: usize) -> Vec<usize> {
+        let a = self.leaves[l].rect;
+        let h = self.leaves[l].home;
+        let (hx, hy) = ((h % self.nx) as i64, (h / self.nx) as i64);
+        let mut out = Vec::new();
+        for dy in -1..=1 {
+            for dx in -1..=1 {
+                let (i, j) = (hx + dx, hy + dy);
+                if i < 0 || j < 0 || i >= self.nx as i64 || j >= self.ny as i64 {
+                    continue;
+                }
+                for &m in &self.homes[j as usize * self.nx + i as usize] {
+                    if m == l {
+                        continue;
+                    }
+                    let b = self.leaves[m].rect;
+                    let xo = a.x0.max(b.x0) < a.x1.min(b.x1);
+                    let yo = a.y0.max(b.y0) < a.y1.min(b.y1);
+                    let xt = a.x1 == b.x0 || b.x1 == a.x0;
+                    let yt = a.y1 == b.y0 || b.y1 == a.y0;
+                    if (xt && yo) || (yt && xo) {
+                        out.push(m);
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    fn split(&mut self, l: usize, lab: &mut Labeller) {
+        let kids = self.leaves[l].rect.split4();
+        let home = self.leaves[l].home;
+        self.leaves[l].alive = false;
+        self.homes[home].retain(|&m| m != l);
+        for (rect, (label, blocker)) in kids.iter().zip(lab.label(&kids)) {
+            self.homes[home].push(self.leaves.len());
+            self.leaves.push(Leaf { rect: *rect, label, blocker, alive: true, home });
+        }
+    }
+}
+
+/// Shared edge between two adjacent rectangles: its midpoint.
+fn edge_midpoint(a: &Rect, b: &Rect) -> (f64, f64) {
+    if a.x1 == b.x0 || b.x1 == a.x0 {
+        let x = if a.x1 == b.x0 { a.x1 } else { a.x0 };
+        (x, 0.5 * (a.y0.max(b.y0) + a.y1.min(b.y1)))
+    } else {
+        let y = if a.y1 == b.y0 { a.y1 } else { a.y0 };
+        (0.5 * (a.x0.max(b.x0) + a.x1.min(b.x1)), y)
+    }
+}
+
+/// Is the segment `a`–`b` inside the union of `cells`? Clips it to each (Liang–Barsky)
+/// and checks the parameter intervals cover `[0, 1]` without a gap.
+pub fn segment_covered(a: (f64, f64), b: (f64, f64), cells: &[Rect]) -> bool {
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    let mut spans: Vec<(f64, f64)> = Vec::new();
+    for c in cells {
+        let (mut t0, mut t1) = (0.0f64, 1.0f64);
+        let mut ok = true;
+        for (p, q) in [(-dx, a.0 - c.x0), (dx, c.x1 - a.0), (-dy, a.1 - c.y0), (dy, c.y1 - a.1)] {
+            if p == 0.0 {
+                if q < 0.0 {
+                    ok = false;
+                }
+            } else {
+                let t = q / p;
+                if p < 0.0 {
+                    t0 = t0.max(t);
+                } else {
+                    t1 = t1.min(t);
+                }
+            }
+        }
+        if ok && t0 <= t1 {
+            spans.push((t0, t1));
+        }
+    }
+    spans.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let mut reach = 0.0f64;
+    let mut started = false;
+    for (t0, t1) in spans {
+        if t0 > reach || (!started && t0 > 0.0) {
+            return false;
+        }
+        started = true;
+        reach = reach.max(t1);
+        if reach >= 1.0 {
+            return true;
+        }
+    }
+    false
+}
+
+#[derive(PartialEq)]
+struct Open(f64, usize);
+impl Eq for Open {}
+impl PartialOrd for Open {
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Open {
+    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+        o.0.total_cmp(&self.0)
+    }
+}
+
+/// A* over alive leaves whose label passes `ok`, from any of `starts` to any of `goals`.
+/// MIXED cells cost `mixed_cost` times their length, steering routes through FREE ones.
+fn route(tree: &Tree, starts: &[usize], goals: &[usize], ok: impl Fn(CellLabel) -> bool, goal: (f64, f64), mixed_cost: f64) -> Option<Vec<usize>> {
+    let goalset: HashSet<usize> = goals.iter().copied().collect();
+    let mut g: HashMap<usize, f64> = HashMap::new();
+    let mut parent: HashMap<usize, usize> = HashMap::new();
+    let mut open = BinaryHeap::new();
+    let h = |l: usize| {
+        let (cx, cy) = tree.leaves[l].rect.centre();
+        (cx - goal.0).hypot(cy - goal.1)
+    };
+    for &s in starts {
+        if ok(tree.leaves[s].label) {
+            g.insert(s, 0.0);
+            open.push(Open(h(s), s));
+        }
+    }
+    let mut closed = HashSet::new();
+    while let Some(Open(_, l)) = open.pop() {
+        if !closed.insert(l) {
+            continue;
+        }
+        if goalset.contains(&l) {
+            let mut path = vec![l];
+            let mut cur = l;
+            while let Some(&p) = parent.get(&cur) {
+                path.push(p);
+                cur = p;
+            }
+            path.reverse();
+            return Some(path);
+        }
+        let gl = g[&l];
+        let (ax, ay) = tree.leaves[l].rect.centre();
+        for m in tree.neighbours(l) {
+            let lm = tree.leaves[m].label;
+            if !ok(lm) || closed.contains(&m) {
+                continue;
+            }
+            let (bx, by) = tree.leaves[m].rect.centre();
+            let w = if lm == CellLabel::Mixed { mixed_cost } else { 1.0 };
+            let ng = gl + w * (ax - bx).hypot(ay - by);
+            if g.get(&m).is_none_or(|&old| ng < old) {
+                g.insert(m, ng);
+                parent.insert(m, l);
+                open.push(Open(ng + h(m), m));
+            }
+        }
+    }
+    None
+}
+
+/// Leaves reachable from `starts` through leaves whose label passes `ok`.
+fn reachable(tree: &Tree, starts: &[usize], ok: impl Fn(CellLabel) -> bool) -> Vec<usize> {
+    let mut seen: HashSet<usize> = HashSet::new();
+    let mut stack: Vec<usize> = starts.iter().copied().filter(|&s| ok(tree.leaves[s].label)).collect();
+    seen.extend(stack.iter().copied());
+    while let Some(l) = stack.pop() {
+        for m in tree.neighbours(l) {
+            if ok(tree.leaves[m].label) && seen.insert(m) {
+                stack.push(m);
+            }
+        }
+    }
+    let mut v: Vec<usize> = seen.into_iter().collect();
+    v.sort_unstable();
+    v
+}
+
+/// A path through the FREE cells `cells` (consecutive ones adjacent): start, the
+/// shared edges' midpoints, goal; then shortened where a straight segment stays in
+/// their union. Every returned segment was checked with [`segment_covered`].
+fn path_through(cells: &[Rect], start: (f64, f64), goal: (f64, f64)) -> Option<Vec<(f64, f64)>> {
+    let mut w = vec![start];
+    for p in cells.windows(2) {
+        w.push(edge_midpoint(&p[0], &p[1]));
+    }
+    w.push(goal);
+    // Waypoint k lies on cell k-1's and cell k's boundary; a segment w[i]..w[j] can only
+    // use cells i-1 ..= j (clamped), which keeps the check local.
+    let cells_for = |i: usize, j: usize| &cells[i.saturating_sub(1)..j.min(cells.len())];
+    let mut out = vec![w[0]];
+    let mut i = 0;
+    while i + 1 < w.len() {
+        let mut best = i + 1;
+        let far = (i + 64).min(w.len() - 1);
+        for j in (i + 2..=far).rev() {
+            if segment_covered(w[i], w[j], cells_for(i, j)) {
+                best = j;
+                break;
+            }
+        }
+        if !segment_covered(w[i], w[best], cells_for(i, best)) {
+            return None;
+        }
+        out.push(w[best]);
+        i = best;
+    }
+    Some(out)
+}
+
+/// Plans with proofs; see the module docs. `start` and `goal` are taken at their x, y.
+pub fn plan_certified(problem: CertifiedProblem, start: Point, goal: Point, cfg: &CertifiedConfig) -> CertifiedResult {
+    let t0 = Instant::now();
+    let mut lab = Labeller {
+        regions: problem.regions,
+        shapes: problem.shapes,
+        body: problem.body,
+        planning_height: problem.planning_height,
+        probe_min: cfg.probe_min,
+        probe_budget: cfg.probe_budget,
+        box_queries: 0,
+    };
+    let b = problem.bounds;
+    let (s, g) = ((start.x, start.y), (goal.x, goal.y));
+    let inside = |p: (f64, f64)| b.min.x <= p.0 && p.0 <= b.max.x && b.min.y <= p.1 && p.1 <= b.max.y;
+    let finish = |status: CertifiedStatus, lab: &Labeller, tree: Option<&Tree>, rounds: usize| {
+        let mut st = CertifiedStats { box_queries: lab.box_queries, rounds, seconds: secs(t0.elapsed()), ..Default::default() };
+        if let Some(t) = tree {
+            st.min_cell = f64::INFINITY;
+            for l in t.leaves.iter().filter(|l| l.alive) {
+                st.cells += 1;
+                st.min_cell = st.min_cell.min(l.rect.size());
+                match l.label {
+                    CellLabel::Free => st.free += 1,
+                    CellLabel::Blocked => st.blocked += 1,
+                    CellLabel::Mixed => st.mixed += 1,
+                }
+            }
+        }
+        CertifiedResult { status, stats: st }
+    };
+    if !inside(s) {
+        let st = CertifiedStatus::InvalidStart { reason: "the start is outside the bounds".into(), blocker: None };
+        return finish(st, &lab, None, 0);
+    }
+    if !inside(g) {
+        let st = CertifiedStatus::InvalidGoal { reason: "the goal is outside the bounds".into(), blocker: None };
+        return finish(st, &lab, None, 0);
+    }
+    if let Some(bl) = lab.point_blocker(s.0, s.1) {
+        let st = CertifiedStatus::InvalidStart { reason: "the start is within R of certainly forbidden space".into(), blocker: Some(bl) };
+        return finish(st, &lab, None, 0);
+    }
+    if let Some(bl) = lab.point_blocker(g.0, g.1) {
+        let st = CertifiedStatus::InvalidGoal { reason: "the goal is within R of certainly forbidden space".into(), blocker: Some(bl) };
+        return finish(st, &lab, None, 0);
+    }
+
+    // Initial grid: cells no larger than R (so a single forbidden box can block one),
+    // and no smaller than the minimum cell.
+    let r = problem.body.radius();
+    let (w, h) = (b.max.x - b.min.x, b.max.y - b.min.y);
+    let s0 = if r > 0.0 { r.max(cfg.min_cell) } else { (w.max(h) / 16.0).max(cfg.min_cell) };
+    let nx = ((w / s0).ceil() as usize).max(1);
+    let ny = ((h / s0).ceil() as usize).max(1);
+    let xs: Vec<f64> = (0..=nx).map(|i| if i == nx { b.max.x } else { b.min.x + w * (i as f64 / nx as f64) }).collect();
+    let ys: Vec<f64> = (0..=ny).map(|j| if j == ny { b.max.y } else { b.min.y + h * (j as f64 / ny as f64) }).collect();
+    let mut rects = Vec::with_capacity(nx * ny);
+    for j in 0..ny {
+        for i in 0..nx {
+            rects.push(Rect { x0: xs[i], x1: xs[i + 1], y0: ys[j], y1: ys[j + 1] });
+        }
+    }
+    let labels = lab.label(&rects);
+    let mut tree = Tree { leaves: Vec::new(), homes: vec![Vec::new(); nx * ny], nx, ny, x: xs, y: ys };
+    for (k, (rect, (label, blocker))) in rects.into_iter().zip(labels).enumerate() {
+        tree.homes[k].push(k);
+        tree.leaves.push(Leaf { rect, label, blocker, alive: true, home: k });
+    }
+
+    let splittable = |t: &Tree, l: usize| t.leaves[l].label == CellLabel::Mixed && t.leaves[l].rect.size() / 2.0 >= cfg.min_cell;
+    let mut rounds = 0;
+    loop {
+        rounds += 1;
+        let sl = tree.leaves_at(s.0, s.1);
+        let gl = tree.leaves_at(g.0, g.1);
+        if let Some(&l) = sl.iter().find(|&&l| tree.leaves[l].label == CellLabel::Blocked) {
+            let st = CertifiedStatus::InvalidStart { reason: "the start lies in a blocked cell".into(), blocker: tree.leaves[l].blocker.clone() };
+            return finish(st, &lab, Some(&tree), rounds);
+        }
+        if let Some(&l) = gl.iter().find(|&&l| tree.leaves[l].label == CellLabel::Blocked) {
+            let st = CertifiedStatus::InvalidGoal { reason: "the goal lies in a blocked cell".into(), blocker: tree.leaves[l].blocker.clone() };
+            return finish(st, &lab, Some(&tree), rounds);
+        }
+        // Proved safe: a route through FREE cells.
+        if let Some(cells) = route(&tree, &sl, &gl, |c| c == CellLabel::Free, g, 1.0) {
+            let rects: Vec<Rect> = cells.iter().map(|&l| tree.leaves[l].rect).collect();
+            if let Some(p) = path_through(&rects, s, g) {
+                let path: Vec<Point> = p.iter().map(|&(x, y)| Point::new(x, y, problem.planning_height)).collect();
+                let length = path_length(&path);
+                let st = CertifiedStatus::Found { path, length, proof: PathProof { cells: rects } };
+                return finish(st, &lab, Some(&tree), rounds);
+            }
+        }
+        // Proved impossible: the goal is not even reachable through MIXED cells.
+        let open = |c: CellLabel| c != CellLabel::Blocked;
+        let Some(best) = route(&tree, &sl, &gl, open, g, 4.0) else {
+            let comp = reachable(&tree, &sl, open);
+            let compset: HashSet<usize> = comp.iter().copied().collect();
+            let mut wall = Vec::new();
+            let mut wall_seen = HashSet::new();
+            for &l in &comp {
+                for m in tree.neighbours(l) {
+                    if !compset.contains(&m) && wall_seen.insert(m) {
+                        if let Some(bl) = &tree.leaves[m].blocker {
+                            wall.push((tree.leaves[m].rect, bl.clone()));
+                        }
+                    }
+                }
+            }
+            let reach = comp.iter().map(|&l| (tree.leaves[l].rect, tree.leaves[l].label)).collect();
+            let st = CertifiedStatus::Infeasible { proof: InfeasibilityProof { reachable: reach, wall } };
+            return finish(st, &lab, Some(&tree), rounds);
+        };
+        let on_route: Vec<usize> = best.iter().copied().filter(|&l| tree.leaves[l].label == CellLabel::Mixed).collect();
+        let mut todo: Vec<usize> = on_route.iter().copied().filter(|&l| splittable(&tree, l)).collect();
+        if todo.is_empty() {
+            // The best route is stuck on minimum-size cells: refine the rest of the
+            // component that separates or joins start and goal.
+            todo = reachable(&tree, &sl, open).into_iter().filter(|&l| splittable(&tree, l)).collect();
+        }
+        let alive = tree.leaves.iter().filter(|l| l.alive).count();
+        let out_of = if todo.is_empty() {
+            Some(format!("every MIXED cell in the way is at the minimum size {} m", cfg.min_cell))
+        } else if alive + 3 * todo.len() > cfg.max_cells {
+            Some(format!("the cell budget ({}) is spent", cfg.max_cells))
+        } else if t0.elapsed() > cfg.time_limit {
+            Some(format!("the time budget ({:?}) is spent", cfg.time_limit))
+        } else {
+            None
+        };
+        if let Some(reason) = out_of {
+            let mixed_cells = on_route.iter().map(|&l| tree.leaves[l].rect).collect();
+            let mut st = finish(CertifiedStatus::Undecided { reason, mixed_cells, min_cell: 0.0 }, &lab, Some(&tree), rounds);
+            if let CertifiedStatus::Undecided { min_cell, .. } = &mut st.status {
+                *min_cell = st.stats.min_cell;
+            }
+            return st;
+        }
+        for l in todo {
+            tree.split(l, &mut lab);
+        }
+    }
+}
+
+/// The proof (or not) that a path is safe against the regions.
+#[derive(Clone, Debug, Serialize)]
+pub struct SweptCertificate {
+    /// Every box covering the swept body was Allowed by every region.
+    pub ok: bool,
+    /// Boxes that every region allowed.
+    pub allowed_boxes: usize,
+    /// Boxes at the minimum size that some region did not allow (empty when `ok`).
+    pub unproved: Vec<Aabb>,
+    /// Box queries asked.
+    pub box_queries: usize,
+}
+
+fn seg_distance(p: (f64, f64), a: (f64, f64), b: (f64, f64)) -> f64 {
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    let l2 = dx * dx + dy * dy;
+    let t = if l2 > 0.0 { (((p.0 - a.0) * dx + (p.1 - a.1) * dy) / l2).clamp(0.0, 1.0) } else { 0.0 };
+    (p.0 - (a.0 + t * dx)).hypot(p.1 - (a.1 + t * dy))
+}
+
+/// Covers the body swept along each segment of `path` (x, y at `planning_height`)
+/// with boxes on which every region answers Allowed, splitting boxes that are not
+/// down to `min_box`. `ok` is a proof that every state on the path keeps more than
+/// `R` from every forbidden point of the regions (static shapes can be passed in as
+/// [`crate::region::ShapeRegion`]s).
+pub fn certify_swept(path: &[Point], regions: &mut [&mut dyn Region], body: Body, planning_height: f64, min_box: f64) -> SweptCertificate {
+    let r = body.radius() + SLACK;
+    let (z0, z1) = body.z_band(planning_height, body.radius());
+    let (z0, z1) = (z0 - SLACK, z1 + SLACK);
+    let mut cert = SweptCertificate { ok: true, allowed_boxes: 0, unproved: Vec::new(), box_queries: 0 };
+    // Pieces no longer than 2R, so their boxes hug the segment.
+    let mut pieces = Vec::new();
+    for w in path.windows(2) {
+        let (a, b) = ((w[0].x, w[0].y), (w[1].x, w[1].y));
+        let n = (((b.0 - a.0).hypot(b.1 - a.1) / (2.0 * r)).ceil() as usize).max(1);
+        for k in 0..n {
+            let (t0, t1) = (k as f64 / n as f64, (k + 1) as f64 / n as f64);
+            let p = |t: f64| (a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1));
+            pieces.push((p(t0), p(t1)));
+        }
+    }
+    if path.len() == 1 {
+        let p = (path[0].x, path[0].y);
+        pieces.push((p, p));
+    }
+    for (a, b) in pieces {
+        let mut level = vec![Rect { x0: a.0.min(b.0) - r, x1: a.0.max(b.0) + r, y0: a.1.min(b.1) - r, y1: a.1.max(b.1) + r }];
+        while !level.is_empty() {
+            let boxes: Vec<Aabb> = level.iter().map(|c| c.to_box(SLACK, z0, z1)).collect();
+            let mut allowed = vec![true; level.len()];
+            for reg in regions.iter_mut() {
+                cert.box_queries += boxes.len();
+                for (ok, v) in allowed.iter_mut().zip(reg.classify_boxes(&boxes)) {
+                    *ok &= v == BoxVerdict::Allowed;
+                }
+            }
+            let mut next = Vec::new();
+            for (c, ok) in level.iter().zip(allowed) {
+                if ok {
+                    cert.allowed_boxes += 1;
+                } else if c.size() / 2.0 >= min_box {
+                    // Keep only quadrants that meet the swept disk (1-Lipschitz bound).
+                    for k in c.split4() {
+                        if seg_distance(k.centre(), a, b) - k.half_diag() <= r {
+                            next.push(k);
+                        }
+                    }
+                } else {
+                    cert.ok = false;
+                    cert.unproved.push(c.to_box(0.0, z0, z1));
+                }
+            }
+            level = next;
+        }
+    }
+    cert
+}
