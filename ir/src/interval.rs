@@ -507,12 +507,15 @@ fn fpyfloordiv(a: FI, b: FI) -> FI {
     if q.empty() {
         return q;
     }
-    // CPython's result is within 1 of floor of the rounded quotient.
-    FI {
-        lo: down(down(q.lo, TRANS_ULPS).floor() - 1.0, BASIC_ULPS),
-        hi: up(up(q.hi, TRANS_ULPS).ceil() + 1.0, BASIC_ULPS),
-        nan: true,
-    }
+    // CPython's `//` is floor of the exact quotient x / y (fmod is exact, and the
+    // rounded quotient is snapped back to the integer) while that integer is below
+    // 2^50; above, it is within a few ulps of it. `q` holds the exact quotient, so
+    // its floors, widened, hold the result.
+    let nan = a.nan || a.has_inf() || b.has_inf();
+    let (lo, hi) = (down(q.lo, TRANS_ULPS).floor(), up(q.hi, TRANS_ULPS).floor());
+    const EXACT: f64 = (1u64 << 50) as f64;
+    let n = if lo.abs() < EXACT && hi.abs() < EXACT { 0 } else { TRANS_ULPS };
+    FI { lo: down(lo, n), hi: up(hi, n), nan: nan || q.nan }
 }
 
 fn fnorm(args: &[FI]) -> FI {

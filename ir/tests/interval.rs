@@ -195,7 +195,11 @@ fn boxes() -> impl Strategy<Value = ([(f64, f64); 3], Vec<[f64; 3]>)> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 3000, ..ProptestConfig::default() })]
+    // 3000 cases by default; PROPTEST_CASES=200000 for a long hunt.
+    #![proptest_config(ProptestConfig {
+        cases: std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(3000),
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn corpus_box_verdicts_contain_point_verdicts((bx, pts) in boxes(), which in 0usize..9) {
@@ -297,4 +301,28 @@ fn branches_join_and_trig_widens() {
     assert_eq!(eval_box(&c[2], (0.0, 0.0), (0.0, 0.5), (0.0, 0.0)), BoxVerdict::Allowed);
     // z near pi: cos(z) ~ -1 < sin(y) + sqrt(x) for y in [0, 0.1].
     assert_eq!(eval_box(&c[2], (0.0, 0.01), (0.0, 0.1), (3.0, 3.2)), BoxVerdict::Forbidden);
+}
+
+#[test]
+fn most_small_boxes_are_decided() {
+    // Not vacuous: over random 1 cm boxes, the disk and the checkerboard are decided
+    // on most boxes (they are undecided only near their boundaries).
+    let c = corpus();
+    let mut seed = 0x9e3779b97f4a7c15u64;
+    let mut next = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for m in [&c[0], &c[3]] {
+        let mut decided = 0;
+        for _ in 0..2000 {
+            let (x, y, z) = (next() * 4.0 - 1.0, next() * 4.0, next() - 0.2);
+            if eval_box(m, (x, x + 0.01), (y, y + 0.01), (z, z + 0.01)) != BoxVerdict::Unknown {
+                decided += 1;
+            }
+        }
+        assert!(decided > 1800, "{}: {decided} of 2000 decided", m.object);
+    }
 }

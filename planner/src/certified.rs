@@ -333,8 +333,9 @@ impl Ord for Open {
 }
 
 /// A* over alive leaves whose label passes `ok`, from any of `starts` to any of `goals`.
-/// MIXED cells cost `mixed_cost` times their length, steering routes through FREE ones.
-fn route(tree: &Tree, starts: &[usize], goals: &[usize], ok: impl Fn(CellLabel) -> bool, goal: (f64, f64), mixed_cost: f64) -> Option<Vec<usize>> {
+/// Entering leaf `m` costs `weight(m)` times the step's length (FREE 1; MIXED more,
+/// steering routes through FREE cells and through MIXED cells that can still be split).
+fn route(tree: &Tree, starts: &[usize], goals: &[usize], ok: impl Fn(CellLabel) -> bool, goal: (f64, f64), weight: impl Fn(usize) -> f64) -> Option<Vec<usize>> {
     let goalset: HashSet<usize> = goals.iter().copied().collect();
     let mut g: HashMap<usize, f64> = HashMap::new();
     let mut parent: HashMap<usize, usize> = HashMap::new();
@@ -372,7 +373,7 @@ fn route(tree: &Tree, starts: &[usize], goals: &[usize], ok: impl Fn(CellLabel) 
                 continue;
             }
             let (bx, by) = tree.leaves[m].rect.centre();
-            let w = if lm == CellLabel::Mixed { mixed_cost } else { 1.0 };
+            let w = weight(m);
             let ng = gl + w * (ax - bx).hypot(ay - by);
             if g.get(&m).is_none_or(|&old| ng < old) {
                 g.insert(m, ng);
@@ -518,7 +519,7 @@ pub fn plan_certified(problem: CertifiedProblem, start: Point, goal: Point, cfg:
             return finish(st, &lab, Some(&tree), rounds);
         }
         // Proved safe: a route through FREE cells.
-        if let Some(cells) = route(&tree, &sl, &gl, |c| c == CellLabel::Free, g, 1.0) {
+        if let Some(cells) = route(&tree, &sl, &gl, |c| c == CellLabel::Free, g, |_| 1.0) {
             let rects: Vec<Rect> = cells.iter().map(|&l| tree.leaves[l].rect).collect();
             if let Some(p) = path_through(&rects, s, g) {
                 let path: Vec<Point> = p.iter().map(|&(x, y)| Point::new(x, y, problem.planning_height)).collect();
@@ -529,7 +530,10 @@ pub fn plan_certified(problem: CertifiedProblem, start: Point, goal: Point, cfg:
         }
         // Proved impossible: the goal is not even reachable through MIXED cells.
         let open = |c: CellLabel| c != CellLabel::Blocked;
-        let Some(best) = route(&tree, &sl, &gl, open, g, 4.0) else {
+        // MIXED cells cost 4 times their length. (Steering away from minimum-size ones
+        // as well was tried: it refines one route per round and is slower to conclude.)
+        let weight = |m: usize| if tree.leaves[m].label == CellLabel::Mixed { 4.0 } else { 1.0 };
+        let Some(best) = route(&tree, &sl, &gl, open, g, weight) else {
             let comp = reachable(&tree, &sl, open);
             let compset: HashSet<usize> = comp.iter().copied().collect();
             let mut wall = Vec::new();
