@@ -326,3 +326,71 @@ fn most_small_boxes_are_decided() {
         assert!(decided > 1800, "{}: {decided} of 2000 decided", m.object);
     }
 }
+
+/// Random int expressions: floats of the box converted, big constants, every int op.
+fn iexpr() -> impl Strategy<Value = Expr> {
+    let leaf = prop_oneof![
+        (0u16..3, prop_oneof![Just(1.0), Just(3.7), Just(1e18), Just(-2.5e18)])
+            .prop_map(|(s, k)| u(UnOp::FToI, u(UnOp::FFloor, b(BinOp::FMul, l(s), f(k))))),
+        (0u16..3).prop_map(|s| u(UnOp::FToI, u(UnOp::FNearest, l(s)))),
+        prop_oneof![Just(0i64), Just(1), Just(-1), Just(2), Just(7), Just(i64::MAX), Just(i64::MIN), -100i64..100]
+            .prop_map(Expr::I),
+        (0u16..3).prop_map(|s| u(UnOp::BToI, b(BinOp::FLt, l(s), f(0.5)))),
+    ];
+    leaf.prop_recursive(3, 16, 2, |inner| {
+        let bin = [BinOp::IAdd, BinOp::ISub, BinOp::IMul];
+        let un = [UnOp::INeg, UnOp::IAbs];
+        let fun = [Fun::IFloorDiv, Fun::IMod];
+        prop_oneof![
+            (0..bin.len(), inner.clone(), inner.clone()).prop_map(move |(k, a, c)| b(bin[k], a, c)),
+            (0..un.len(), inner.clone()).prop_map(move |(k, a)| u(un[k], a)),
+            // The lowering guards `MIN // -1` (IDivOv) before every `//`; so do we.
+            (0..fun.len(), inner.clone(), inner.clone()).prop_map(move |(k, a, d)| {
+                let is_min = b(BinOp::IEq, a.clone(), Expr::I(i64::MIN));
+                let safe = Expr::Select(Box::new(is_min), Box::new(Expr::I(0)), Box::new(a));
+                c(fun[k], vec![safe, d])
+            }),
+            (inner.clone(), 0u16..3).prop_map(|(a, s)| c(Fun::ICmpF, vec![a, b(BinOp::FMul, l(s), f(1e18))])),
+            (inner, 0u16..3).prop_map(|(a, s)| u(UnOp::FToI, b(BinOp::FAdd, u(UnOp::IToF, a), l(s)))),
+        ]
+    })
+}
+
+fn bexpr() -> impl Strategy<Value = Expr> {
+    let cmp = [BinOp::IEq, BinOp::INe, BinOp::ILt, BinOp::ILe, BinOp::IGt, BinOp::IGe];
+    let ov = [Fun::IAddOv, Fun::ISubOv, Fun::IMulOv, Fun::IDivOv];
+    let atom = prop_oneof![
+        (0..cmp.len(), iexpr(), iexpr()).prop_map(move |(k, a, d)| b(cmp[k], a, d)),
+        (0..ov.len(), iexpr(), iexpr()).prop_map(move |(k, a, d)| c(ov[k], vec![a, d])),
+        (0u16..3).prop_map(|s| u(UnOp::FIsFinite, b(BinOp::FDiv, f(1.0), l(s)))),
+    ];
+    atom.prop_recursive(2, 8, 2, |inner| {
+        prop_oneof![
+            (inner.clone(), inner.clone()).prop_map(|(a, d)| b(BinOp::BAnd, a, d)),
+            (inner.clone(), inner.clone()).prop_map(|(a, d)| b(BinOp::BOr, a, d)),
+            (inner.clone(), inner.clone()).prop_map(|(a, d)| b(BinOp::BEq, a, d)),
+            inner.prop_map(|a| u(UnOp::Not, a)),
+        ]
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(3000),
+        ..ProptestConfig::default()
+    })]
+
+    #[test]
+    fn random_int_expressions_are_contained((bx, pts) in boxes(), guard in bexpr(), e in bexpr()) {
+        // A guard that raises, then a bool: raising points must keep boxes undecided.
+        let m = module("ints", vec![], vec![
+            Stmt::If(guard, vec![Stmt::Return(Ret::Raise(ErrKind::IntOverflow))], vec![]),
+            ret(e),
+        ]);
+        let v = eval_box(&m, bx[0], bx[1], bx[2]);
+        for p in &pts {
+            let pv = eval_predicate(&m, p[0], p[1], p[2]);
+            prop_assert!(point_ok(v, pv), "{:?} box {:?} verdict {:?} but point {:?} gives {:?}", m.predicate.body, bx, v, p, pv);
+        }
+    }
+}
