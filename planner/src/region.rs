@@ -54,17 +54,12 @@ pub trait Region {
     fn classify(&mut self, points: &[Point]) -> Vec<bool>;
     /// A box that contains every forbidden point, if the region knows one.
     fn bounding_box(&self) -> Option<Aabb>;
-    /// One [`BoxVerdict`] per box, in order. The default knows nothing about boxes
-    /// except what the bounding box proves: a box that misses it is allowed.
+    /// One [`BoxVerdict`] per box, in order. The default answers Unknown for every
+    /// box, which is always sound. It does not use [`Region::bounding_box`]: for a
+    /// compiled predicate that box is the predicate's own claim, which a proof must not
+    /// take on trust; regions that know their geometry override this.
     fn classify_boxes(&mut self, boxes: &[Aabb]) -> Vec<BoxVerdict> {
-        let bb = self.bounding_box();
-        boxes
-            .iter()
-            .map(|b| match bb {
-                Some(bb) if !boxes_touch(b, &bb) => BoxVerdict::Allowed,
-                _ => BoxVerdict::Unknown,
-            })
-            .collect()
+        vec![BoxVerdict::Unknown; boxes.len()]
     }
 }
 

@@ -285,14 +285,15 @@ fn regions_outside_the_body_band_have_no_effect() {
 
 #[test]
 fn regions_that_cannot_answer_boxes_leave_it_undecided_not_proved() {
-    // A region with only the default box answer (Unknown near its bounding box).
+    // A region with only the default box answer (Unknown for every box), even though
+    // its claimed bounding box would have allowed most of the world: not trusted.
     let disk = Ring { c: (3.0, 1.5), r_in: 0.0, r_out: 0.5 };
     let mut reg = stpr_planner::region::FnRegion {
         name: "opaque".into(),
         bbox: Some(Aabb::from_bounds([2.5, 3.5, 0.0, 3.0, -5.0, 5.0])),
         f: move |p: &Point| disk.holds(p),
     };
-    // It spans the world's width: no FREE route, and nothing is proved blocked.
+    // No cell is FREE and none is proved blocked: neither answer is a proof.
     let r = plan([0.0, 6.0, 0.0, 3.0], &[], &mut [&mut reg], sphere(), (1.0, 1.5), (5.0, 1.5), &cfg(0.05));
     assert_eq!(r.status.name(), "undecided");
 }
