@@ -201,6 +201,13 @@ impl Labeller<'_, '_> {
     /// state of `c` (the body's metric): depth first, nearest half first, halving the
     /// longest side down to `probe_min`, at most `probe_budget` queries per region.
     pub fn region_blocker(&mut self, c: &Rect) -> Option<Blocker> {
+        let all = vec![false; self.regions.len()];
+        self.region_blocker_skipping(c, &all)
+    }
+
+    /// [`Labeller::region_blocker`] without the regions marked in `skip` (those that
+    /// already allowed the whole neighbourhood of `c`, so cannot block it).
+    fn region_blocker_skipping(&mut self, c: &Rect, skip: &[bool]) -> Option<Blocker> {
         let r = self.body.radius() - SLACK;
         if r <= 0.0 {
             return None;
@@ -217,6 +224,9 @@ impl Labeller<'_, '_> {
         };
         let area = Aabb { min: Point::new(x0, y0, z0), max: Point::new(x1, y1, z1) };
         for k in 0..self.regions.len() {
+            if skip.get(k) == Some(&true) {
+                continue;
+            }
             let mut stack = vec![area];
             let mut asked = 0;
             while let Some(b) = stack.pop() {
@@ -267,28 +277,26 @@ impl Labeller<'_, '_> {
         let r = self.body.radius() + SLACK;
         let (z0, z1) = self.band();
         let mut free: Vec<bool> = cells.iter().map(|c| self.shapes_clear(c)).collect();
+        // allowed[i][k]: region k allowed the whole neighbourhood of cell i.
+        let mut allowed = vec![vec![false; self.regions.len()]; cells.len()];
         for k in 0..self.regions.len() {
-            let idx: Vec<usize> = (0..cells.len()).filter(|&i| free[i]).collect();
-            if idx.is_empty() {
-                break;
-            }
-            let boxes: Vec<Aabb> = idx.iter().map(|&i| cells[i].to_box(r, z0, z1)).collect();
+            let boxes: Vec<Aabb> = cells.iter().map(|c| c.to_box(r, z0, z1)).collect();
             self.box_queries += boxes.len();
             let v = self.regions[k].classify_boxes(&boxes);
-            for (j, &i) in idx.iter().enumerate() {
-                if v.get(j) != Some(&BoxVerdict::Allowed) {
-                    free[i] = false;
-                }
+            for i in 0..cells.len() {
+                allowed[i][k] = v.get(i) == Some(&BoxVerdict::Allowed);
+                free[i] &= allowed[i][k];
             }
         }
         cells
             .iter()
             .zip(free)
-            .map(|(c, f)| {
+            .zip(allowed)
+            .map(|((c, f), skip)| {
                 if f {
                     return (CellLabel::Free, None);
                 }
-                match self.shape_blocker(c).or_else(|| self.region_blocker(c)) {
+                match self.shape_blocker(c).or_else(|| self.region_blocker_skipping(c, &skip)) {
                     Some(b) => (CellLabel::Blocked, Some(b)),
                     None => (CellLabel::Mixed, None),
                 }

@@ -54,7 +54,7 @@ impl Default for CertifiedConfig {
             max_cells: 200_000,
             time_limit: Duration::from_secs(30),
             probe_min: 1e-4,
-            probe_budget: 400,
+            probe_budget: 150,
         }
     }
 }

@@ -5,6 +5,11 @@
 //! obstacles come from SDF worlds as exact shapes, and the planners ask one question of
 //! the world: is this state (and this edge) at least the robot radius away from
 //! everything forbidden ([`validity::ClearanceChecker`]).
+//!
+//! [`certified`] answers with proofs instead of samples: regions answer box queries
+//! ([`region::Region::classify_boxes`]), cells are proved FREE or BLOCKED
+//! ([`cells`]), and the outcome is `found` (a path through FREE cells), `infeasible`
+//! (start and goal separated by BLOCKED cells) or `undecided`.
 
 #![warn(missing_docs)]
 
