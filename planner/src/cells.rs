@@ -279,13 +279,13 @@ impl Labeller<'_, '_> {
         let mut free: Vec<bool> = cells.iter().map(|c| self.shapes_clear(c)).collect();
         // allowed[i][k]: region k allowed the whole neighbourhood of cell i.
         let mut allowed = vec![vec![false; self.regions.len()]; cells.len()];
-        for k in 0..self.regions.len() {
-            let boxes: Vec<Aabb> = cells.iter().map(|c| c.to_box(r, z0, z1)).collect();
+        let boxes: Vec<Aabb> = cells.iter().map(|c| c.to_box(r, z0, z1)).collect();
+        for (k, reg) in self.regions.iter_mut().enumerate() {
             self.box_queries += boxes.len();
-            let v = self.regions[k].classify_boxes(&boxes);
-            for i in 0..cells.len() {
-                allowed[i][k] = v.get(i) == Some(&BoxVerdict::Allowed);
-                free[i] &= allowed[i][k];
+            let v = reg.classify_boxes(&boxes);
+            for (i, (a, f)) in allowed.iter_mut().zip(free.iter_mut()).enumerate() {
+                a[k] = v.get(i) == Some(&BoxVerdict::Allowed);
+                *f &= a[k];
             }
         }
         cells

@@ -146,7 +146,7 @@ impl Region for ShapeRegion {
 
 /// Margin for the rounding of [`Shape::distance`] (metres; far above its error at
 /// world scales, far below any geometry that matters).
-pub(crate) const SHAPE_SLACK: f64 = 1e-9;
+pub const SHAPE_SLACK: f64 = 1e-9;
 
 /// A sound verdict of "inside the shape" on a box: Allowed when the shape is farther
 /// than the box's half-diagonal from its centre (distance is 1-Lipschitz); Forbidden
