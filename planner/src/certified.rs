@@ -188,6 +188,10 @@ struct Tree {
     leaves: Vec<Leaf>,
     /// Alive leaves per initial grid cell.
     homes: Vec<Vec<usize>>,
+    /// Alive leaves by (side, exact coordinate of that side, home): sides are x0, x1,
+    /// y0, y1. Split midpoints are computed once, so neighbours share coordinates bit
+    /// for bit and an edge neighbour is found by an exact lookup.
+    sides: HashMap<(u8, u64, usize), Vec<usize>>,
     nx: usize,
     ny: usize,
     x: Vec<f64>,
@@ -223,44 +227,73 @@ impl Tree {
         out
     }
 
-    /// Leaves sharing an edge segment of positive length with leaf `l`.
+    fn side_keys(&self, l: usize) -> [(u8, u64, usize); 4] {
+        let (r, h) = (self.leaves[l].rect, self.leaves[l].home);
+        [(0, r.x0.to_bits(), h), (1, r.x1.to_bits(), h), (2, r.y0.to_bits(), h), (3, r.y1.to_bits(), h)]
+    }
+
+    fn add(&mut self, leaf: Leaf) {
+        let (home, l) = (leaf.home, self.leaves.len());
+        self.leaves.push(leaf);
+        self.homes[home].push(l);
+        for k in self.side_keys(l) {
+            self.sides.entry(k).or_default().push(l);
+        }
+    }
+
+    fn remove(&mut self, l: usize) {
+        self.leaves[l].alive = false;
+        let home = self.leaves[l].home;
+        self.homes[home].retain(|&m| m != l);
+        for k in self.side_keys(l) {
+            if let Some(v) = self.sides.get_mut(&k) {
+                v.retain(|&m| m != l);
+            }
+        }
+    }
+
+    /// Leaves sharing an edge segment of positive length with leaf `l`: across its
+    /// right edge, leaves whose left side is at its x1, in its home or the next one
+    /// (positive overlap keeps them in the same row of homes); likewise for the others.
     fn neighbours(&self, l: usize) -> Vec<usize> {
         let a = self.leaves[l].rect;
         let h = self.leaves[l].home;
-        let (hx, hy) = ((h % self.nx) as i64, (h / self.nx) as i64);
+        let (hx, hy) = (h % self.nx, h / self.nx);
         let mut out = Vec::new();
-        for dy in -1..=1 {
-            for dx in -1..=1 {
-                let (i, j) = (hx + dx, hy + dy);
-                if i < 0 || j < 0 || i >= self.nx as i64 || j >= self.ny as i64 {
-                    continue;
-                }
-                for &m in &self.homes[j as usize * self.nx + i as usize] {
-                    if m == l {
-                        continue;
-                    }
+        // (side the neighbour has there, coordinate, the home across, vertical edge?)
+        let across = [
+            (1u8, a.x0, (hx > 0).then(|| h - 1), true),
+            (0u8, a.x1, (hx + 1 < self.nx).then(|| h + 1), true),
+            (3u8, a.y0, (hy > 0).then(|| h - self.nx), false),
+            (2u8, a.y1, (hy + 1 < self.ny).then(|| h + self.nx), false),
+        ];
+        for (side, v, other) in across.iter().map(|&(s, v, o, _)| (s, v, o)) {
+            for home in std::iter::once(h).chain(other) {
+                let Some(list) = self.sides.get(&(side, v.to_bits(), home)) else { continue };
+                for &m in list {
                     let b = self.leaves[m].rect;
-                    let xo = a.x0.max(b.x0) < a.x1.min(b.x1);
-                    let yo = a.y0.max(b.y0) < a.y1.min(b.y1);
-                    let xt = a.x1 == b.x0 || b.x1 == a.x0;
-                    let yt = a.y1 == b.y0 || b.y1 == a.y0;
-                    if (xt && yo) || (yt && xo) {
+                    let overlap = if side < 2 {
+                        a.y0.max(b.y0) < a.y1.min(b.y1)
+                    } else {
+                        a.x0.max(b.x0) < a.x1.min(b.x1)
+                    };
+                    if m != l && overlap {
                         out.push(m);
                     }
                 }
             }
         }
+        // In creation order: the order A* breaks ties in (it matters for its speed).
+        out.sort_unstable();
         out
     }
 
     fn split(&mut self, l: usize, lab: &mut Labeller) {
         let kids = self.leaves[l].rect.split4();
         let home = self.leaves[l].home;
-        self.leaves[l].alive = false;
-        self.homes[home].retain(|&m| m != l);
+        self.remove(l);
         for (rect, (label, blocker)) in kids.iter().zip(lab.label(&kids)) {
-            self.homes[home].push(self.leaves.len());
-            self.leaves.push(Leaf { rect: *rect, label, blocker, alive: true, home });
+            self.add(Leaf { rect: *rect, label, blocker, alive: true, home });
         }
     }
 }
@@ -498,10 +531,9 @@ pub fn plan_certified(problem: CertifiedProblem, start: Point, goal: Point, cfg:
         }
     }
     let labels = lab.label(&rects);
-    let mut tree = Tree { leaves: Vec::new(), homes: vec![Vec::new(); nx * ny], nx, ny, x: xs, y: ys };
+    let mut tree = Tree { leaves: Vec::new(), homes: vec![Vec::new(); nx * ny], sides: HashMap::new(), nx, ny, x: xs, y: ys };
     for (k, (rect, (label, blocker))) in rects.into_iter().zip(labels).enumerate() {
-        tree.homes[k].push(k);
-        tree.leaves.push(Leaf { rect, label, blocker, alive: true, home: k });
+        tree.add(Leaf { rect, label, blocker, alive: true, home: k });
     }
 
     let splittable = |t: &Tree, l: usize| t.leaves[l].label == CellLabel::Mixed && t.leaves[l].rect.size() / 2.0 >= cfg.min_cell;
