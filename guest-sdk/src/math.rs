@@ -1,6 +1,7 @@
 //! The `math` module predicates may import.
 //!
-//! Hand-written over Rust's `f64` instead of taken from rustpython-stdlib: that crate
+//! Hand-written over stpr_ir::mathlib (the compiled tier's math, so both tiers give
+//! the same bits; `libm` for the few functions the compiled tier never calls) instead of taken from rustpython-stdlib: that crate
 //! brings dozens of modules (and C libraries) a predicate must never see, and their
 //! code stays in the module even when they are not registered.
 //! Errors follow CPython: a domain error is `ValueError("math domain error")`,
@@ -10,9 +11,10 @@ pub(crate) use math::module_def;
 
 #[rustpython_vm::pymodule]
 mod math {
+    use stpr_ir::mathlib as M;
     use rustpython_vm::{
-        function::{ArgIntoFloat, OptionalArg, PosArgs},
-        AsObject, PyObjectRef, PyResult, VirtualMachine,
+        function::{ArgIntoFloat, FuncArgs, OptionalArg, PosArgs},
+        AsObject, PyObjectRef, PyResult, TryFromObject, VirtualMachine,
     };
 
     #[pyattr(name = "pi")]
@@ -64,12 +66,12 @@ mod math {
     #[pyfunction]
     fn exp(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
         let x = x.into_float();
-        checked(x, x.exp(), true, vm)
+        checked(x, M::exp(x), true, vm)
     }
     #[pyfunction]
     fn expm1(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
         let x = x.into_float();
-        checked(x, x.exp_m1(), true, vm)
+        checked(x, libm::expm1(x), true, vm)
     }
     #[pyfunction]
     fn log(x: ArgIntoFloat, base: OptionalArg<ArgIntoFloat>, vm: &VirtualMachine) -> PyResult<f64> {
@@ -87,9 +89,9 @@ mod math {
                         domain(vm)
                     });
                 }
-                Ok(x.ln() / b.ln())
+                Ok(M::log(x) / M::log(b))
             }
-            OptionalArg::Missing => Ok(x.ln()),
+            OptionalArg::Missing => Ok(M::log(x)),
         }
     }
     #[pyfunction]
@@ -98,7 +100,7 @@ mod math {
         if x <= 0.0 {
             return Err(domain(vm));
         }
-        Ok(x.log10())
+        Ok(M::log10(x))
     }
     #[pyfunction]
     fn log2(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
@@ -106,7 +108,7 @@ mod math {
         if x <= 0.0 {
             return Err(domain(vm));
         }
-        Ok(x.log2())
+        Ok(M::log2(x))
     }
     #[pyfunction]
     fn log1p(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
@@ -114,7 +116,7 @@ mod math {
         if x <= -1.0 {
             return Err(domain(vm));
         }
-        Ok(x.ln_1p())
+        Ok(libm::log1p(x))
     }
     #[pyfunction]
     fn pow(x: ArgIntoFloat, y: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
@@ -125,7 +127,7 @@ mod math {
         if x < 0.0 && x.is_finite() && y.is_finite() && y.fract() != 0.0 {
             return Err(domain(vm));
         }
-        let r = x.powf(y);
+        let r = M::pow(x, y);
         if r.is_infinite() && x.is_finite() && y.is_finite() {
             return Err(vm.new_overflow_error("math range error".to_owned()));
         }
@@ -138,7 +140,7 @@ mod math {
         if x.is_infinite() {
             return Err(domain(vm));
         }
-        Ok(x.sin())
+        Ok(M::sin(x))
     }
     #[pyfunction]
     fn cos(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
@@ -146,7 +148,7 @@ mod math {
         if x.is_infinite() {
             return Err(domain(vm));
         }
-        Ok(x.cos())
+        Ok(M::cos(x))
     }
     #[pyfunction]
     fn tan(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
@@ -154,48 +156,48 @@ mod math {
         if x.is_infinite() {
             return Err(domain(vm));
         }
-        Ok(x.tan())
+        Ok(M::tan(x))
     }
     #[pyfunction]
     fn asin(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
         let x = x.into_float();
-        checked(x, x.asin(), false, vm)
+        checked(x, M::asin(x), false, vm)
     }
     #[pyfunction]
     fn acos(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
         let x = x.into_float();
-        checked(x, x.acos(), false, vm)
+        checked(x, M::acos(x), false, vm)
     }
     #[pyfunction]
     fn atan(x: ArgIntoFloat) -> f64 {
-        x.into_float().atan()
+        M::atan(x.into_float())
     }
     #[pyfunction]
     fn atan2(y: ArgIntoFloat, x: ArgIntoFloat) -> f64 {
-        y.into_float().atan2(x.into_float())
+        M::atan2(y.into_float(), x.into_float())
     }
     #[pyfunction]
     fn sinh(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
         let x = x.into_float();
-        checked(x, x.sinh(), true, vm)
+        checked(x, libm::sinh(x), true, vm)
     }
     #[pyfunction]
     fn cosh(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
         let x = x.into_float();
-        checked(x, x.cosh(), true, vm)
+        checked(x, libm::cosh(x), true, vm)
     }
     #[pyfunction]
     fn tanh(x: ArgIntoFloat) -> f64 {
-        x.into_float().tanh()
+        libm::tanh(x.into_float())
     }
     #[pyfunction]
     fn asinh(x: ArgIntoFloat) -> f64 {
-        x.into_float().asinh()
+        libm::asinh(x.into_float())
     }
     #[pyfunction]
     fn acosh(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
         let x = x.into_float();
-        checked(x, x.acosh(), false, vm)
+        checked(x, libm::acosh(x), false, vm)
     }
     #[pyfunction]
     fn atanh(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
@@ -203,7 +205,7 @@ mod math {
         if x.abs() >= 1.0 {
             return Err(domain(vm));
         }
-        Ok(x.atanh())
+        Ok(libm::atanh(x))
     }
     #[pyfunction]
     fn degrees(x: ArgIntoFloat) -> f64 {
@@ -234,15 +236,8 @@ mod math {
         Ok(norm(&d))
     }
     fn norm(v: &[f64]) -> f64 {
-        if v.iter().any(|c| c.is_infinite()) {
-            return f64::INFINITY;
-        }
-        // Scale by the largest component so squares cannot overflow or underflow.
-        let m = v.iter().fold(0.0_f64, |m, c| m.max(c.abs()));
-        if m == 0.0 || m.is_nan() {
-            return m;
-        }
-        m * v.iter().map(|c| (c / m) * (c / m)).sum::<f64>().sqrt()
+        // CPython's vector_norm (hypot/dist), the same code as the compiled tier's.
+        M::norm(v)
     }
 
     #[pyfunction]
@@ -273,7 +268,7 @@ mod math {
                 return Err(domain(vm));
             }
         }
-        Ok(x % y)
+        Ok(M::fmod(x, y))
     }
     #[pyfunction]
     fn isnan(x: ArgIntoFloat) -> bool {
@@ -287,17 +282,37 @@ mod math {
     fn isfinite(x: ArgIntoFloat) -> bool {
         x.into_float().is_finite()
     }
+    /// CPython's `math.isclose(a, b, *, rel_tol=1e-09, abs_tol=0.0)`.
     #[pyfunction]
-    fn isclose(a: ArgIntoFloat, b: ArgIntoFloat) -> bool {
-        let (a, b) = (a.into_float(), b.into_float());
+    fn isclose(args: FuncArgs, vm: &VirtualMachine) -> PyResult<bool> {
+        let mut pos = args.args.into_iter();
+        let (Some(a), Some(b), None) = (pos.next(), pos.next(), pos.next()) else {
+            return Err(vm.new_type_error("isclose() takes exactly 2 positional arguments".to_owned()));
+        };
+        let float = |o: PyObjectRef| -> PyResult<f64> { Ok(ArgIntoFloat::try_from_object(vm, o)?.into_float()) };
+        let (a, b) = (float(a)?, float(b)?);
+        let (mut rel_tol, mut abs_tol) = (1e-9, 0.0);
+        for (k, v) in args.kwargs {
+            match k.as_str() {
+                Ok("rel_tol") => rel_tol = float(v)?,
+                Ok("abs_tol") => abs_tol = float(v)?,
+                other => {
+                    let name = other.unwrap_or("?");
+                    return Err(vm.new_type_error(format!("isclose() got an unexpected keyword argument '{name}'")));
+                }
+            }
+        }
+        if rel_tol < 0.0 || abs_tol < 0.0 {
+            return Err(vm.new_value_error("tolerances must be non-negative".to_owned()));
+        }
         if a == b {
-            return true;
+            return Ok(true);
         }
         if a.is_infinite() || b.is_infinite() {
-            return false;
+            return Ok(false);
         }
         let d = (a - b).abs();
-        d <= 1e-9 * a.abs().max(b.abs())
+        Ok(d <= (rel_tol * b).abs() || d <= (rel_tol * a).abs() || d <= abs_tol)
     }
     #[pyfunction]
     fn fsum(values: Vec<ArgIntoFloat>) -> f64 {
