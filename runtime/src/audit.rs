@@ -113,6 +113,13 @@ pub struct Audit {
     pub message: Option<String>,
     /// Bytes the predicate printed that were dropped past the output cap.
     pub output_dropped_bytes: u64,
+    /// The tier the points ran on.
+    #[serde(default)]
+    pub tier: crate::TierUsed,
+    /// Why the predicate is not on the compiled tier (None when it is, or when the
+    /// interpreted tier was asked for).
+    #[serde(default)]
+    pub tier_reason: Option<String>,
 }
 
 /// Appends one JSON object per line; never rewrites what is there.
@@ -157,6 +164,8 @@ mod tests {
             outcome: Outcome::Ok,
             message: None,
             output_dropped_bytes: 0,
+            tier: crate::TierUsed::Interpreted,
+            tier_reason: None,
         };
         append_jsonl(&path, &a).unwrap();
         a.outcome = Outcome::Deadline;

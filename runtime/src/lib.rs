@@ -21,6 +21,7 @@ pub mod limits;
 mod predicate;
 mod prewarm;
 mod sandbox;
+mod tier;
 pub mod verdict;
 
 pub use audit::{append_jsonl, Audit, FuelStats, Outcome};
@@ -28,6 +29,7 @@ pub use cache::default_cache_dir;
 pub use limits::Limits;
 pub use predicate::{Evaluation, LoadInfo, Predicate, Rejected};
 pub use sandbox::{ModuleOrigin, Sandbox, SandboxOptions, GUEST_WASM};
+pub use tier::{Tier, TierUsed};
 pub use verdict::{PointError, Verdict};
 
 /// The modules a predicate may import (the guest's allowlist, from the shared ABI file).

@@ -26,7 +26,10 @@ use wasmtime::{Memory, Store, Trap, TypedFunc};
 use crate::audit::{Audit, FuelStats, Outcome};
 use crate::host::{guest_range, BatchFuelExhausted, GuestExit, GuestProtocol, HostState};
 use crate::limits::Limits;
+use crate::compiled::CompiledPredicate;
 use crate::sandbox::{Sandbox, EPOCH_TICK};
+use crate::tier::{Tier, TierUsed};
+use std::sync::Arc;
 use crate::verdict::{abi, PointError, Verdict};
 
 /// Points handed to the guest per call: bounds the guest-side buffers.
@@ -139,6 +142,10 @@ pub struct Predicate {
     spent: Duration,
     /// The state right after loading, to start later instances from.
     pristine: Option<Pristine>,
+    /// The compiled module when the points run on the compiled tier.
+    compiled: Option<Arc<CompiledPredicate>>,
+    /// Lowering (in the guest) plus compiling, when it was tried and succeeded.
+    compile_time: Option<Duration>,
 }
 
 /// Bytes per wasm page.
@@ -276,6 +283,7 @@ impl Predicate {
         sandbox: Sandbox,
         source: &str,
         object: Option<&str>,
+        tier: Tier,
     ) -> Result<Predicate, Rejected> {
         let started = Instant::now();
         let limits = sandbox.limits().clone();
@@ -295,6 +303,8 @@ impl Predicate {
             outcome: Outcome::Ok,
             message: None,
             output_dropped_bytes: 0,
+            tier: TierUsed::Interpreted,
+            tier_reason: None,
         };
         let result = if object.is_some_and(has_unsafe_char) {
             Err((
@@ -310,22 +320,50 @@ impl Predicate {
                 deadline: started + limits.deadline.min(limits.predicate_time),
             };
             on_guest_stack(&limits, || {
-                instantiate_and_load(&sandbox, source, object, &mut audit, &budget).map(
-                    |(live, info)| {
-                        // Without a snapshot later calls load the source again: slower,
-                        // the same answers.
-                        let pristine = Pristine::capture(&sandbox, &live).ok();
-                        (live, info, pristine)
-                    },
-                )
+                let (live, info) = instantiate_and_load(&sandbox, source, object, &mut audit, &budget)?;
+                // Without a snapshot later calls load the source again: slower,
+                // the same answers.
+                let pristine = Pristine::capture(&sandbox, &live).ok();
+                // The interpreted load comes first even for the compiled tier: it is
+                // what says the source is a valid predicate, it gives the bounding box
+                // the compiled one must equal, and it explains compiled points' errors.
+                let compiled = match tier {
+                    Tier::Interpreted => Err("the interpreted tier was asked for".to_owned()),
+                    _ => {
+                        let t0 = Instant::now();
+                        compile_tier(&sandbox, source, object, &info, &mut audit, &budget)
+                            .map(|c| (c, t0.elapsed()))
+                    }
+                };
+                let compiled = match (compiled, tier) {
+                    (Ok(c), _) => Some(c),
+                    (Err(why), Tier::Compiled) => {
+                        return Err((
+                            Outcome::LoadError,
+                            format!("the compiled tier was asked for, but the predicate is not compilable: {why}"),
+                        ))
+                    }
+                    (Err(why), _) => {
+                        audit.tier_reason = Some(why);
+                        None
+                    }
+                };
+                Ok((live, info, pristine, compiled))
             })
             .unwrap_or_else(|e| Err((Outcome::Trap, e)))
         };
         let spent = started.elapsed();
         audit.wall_seconds += spent.as_secs_f64();
         match result {
-            Ok((live, info, pristine)) => {
+            Ok((live, info, pristine, compiled)) => {
                 audit.function = info.function.clone();
+                if compiled.is_some() {
+                    audit.tier = TierUsed::Compiled;
+                }
+                let (compiled, compile_time) = match compiled {
+                    Some((c, t)) => (Some(c), Some(t)),
+                    None => (None, None),
+                };
                 Ok(Predicate {
                     sandbox,
                     source: source.to_owned(),
@@ -336,6 +374,8 @@ impl Predicate {
                     fuel_samples: Vec::new(),
                     spent,
                     pristine,
+                    compiled,
+                    compile_time,
                 })
             }
             Err((outcome, message)) => {
@@ -346,6 +386,22 @@ impl Predicate {
                 })
             }
         }
+    }
+
+    /// The tier the points run on.
+    pub fn tier(&self) -> TierUsed {
+        self.audit.tier
+    }
+
+    /// Why the predicate is not compiled (`None` when it is).
+    pub fn tier_reason(&self) -> Option<&str> {
+        self.audit.tier_reason.as_deref()
+    }
+
+    /// Lowering in the guest plus compiling the module (`None` unless compiled; a
+    /// module found in the sandbox's in-memory cache is not compiled again).
+    pub fn compile_time(&self) -> Option<Duration> {
+        self.compile_time
     }
 
     /// What the guest found at load: the function names and the bounding box.
@@ -382,7 +438,13 @@ impl Predicate {
     /// unanswered ([`PointError::NotRun`] or [`PointError::Deadline`]).
     pub fn evaluate(&mut self, points: &[[f64; 3]]) -> Evaluation {
         let limits = self.sandbox.limits().clone();
-        match on_guest_stack(&limits, || self.evaluate_here(points)) {
+        match on_guest_stack(&limits, || {
+            if self.compiled.is_some() {
+                self.evaluate_compiled(points)
+            } else {
+                self.evaluate_interpreted(points)
+            }
+        }) {
             Ok(e) => e,
             Err(msg) => Evaluation {
                 verdicts: vec![Verdict::Error(PointError::NotRun); points.len()],
@@ -393,7 +455,7 @@ impl Predicate {
         }
     }
 
-    fn evaluate_here(&mut self, points: &[[f64; 3]]) -> Evaluation {
+    fn evaluate_interpreted(&mut self, points: &[[f64; 3]]) -> Evaluation {
         let started = Instant::now();
         let limits = self.sandbox.limits().clone();
         let n = points.len();
@@ -604,6 +666,20 @@ impl Predicate {
             let s = live.store.data();
             self.audit.peak_memory_bytes = self.audit.peak_memory_bytes.max(s.memory.peak as u64);
         }
+        self.finish(started, verdicts, fuel, outcome, limit_message, first_error)
+    }
+
+    /// The audit's share of one call, and the call's result.
+    fn finish(
+        &mut self,
+        started: Instant,
+        verdicts: Vec<Verdict>,
+        fuel: Vec<u64>,
+        outcome: Outcome,
+        limit_message: Option<String>,
+        first_error: Option<String>,
+    ) -> Evaluation {
+        let n = verdicts.len();
         for (v, f) in verdicts.iter().zip(&fuel) {
             match v {
                 Verdict::Forbidden => self.audit.forbidden += 1,
@@ -631,6 +707,183 @@ impl Predicate {
             outcome,
             message,
         }
+    }
+
+    /// The compiled tier's `evaluate`: one fresh store and instance per call (the
+    /// module has no state worth keeping, and a fresh one costs microseconds), under
+    /// the same fuel, memory cap, deadline and time budget as the interpreted tier.
+    ///
+    /// Fuel: the store gets the batch's fuel. A point cannot use more than the
+    /// module's [`CompiledPredicate::point_fuel_bound`] (straight-line code), which the
+    /// load checked against `Limits::fuel_per_point`, so only the batch's fuel can run
+    /// out; each point is charged the even share of its chunk's fuel.
+    fn evaluate_compiled(&mut self, points: &[[f64; 3]]) -> Evaluation {
+        let started = Instant::now();
+        let limits = self.sandbox.limits().clone();
+        let n = points.len();
+        let mut verdicts = vec![Verdict::Error(PointError::NotRun); n];
+        let mut fuel = vec![0u64; n];
+        let mut outcome = Outcome::Ok;
+        let mut limit_message: Option<String> = None;
+        let mut first_error: Option<(usize, u8)> = None;
+        let left = limits.predicate_time.saturating_sub(self.spent);
+        let budget_binds = left <= limits.deadline;
+        let deadline = started + limits.deadline.min(left);
+        let deadline_text = |i: usize| {
+            if budget_binds {
+                format!(
+                    "the predicate's time budget of {:?} (all calls together) is used up after {i} of {n} points",
+                    limits.predicate_time
+                )
+            } else {
+                format!("the deadline of {:?} passed after {i} of {n} points", limits.deadline)
+            }
+        };
+        let Some(compiled) = self.compiled.clone() else {
+            return self.evaluate_interpreted(points);
+        };
+        let inner = self.sandbox.inner.clone();
+        let setup = (|| -> Result<_> {
+            let mut store = inner.fresh_store()?;
+            store.set_fuel(limits.fuel_per_batch)?;
+            let instance = compiled.instantiate(&mut store, &inner.compiled_linker)?;
+            Ok((store, instance))
+        })();
+        self.audit.instances += 1;
+        let (mut store, instance) = match setup {
+            Ok(v) => v,
+            Err(e) => {
+                let msg = format!("instantiating the compiled predicate: {e:#}");
+                return self.finish(started, verdicts, fuel, Outcome::Trap, Some(msg), None);
+            }
+        };
+        let mut codes = vec![0xFFu8; crate::compiled::MAX_BATCH];
+        // Points where an int left 64 bits: Python goes on with a big int, so the
+        // interpreted tier answers them.
+        let mut ask: Vec<usize> = Vec::new();
+        let mut i = 0;
+        while i < n {
+            let now = Instant::now();
+            if now >= deadline {
+                outcome = Outcome::Deadline;
+                limit_message = Some(deadline_text(i));
+                verdicts[i..].fill(Verdict::Error(PointError::Deadline));
+                break;
+            }
+            let ticks = (deadline.saturating_duration_since(now).as_micros() / EPOCH_TICK.as_micros()).max(1) as u64;
+            store.set_epoch_deadline(ticks);
+            let end = (i + crate::compiled::MAX_BATCH).min(n);
+            let chunk = &points[i..end];
+            let out = &mut codes[..chunk.len()];
+            let before = store.get_fuel().unwrap_or(0);
+            let result = instance.eval(&mut store, chunk, out);
+            let used = before.saturating_sub(store.get_fuel().unwrap_or(0));
+            let ran = out.iter().take_while(|&&c| c != 0xFF).count();
+            let share = used / (ran.max(1) as u64);
+            for k in 0..ran {
+                fuel[i + k] = share;
+                if out[k] == crate::compiled::VERDICT_ASK_INTERPRETER {
+                    ask.push(i + k);
+                    continue;
+                }
+                verdicts[i + k] = Verdict::from_guest(out[k]);
+                if first_error.is_none() && out[k] >= abi::CODE_RAISED {
+                    first_error = Some((i + k, out[k]));
+                }
+            }
+            if let Err(e) = result {
+                let at = i + ran;
+                let (kind, msg) = classify(&e, store.data());
+                let msg = match kind {
+                    PointError::OutOfFuel => "the batch's fuel budget is used up".to_owned(),
+                    PointError::Deadline => deadline_text(at),
+                    _ => format!("point {at} {:?}: {msg}", points.get(at).copied().unwrap_or_default()),
+                };
+                outcome = outcome_of(kind);
+                limit_message = Some(msg);
+                let rest = if kind == PointError::Deadline { PointError::Deadline } else { PointError::NotRun };
+                verdicts[at..].fill(Verdict::Error(rest));
+                if at < n {
+                    verdicts[at] = Verdict::Error(kind);
+                }
+                break;
+            }
+            i = end;
+        }
+        self.audit.peak_memory_bytes = self.audit.peak_memory_bytes.max(store.data().memory.peak as u64);
+        drop(store);
+        if !ask.is_empty() {
+            let pts: Vec<[f64; 3]> = ask.iter().map(|&k| points[k]).collect();
+            let e = self.uncounted_interpreted(&pts);
+            for (j, &k) in ask.iter().enumerate() {
+                verdicts[k] = e.verdicts[j];
+                fuel[k] = fuel[k].saturating_add(e.fuel[j]);
+                if first_error.is_none() && matches!(e.verdicts[j], Verdict::Error(PointError::Raised | PointError::NotBool)) {
+                    first_error = Some((k, abi::CODE_RAISED));
+                }
+            }
+            if outcome == Outcome::Ok && e.outcome != Outcome::Ok {
+                outcome = e.outcome;
+                limit_message = e.message.map(|m| format!("asking the interpreted tier about points where an int left 64 bits: {m}"));
+            }
+        }
+        // The compiled module only knows "raised" or "not a bool": Python's own text
+        // comes from running that one point on the interpreted tier.
+        let first_error = first_error.map(|(at, code)| {
+            let (m, e) = self.interpreted_message(points[at], at, code);
+            // The interpreter hit a limit there (a memory bomb the compiled code never
+            // builds): its more specific error and outcome stand.
+            if let (Some(v @ Verdict::Error(k)), Outcome::Ok) = (e.verdicts.first(), outcome) {
+                if e.outcome != Outcome::Ok && !matches!(k, PointError::Raised | PointError::NotBool) {
+                    verdicts[at] = *v;
+                    outcome = e.outcome;
+                    limit_message = Some(m.clone());
+                }
+            }
+            m
+        });
+        self.finish(started, verdicts, fuel, outcome, limit_message, first_error)
+    }
+
+    /// The interpreted tier's message for one point (the first compiled error of a
+    /// call), without counting that point in the audit twice. Its time does count.
+    fn interpreted_message(&mut self, p: [f64; 3], at: usize, code: u8) -> (String, Evaluation) {
+        let e = self.uncounted_interpreted(&[p]);
+        let what = if code == abi::CODE_RAISED { "raised" } else { "returned something other than True or False" };
+        let m = match (e.verdicts.first(), e.message.clone()) {
+            (Some(Verdict::Error(_)), Some(m)) => offset_message(&m, at),
+            (_, m) => format!(
+                "point {at} ({}, {}, {}): {what} (compiled tier; the interpreted tier said {})",
+                p[0],
+                p[1],
+                p[2],
+                m.unwrap_or_else(|| "no error: a tier mismatch".into())
+            ),
+        };
+        (m, e)
+    }
+
+    /// The interpreted tier on points the compiled call already counted: the audit's
+    /// counts are left alone (its time, instances and fuel of loads do count).
+    fn uncounted_interpreted(&mut self, pts: &[[f64; 3]]) -> Evaluation {
+        let saved = (
+            self.audit.points,
+            self.audit.forbidden,
+            self.audit.allowed,
+            self.audit.errors,
+            self.audit.outcome,
+            self.audit.message.clone(),
+            self.fuel_samples.len(),
+        );
+        let e = self.evaluate_interpreted(pts);
+        self.audit.points = saved.0;
+        self.audit.forbidden = saved.1;
+        self.audit.allowed = saved.2;
+        self.audit.errors = saved.3;
+        self.audit.outcome = saved.4;
+        self.audit.message = saved.5;
+        self.fuel_samples.truncate(saved.6);
+        e
     }
 
     /// Drops the current instance, keeping what its audit needs.
@@ -1098,6 +1351,158 @@ fn instantiate_and_load(
     Ok((live, info))
 }
 
+/// Lowers the source in a fresh guest instance (the guest parses it with RustPython's
+/// own parser; the host never parses predicate text), then decodes, validates and
+/// compiles the IR, and checks the module against the interpreted load. `Err` is
+/// why the predicate stays interpreted.
+fn compile_tier(
+    sandbox: &Sandbox,
+    source: &str,
+    object: Option<&str>,
+    info: &LoadInfo,
+    audit: &mut Audit,
+    budget: &LoadBudget,
+) -> std::result::Result<Arc<CompiledPredicate>, String> {
+    let inner = &sandbox.inner;
+    let ir = lower_in_guest(sandbox, source, object.unwrap_or(""), audit, budget)?;
+    use sha2::Digest;
+    let key: [u8; 32] = Sha256::digest(&ir).into();
+    let cached = inner.compiled_cache.lock().ok().and_then(|c| c.get(&key).cloned());
+    let compiled = match cached {
+        Some(c) => c,
+        None => {
+            let c = Arc::new(
+                crate::compiled::compile(&inner.engine, &ir).map_err(|e| format!("the guest's IR was refused: {e}"))?,
+            );
+            if let Ok(mut cache) = inner.compiled_cache.lock() {
+                // A bound on what the cache can hold: clear it rather than grow.
+                if cache.len() >= 1024 {
+                    cache.clear();
+                }
+                cache.insert(key, c.clone());
+            }
+            c
+        }
+    };
+    if compiled.point_fuel_bound > inner.limits.fuel_per_point {
+        return Err(format!(
+            "a compiled point could use up to {} fuel, over the limit of {} per point",
+            compiled.point_fuel_bound, inner.limits.fuel_per_point
+        ));
+    }
+    if format!("{PREDICATE_PREFIX}{}", compiled.object) != info.function {
+        return Err(format!(
+            "the compiled predicate is {PREDICATE_PREFIX}{} but the interpreter loaded {}",
+            compiled.object, info.function
+        ));
+    }
+    compiled_bbox_matches(sandbox, &compiled, info)?;
+    Ok(compiled)
+}
+
+const PREDICATE_PREFIX: &str = "is_in_constraints_";
+
+/// The guest's `stpr_lower_ir` on its own fresh instance (a trap there costs nothing
+/// but the compiled tier). Its fuel counts as load fuel.
+fn lower_in_guest(
+    sandbox: &Sandbox,
+    source: &str,
+    object: &str,
+    audit: &mut Audit,
+    budget: &LoadBudget,
+) -> std::result::Result<Vec<u8>, String> {
+    let inner = &sandbox.inner;
+    let now = Instant::now();
+    if now >= budget.deadline {
+        return Err("the load's deadline passed before lowering".into());
+    }
+    let mut store = inner.fresh_store().map_err(|e| format!("{e:#}"))?;
+    let ticks = (budget.deadline.saturating_duration_since(now).as_micros() / EPOCH_TICK.as_micros()).max(1) as u64;
+    store.set_epoch_deadline(ticks);
+    store.set_fuel(budget.fuel).map_err(|e| format!("{e:#}"))?;
+    // Not counted in `audit.instances`: that counts instances that ran predicate code.
+    let result = (|| -> Result<(i32, Vec<u8>)> {
+        let instance = inner.pre.instantiate(&mut store)?;
+        let alloc = instance.get_typed_func::<u32, u32>(&mut store, "stpr_alloc")?;
+        let lower = instance
+            .get_typed_func::<(u32, u32, u32, u32), i32>(&mut store, "stpr_lower_ir")
+            .map_err(|_| wasmtime::Error::msg("the guest has no stpr_lower_ir export (an older guest)"))?;
+        let msg_ptr = instance.get_typed_func::<(), u32>(&mut store, "stpr_msg_ptr")?;
+        let msg_len = instance.get_typed_func::<(), u32>(&mut store, "stpr_msg_len")?;
+        let memory = instance
+            .get_memory(&mut store, "memory")
+            .ok_or_else(|| wasmtime::Error::msg("the guest exports no memory"))?;
+        let len32 = |len: usize| u32::try_from(len).map_err(|_| wasmtime::Error::msg("the source is over 4 GiB"));
+        let src = alloc.call(&mut store, len32(source.len())?)?;
+        memory.write(&mut store, src as usize, source.as_bytes())?;
+        let obj = alloc.call(&mut store, len32(object.len().max(1))?)?;
+        memory.write(&mut store, obj as usize, object.as_bytes())?;
+        let status = lower.call(&mut store, (src, len32(source.len())?, obj, len32(object.len())?))?;
+        let ptr = msg_ptr.call(&mut store, ())?;
+        let len = msg_len.call(&mut store, ())? as usize;
+        // Checked before anything is copied: the IR is untrusted guest output.
+        let cap = if status == 0 { crate::compiled::MAX_IR_BYTES } else { abi::MAX_MESSAGE };
+        if len > cap {
+            return Err(GuestProtocol(format!("a lowering reply of {len} bytes (the cap is {cap})")).into());
+        }
+        let data = memory.data(&store);
+        let range = guest_range(ptr, len as u64, data.len())?;
+        Ok((status, data[range].to_vec()))
+    })();
+    audit.load_fuel += budget.fuel.saturating_sub(store.get_fuel().unwrap_or(0));
+    match result {
+        Ok((0, ir)) => Ok(ir),
+        Ok((_, msg)) => {
+            let msg = String::from_utf8_lossy(&msg);
+            let text = match msg.split_once(':') {
+                Some((line, why)) if line.parse::<u32>().is_ok_and(|l| l > 0) => format!("line {line}: {why}"),
+                Some((_, why)) => why.to_owned(),
+                None => msg.into_owned(),
+            };
+            Err(crate::escape_for_terminal(&text).into_owned())
+        }
+        Err(e) => {
+            let (_, msg) = classify(&e, store.data());
+            Err(format!("lowering in the guest failed: {msg}"))
+        }
+    }
+}
+
+/// The compiled module's bounding box must be the interpreted one, to the bit.
+fn compiled_bbox_matches(
+    sandbox: &Sandbox,
+    compiled: &CompiledPredicate,
+    info: &LoadInfo,
+) -> std::result::Result<(), String> {
+    let inner = &sandbox.inner;
+    let got = (|| -> Result<_> {
+        let mut store = inner.fresh_store()?;
+        let instance = compiled.instantiate(&mut store, &inner.compiled_linker)?;
+        instance.bbox(&mut store)
+    })()
+    .map_err(|e| format!("the compiled bounding-box function failed: {e:#}"))?;
+    let bits = |b: &[f64; 6]| b.map(f64::to_bits);
+    let same = match (&got, info.bbox_function.is_some()) {
+        (Ok(None), false) => true,
+        (Ok(Some(v)), true) => match (check_bbox(v), &info.bbox) {
+            (Ok(()), Some(want)) => bits(v) == bits(want),
+            (Err(_), None) => info.bbox_error.is_some(),
+            _ => false,
+        },
+        (Err(()), true) => info.bbox_error.is_some(),
+        _ => false,
+    };
+    if same {
+        Ok(())
+    } else {
+        Err(format!(
+            "the compiled bounding box ({got:?}) differs from the interpreted one ({:?}{})",
+            info.bbox,
+            info.bbox_error.as_deref().map(|e| format!(", {e}")).unwrap_or_default()
+        ))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1108,6 +1513,7 @@ mod tests {
         Sandbox::with_options(SandboxOptions {
             limits,
             cache_dir: Some(dir),
+            tier: crate::Tier::Auto,
         })
         .unwrap()
     }

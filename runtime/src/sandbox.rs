@@ -15,6 +15,10 @@ use crate::cache::{cache_key, default_cache_dir, ArtifactCache, Lookup};
 use crate::host::{define_imports, HostState};
 use crate::limits::Limits;
 use crate::predicate::{Predicate, Rejected};
+use crate::tier::Tier;
+use crate::compiled::CompiledPredicate;
+use std::collections::HashMap;
+use std::sync::Mutex;
 
 /// The guest module, built by build.rs from ../guest-sdk.
 pub static GUEST_WASM: &[u8] = include_bytes!(env!("STPR_GUEST_WASM_PATH"));
@@ -38,6 +42,8 @@ pub struct SandboxOptions {
     pub limits: Limits,
     /// Artifact cache directory; `None` compiles every time.
     pub cache_dir: Option<PathBuf>,
+    /// The tier [`Sandbox::load`] asks for ([`Sandbox::load_with_tier`] overrides it).
+    pub tier: Tier,
 }
 
 impl Default for SandboxOptions {
@@ -45,6 +51,7 @@ impl Default for SandboxOptions {
         SandboxOptions {
             limits: Limits::default(),
             cache_dir: default_cache_dir(),
+            tier: Tier::Auto,
         }
     }
 }
@@ -82,6 +89,12 @@ pub(crate) struct Inner {
     pub origin: ModuleOrigin,
     pub setup_time: Duration,
     pub cache_notes: Vec<String>,
+    pub tier: Tier,
+    /// Imports of compiled predicate modules (the shared math library).
+    pub compiled_linker: Linker<HostState>,
+    /// Compiled predicate modules by the sha256 of their IR: a predicate loaded again
+    /// (fuzz, sampling, plans) skips Cranelift.
+    pub compiled_cache: Mutex<HashMap<[u8; 32], Arc<CompiledPredicate>>>,
     _ticker: Ticker,
 }
 
@@ -168,6 +181,8 @@ impl Sandbox {
         let pre = linker
             .instantiate_pre(&module)
             .context("linking the guest's imports")?;
+        let mut compiled_linker = Linker::new(&engine);
+        crate::compiled::define_math(&mut compiled_linker)?;
         let ticker = Ticker::start(engine.clone());
         Ok(Sandbox {
             inner: Arc::new(Inner {
@@ -177,6 +192,9 @@ impl Sandbox {
                 origin,
                 setup_time: started.elapsed(),
                 cache_notes: notes,
+                tier: opts.tier,
+                compiled_linker,
+                compiled_cache: Mutex::new(HashMap::new()),
                 _ticker: ticker,
             }),
         })
@@ -246,7 +264,17 @@ impl Sandbox {
     /// # Ok::<(), anyhow::Error>(())
     /// ```
     pub fn load(&self, source: &str, object: Option<&str>) -> Result<Predicate, Rejected> {
-        Predicate::load(self.clone(), source, object)
+        Predicate::load(self.clone(), source, object, self.inner.tier)
+    }
+
+    /// [`Sandbox::load`] on the given tier instead of the sandbox's default.
+    pub fn load_with_tier(&self, source: &str, object: Option<&str>, tier: Tier) -> Result<Predicate, Rejected> {
+        Predicate::load(self.clone(), source, object, tier)
+    }
+
+    /// The tier [`Sandbox::load`] asks for.
+    pub fn tier(&self) -> Tier {
+        self.inner.tier
     }
 }
 
@@ -292,6 +320,7 @@ mod tests {
         Sandbox::with_options(SandboxOptions {
             limits: Limits::default(),
             cache_dir: Some(dir),
+            tier: crate::Tier::Auto,
         })
         .expect("sandbox")
     }

@@ -61,6 +61,12 @@ fn compiled_modules_agree_with_the_reference_evaluator_and_python() {
             .collect();
         let mut out = vec![0u8; pts.len()];
         inst.eval(&mut store, &pts, &mut out).unwrap();
+        // "Ask the interpreter" (an int left 64 bits) is the reference's Raised.
+        for o in out.iter_mut() {
+            if *o == compiled::VERDICT_ASK_INTERPRETER {
+                *o = 2;
+            }
+        }
         let mut bad_ref = 0;
         let mut bad_py = 0;
         for (i, p) in pts.iter().enumerate() {

@@ -12,6 +12,7 @@ fn options(limits: Limits) -> SandboxOptions {
     SandboxOptions {
         limits,
         cache_dir: Some(std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("stpr-cache")),
+        tier: stpr_runtime::Tier::Auto,
     }
 }
 
@@ -468,10 +469,14 @@ fn a_deadline_stops_a_slow_batch() {
 
 #[test]
 fn the_batch_fuel_budget_stops_the_rest() {
-    let sb = Sandbox::with_options(options(Limits {
-        fuel_per_batch: 2_000_000,
-        ..test_limits()
-    }))
+    // The interpreter's metering (tests/tiers.rs has the compiled tier's).
+    let sb = Sandbox::with_options(SandboxOptions {
+        tier: stpr_runtime::Tier::Interpreted,
+        ..options(Limits {
+            fuel_per_batch: 2_000_000,
+            ..test_limits()
+        })
+    })
     .unwrap();
     let mut p = sb.load(GOOD, None).unwrap();
     let e = p.evaluate(&vec![[0.0; 3]; 1000]);
@@ -513,6 +518,7 @@ fn the_artifact_cache_refuses_a_corrupt_file() {
     let opts = SandboxOptions {
         limits: test_limits(),
         cache_dir: Some(dir.path().to_path_buf()),
+        tier: stpr_runtime::Tier::Auto,
     };
     let first = Sandbox::with_options(opts.clone()).unwrap();
     assert_eq!(first.origin(), &stpr_runtime::ModuleOrigin::Compiled);
@@ -767,6 +773,7 @@ fn a_cache_dir_writable_by_others_is_refused() {
     let sb = Sandbox::with_options(SandboxOptions {
         limits: test_limits(),
         cache_dir: Some(dir.path().to_path_buf()),
+        tier: stpr_runtime::Tier::Auto,
     })
     .unwrap();
     assert_eq!(sb.origin(), &stpr_runtime::ModuleOrigin::Compiled);
@@ -792,6 +799,7 @@ fn a_cache_dir_owned_by_someone_else_is_refused() {
     let sb = Sandbox::with_options(SandboxOptions {
         limits: test_limits(),
         cache_dir: Some(dir.path().to_path_buf()),
+        tier: stpr_runtime::Tier::Auto,
     })
     .unwrap();
     assert_eq!(sb.origin(), &stpr_runtime::ModuleOrigin::Compiled);
@@ -815,6 +823,7 @@ fn a_symlinked_artifact_is_not_followed() {
     let opts = |d: &std::path::Path| SandboxOptions {
         limits: test_limits(),
         cache_dir: Some(d.to_path_buf()),
+        tier: stpr_runtime::Tier::Auto,
     };
     let first = Sandbox::with_options(opts(good.path())).unwrap();
     drop(first);

@@ -12,15 +12,24 @@ use wasm_encoder::{
     MemArg, MemorySection, MemoryType, TypeSection, ValType,
 };
 
+/// Pages of the module's own memory (fixed: it never grows).
 pub const MEMORY_PAGES: u64 = 4;
 /// Most points per `eval` call: 24 bytes of input and 1 of output each fit in memory.
 pub const MAX_BATCH: usize = 10_000;
+/// Where `eval` reads the points (24 bytes each).
 pub const POINTS_OFFSET: u32 = 0;
+/// Where `eval` writes one verdict byte per point.
 pub const VERDICTS_OFFSET: u32 = (MAX_BATCH * 24) as u32;
+/// Where `bbox` writes its six f64.
 pub const BBOX_OFFSET: u32 = VERDICTS_OFFSET + MAX_BATCH as u32;
 
 const VERDICT_RAISED: i32 = 2;
 const VERDICT_NOT_BOOL: i32 = 3;
+/// Not a verdict: an int left 64 bits, where Python would go on with a big int. The
+/// host asks the interpreted tier about these points (see [`VERDICT_ASK_INTERPRETER`]).
+const VERDICT_INT_OVERFLOW: i32 = VERDICT_ASK_INTERPRETER as i32;
+/// The byte `eval` writes for a point only the interpreted tier can answer.
+pub const VERDICT_ASK_INTERPRETER: u8 = 16;
 
 fn val_type(t: Ty) -> ValType {
     match t {
@@ -213,6 +222,9 @@ impl<'a> Gen<'a> {
             (Ret::NotBool, _) => {
                 s.i32_const(VERDICT_NOT_BOOL);
             }
+            (Ret::Raise(stpr_ir::ErrKind::IntOverflow), Kind::Predicate) => {
+                s.i32_const(VERDICT_INT_OVERFLOW);
+            }
             (Ret::Raise(_), _) => {
                 s.i32_const(VERDICT_RAISED);
             }
@@ -239,6 +251,13 @@ impl<'a> Gen<'a> {
                 self.expr(s, a);
                 self.expr(s, b);
                 binop(s, *op);
+            }
+            // libm's pow returns x * x for y == 2 (after its 1 and NaN cases, which
+            // x * x gives too): the same value without the call.
+            Expr::Call(Fun::Pow, args) if args.len() == 2 && matches!(args[1], Expr::F(y) if y.to_bits() == 2f64.to_bits()) => {
+                let t = self.scratch(ValType::F64);
+                self.expr(s, &args[0]);
+                s.local_tee(t).local_get(t).f64_mul();
             }
             Expr::Call(f, args) => {
                 for a in args {

@@ -7,6 +7,7 @@
 //! Wasm is validated by wasmparser before wasmtime compiles it. The module imports
 //! only pure `math` functions and has its own 256 KiB memory.
 
+/// IR → Wasm.
 pub mod codegen;
 
 use std::time::{Duration, Instant};
@@ -14,38 +15,93 @@ use std::time::{Duration, Instant};
 use stpr_ir::mathlib;
 use wasmtime::{Engine, Linker, Memory, Module, Store, TypedFunc};
 
-pub use codegen::{MAX_BATCH, POINTS_OFFSET, VERDICTS_OFFSET};
+pub use codegen::{MAX_BATCH, POINTS_OFFSET, VERDICTS_OFFSET, VERDICT_ASK_INTERPRETER};
 
+/// Why IR bytes did not become a module.
 #[derive(Debug, thiserror::Error)]
 pub enum CompileError {
+    /// The bytes are not an encoded IR module.
     #[error(transparent)]
     Decode(#[from] stpr_ir::DecodeError),
+    /// The IR decoded but is too large, too deep or ill-typed.
     #[error(transparent)]
     Invalid(#[from] stpr_ir::ValidateError),
+    /// Our own codegen emitted invalid Wasm.
     #[error("generated Wasm failed validation (a codegen bug): {0}")]
     Wasm(String),
+    /// Cranelift refused the module.
     #[error("wasmtime could not compile the module: {0}")]
     Engine(String),
 }
 
+/// Most bytes of encoded IR the host accepts (checked before decoding).
+pub const MAX_IR_BYTES: usize = 4 << 20;
+
 /// A predicate compiled for one Engine.
 pub struct CompiledPredicate {
+    /// The `<obj>` of `is_in_constraints_<obj>`.
     pub object: String,
+    /// The generated module.
     pub wasm: Vec<u8>,
     module: Module,
     /// Decode + validate + codegen + wasmparser + Cranelift.
     pub compile_time: Duration,
+    /// Most fuel one point can use: the predicate function is straight-line code (the
+    /// IR has no loops or calls other than `math` imports), so a point executes each
+    /// of its operators at most once; plus the batch loop's per-point operators.
+    pub point_fuel_bound: u64,
+    /// sha256 of the IR bytes (the in-memory cache's key).
+    pub ir_sha256: [u8; 32],
 }
 
-/// IR bytes → a compiled module.
+/// Operators of the `eval` loop's body per point, counted with margin.
+const LOOP_FUEL_PER_POINT: u64 = 64;
+
+/// IR bytes → a compiled module. The bytes are untrusted: size-capped, decoded,
+/// validated, and the Wasm validated again before Cranelift sees it.
 pub fn compile(engine: &Engine, ir: &[u8]) -> Result<CompiledPredicate, CompileError> {
+    use sha2::Digest;
     let t0 = Instant::now();
+    if ir.len() > MAX_IR_BYTES {
+        return Err(CompileError::Invalid(stpr_ir::ValidateError {
+            func: "module",
+            what: format!("{} bytes of IR (the cap is {MAX_IR_BYTES})", ir.len()),
+        }));
+    }
     let m = stpr_ir::decode(ir)?;
     stpr_ir::validate(&m, &stpr_ir::Limits::default())?;
     let wasm = codegen::generate(&m);
     wasmparser::Validator::new().validate_all(&wasm).map_err(|e| CompileError::Wasm(e.to_string()))?;
+    let point_fuel_bound = predicate_operators(&wasm).map_err(CompileError::Wasm)? + LOOP_FUEL_PER_POINT;
     let module = Module::new(engine, &wasm).map_err(|e| CompileError::Engine(e.to_string()))?;
-    Ok(CompiledPredicate { object: m.object, wasm, module, compile_time: t0.elapsed() })
+    Ok(CompiledPredicate {
+        object: m.object,
+        wasm,
+        module,
+        compile_time: t0.elapsed(),
+        point_fuel_bound,
+        ir_sha256: sha2::Sha256::digest(ir).into(),
+    })
+}
+
+/// Operators in the predicate function (the first code entry, see codegen), counted
+/// by wasmparser in the emitted bytes, and a check that it has no loop.
+fn predicate_operators(wasm: &[u8]) -> Result<u64, String> {
+    use wasmparser::{Operator, Parser, Payload};
+    for payload in Parser::new(0).parse_all(wasm) {
+        if let Payload::CodeSectionEntry(body) = payload.map_err(|e| e.to_string())? {
+            let mut ops = body.get_operators_reader().map_err(|e| e.to_string())?;
+            let mut n = 0u64;
+            while !ops.eof() {
+                if let Operator::Loop { .. } = ops.read().map_err(|e| e.to_string())? {
+                    return Err("the predicate function has a loop: its fuel per point is unbounded".into());
+                }
+                n += 1;
+            }
+            return Ok(n);
+        }
+    }
+    Err("the module has no predicate function".into())
 }
 
 /// Defines the `math` imports every compiled module may ask for: the same functions
@@ -95,6 +151,7 @@ pub struct CompiledInstance {
 }
 
 impl CompiledPredicate {
+    /// A new instance in `store`, its imports taken from `linker` (see [`define_math`]).
     pub fn instantiate<T: 'static>(&self, store: &mut Store<T>, linker: &Linker<T>) -> wasmtime::Result<CompiledInstance> {
         let instance = linker.instantiate(&mut *store, &self.module)?;
         let memory = instance.get_memory(&mut *store, "memory").ok_or_else(|| wasmtime::format_err!("no memory export"))?;
@@ -108,10 +165,14 @@ impl CompiledPredicate {
 
 impl CompiledInstance {
     /// Verdict bytes for `points` (codes as the guest's: 0 allowed, 1 forbidden, 2
-    /// raised, 3 not a bool), in batches of [`MAX_BATCH`]. Returns the error count.
-    /// A trap (fuel, deadline) ends the call; the instance must then be dropped.
+    /// raised, 3 not a bool; and [`VERDICT_ASK_INTERPRETER`] where an int left 64
+    /// bits), in batches of [`MAX_BATCH`]. Returns the count of codes >= 2.
+    /// A trap (fuel, deadline) ends the call; the instance must then be dropped. The
+    /// verdict bytes of the points before the trap are in `out` even then, and the
+    /// others are 0xFF (never a verdict code): that is how far the call got.
     pub fn eval<T>(&self, store: &mut Store<T>, points: &[[f64; 3]], out: &mut [u8]) -> wasmtime::Result<u32> {
         let mut errors = 0;
+        out.fill(0xFF);
         for (chunk, outs) in points.chunks(MAX_BATCH).zip(out.chunks_mut(MAX_BATCH)) {
             let mem = self.memory.data_mut(&mut *store);
             let dst = &mut mem[POINTS_OFFSET as usize..POINTS_OFFSET as usize + 24 * chunk.len()];
@@ -120,9 +181,11 @@ impl CompiledInstance {
                 d[8..16].copy_from_slice(&p[1].to_le_bytes());
                 d[16..24].copy_from_slice(&p[2].to_le_bytes());
             }
-            errors += self.eval.call(&mut *store, (POINTS_OFFSET, chunk.len() as u32, VERDICTS_OFFSET))?;
+            mem[VERDICTS_OFFSET as usize..VERDICTS_OFFSET as usize + chunk.len()].fill(0xFF);
+            let r = self.eval.call(&mut *store, (POINTS_OFFSET, chunk.len() as u32, VERDICTS_OFFSET));
             let mem = self.memory.data(&*store);
             outs.copy_from_slice(&mem[VERDICTS_OFFSET as usize..VERDICTS_OFFSET as usize + chunk.len()]);
+            errors += r?;
         }
         Ok(errors)
     }

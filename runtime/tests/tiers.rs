@@ -1,0 +1,222 @@
+//! The two tiers against each other and against CPython, on the whole corpus
+//! (tests/corpus/*.py): each file is loaded on the interpreted tier and on the default
+//! (auto) tier, whose IR comes from the sandbox's own lowering inside the guest, and
+//! both are run on 100,000 random points plus the edge points. Every verdict must be
+//! the same, error vs no error included; with python3 on the machine, CPython's too.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use stpr_runtime::{PointError, Sandbox, SandboxOptions, Tier, TierUsed, Verdict};
+
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+    fn unit(&mut self) -> f64 {
+        (self.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+const EDGES: [f64; 12] = [0.0, -0.0, f64::INFINITY, f64::NEG_INFINITY, f64::NAN, 1e308, -1e308, 5e-324, 1.0, -1.0, 0.5, 2.0];
+
+/// Edge points on every axis, then random ones: mostly in [-6, 6], some near the
+/// origin, some on a 0.25 grid (exact `<=` boundaries), some mixing in edge values.
+fn points(seed: u64, n: usize) -> Vec<[f64; 3]> {
+    let mut rng = Rng(seed | 1);
+    let mut pts = Vec::with_capacity(n + EDGES.len().pow(3));
+    for a in EDGES {
+        for b in EDGES {
+            for c in EDGES {
+                pts.push([a, b, c]);
+            }
+        }
+    }
+    for _ in 0..n {
+        let kind = rng.next() % 10;
+        let mut p = [0.0; 3];
+        for v in p.iter_mut() {
+            *v = match kind {
+                0..=5 => rng.unit() * 12.0 - 6.0,
+                6 | 7 => rng.unit() * 3.0 - 1.5,
+                8 => ((rng.unit() * 48.0).floor() - 24.0) * 0.25,
+                _ if rng.next() % 3 == 0 => EDGES[(rng.next() % 12) as usize],
+                _ => rng.unit() * 12.0 - 6.0,
+            };
+        }
+        pts.push(p);
+    }
+    pts
+}
+
+fn code(v: &Verdict) -> u8 {
+    match v {
+        Verdict::Allowed => 0,
+        Verdict::Forbidden => 1,
+        Verdict::Error(PointError::Raised) => 2,
+        Verdict::Error(PointError::NotBool) => 3,
+        Verdict::Error(_) => 9,
+    }
+}
+
+fn sandbox(tier: Tier) -> Sandbox {
+    Sandbox::with_options(SandboxOptions {
+        cache_dir: Some(PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("stpr-cache")),
+        tier,
+        ..Default::default()
+    })
+    .unwrap()
+}
+
+fn has_python() -> bool {
+    Command::new("python3").arg("--version").output().map(|o| o.status.success()).unwrap_or(false)
+}
+
+#[test]
+fn both_tiers_and_python_agree_on_the_corpus() {
+    let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/corpus");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&corpus)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "py"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 40);
+    let python = has_python();
+    let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("tiers");
+    std::fs::create_dir_all(&out).unwrap();
+    let auto = sandbox(Tier::Auto);
+    let (mut compiled, mut points_total, mut mismatches, mut py_mismatches) = (0, 0usize, 0usize, 0usize);
+    let mut failures = Vec::new();
+    for (k, f) in files.iter().enumerate() {
+        let name = f.file_stem().unwrap().to_string_lossy().into_owned();
+        let src = std::fs::read_to_string(f).unwrap();
+        let expect_compiled = src.lines().next().unwrap_or("").contains("expect: compiled");
+        let interp = auto.load_with_tier(&src, None, Tier::Interpreted);
+        let comp = auto.load(&src, None);
+        let (mut interp, mut comp) = match (interp, comp) {
+            (Ok(i), Ok(c)) => (i, c),
+            (Err(a), Err(b)) => {
+                println!("{name:32} loads on neither tier: {}", a.audit.message.clone().unwrap_or_default().lines().last().unwrap_or(""));
+                assert_eq!(a.audit.outcome, b.audit.outcome, "{name}");
+                continue;
+            }
+            (i, c) => {
+                failures.push(format!("{name}: loads on one tier only: interpreted {:?}, auto {:?}", i.err(), c.err()));
+                continue;
+            }
+        };
+        assert_eq!(interp.tier(), TierUsed::Interpreted);
+        if comp.tier() != TierUsed::Compiled {
+            println!("{name:32} interpreted: {}", comp.tier_reason().unwrap_or(""));
+            if expect_compiled && !src.contains("numpy") {
+                failures.push(format!("{name}: expected to compile: {:?}", comp.tier_reason()));
+            }
+            continue;
+        }
+        compiled += 1;
+        assert_eq!(interp.info(), comp.info(), "{name}: load info (bounding box included)");
+        let pts = points(0x5eed + k as u64, 100_000);
+        let a = interp.evaluate(&pts);
+        let b = comp.evaluate(&pts);
+        let mut bad = 0;
+        let mut first = None;
+        for (i, (va, vb)) in a.verdicts.iter().zip(&b.verdicts).enumerate() {
+            if va != vb {
+                bad += 1;
+                first.get_or_insert(format!("{:?}: interpreted {va:?}, compiled {vb:?}", pts[i]));
+            }
+        }
+        let mut py_bad = 0;
+        if python {
+            let raw: Vec<u8> = pts.iter().flat_map(|p| p.iter().flat_map(|v| v.to_le_bytes())).collect();
+            let (pfile, vfile) = (out.join(format!("{name}.points")), out.join(format!("{name}.python")));
+            std::fs::write(&pfile, &raw).unwrap();
+            let run = Command::new("python3").arg(corpus.join("../run_python.py")).arg(f).arg(&pfile).arg(&vfile).output().unwrap();
+            assert!(run.status.success(), "{name}: python failed: {}", String::from_utf8_lossy(&run.stderr));
+            let want = std::fs::read(&vfile).unwrap();
+            for (i, v) in b.verdicts.iter().enumerate() {
+                if code(v) != want[i] {
+                    py_bad += 1;
+                    first.get_or_insert(format!("{:?}: compiled {v:?}, python {}", pts[i], want[i]));
+                }
+            }
+        }
+        println!(
+            "{name:32} compiled ({:.2} ms): {} points, {bad} tier mismatches, {py_bad} vs python3 {}",
+            comp.compile_time().map_or(0.0, |t| t.as_secs_f64() * 1e3),
+            pts.len(),
+            first.unwrap_or_default()
+        );
+        assert_eq!(comp.audit().tier, TierUsed::Compiled);
+        points_total += pts.len();
+        mismatches += bad;
+        py_mismatches += py_bad;
+        if bad + py_bad > 0 {
+            failures.push(format!("{name}: {bad} tier mismatches, {py_bad} vs python3"));
+        }
+    }
+    println!(
+        "tiers: {} files, {compiled} compiled; {points_total} points per tier, {mismatches} tier mismatches, {py_mismatches} vs python3 (python3 {})",
+        files.len(),
+        if python { "compared" } else { "not installed" }
+    );
+    assert!(compiled >= 45, "only {compiled} corpus files compiled");
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn the_compiled_tier_refuses_what_does_not_compile_and_auto_says_why() {
+    let src = "def is_in_constraints_w(x, y, z):\n    n = 0\n    while n < 3:\n        n += 1\n    return x > n\n";
+    let sb = sandbox(Tier::Compiled);
+    let err = sb.load(src, None).err().expect("a while loop does not compile");
+    let msg = err.audit.message.clone().unwrap_or_default();
+    assert!(msg.contains("compiled tier was asked for"), "{msg}");
+    let p = sb.load_with_tier(src, None, Tier::Auto).unwrap();
+    assert_eq!(p.tier(), TierUsed::Interpreted);
+    assert!(p.tier_reason().is_some_and(|r| r.contains("line")), "{:?}", p.tier_reason());
+    let json = serde_json::to_string(&p.audit()).unwrap();
+    assert!(json.contains("\"tier\":\"interpreted\"") && json.contains("\"tier_reason\":"), "{json}");
+}
+
+#[test]
+fn compiled_errors_carry_pythons_message_and_limits_still_hold() {
+    let src = "import math\ndef is_in_constraints_s(x, y, z):\n    return math.sqrt(x) > 1.0\n";
+    let sb = sandbox(Tier::Compiled);
+    let mut p = sb.load(src, None).unwrap();
+    assert_eq!(p.tier(), TierUsed::Compiled);
+    let e = p.evaluate(&[[4.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.5, 0.0, 0.0]]);
+    assert_eq!(e.verdicts, vec![Verdict::Forbidden, Verdict::Error(PointError::Raised), Verdict::Allowed]);
+    let m = e.message.unwrap();
+    assert!(m.starts_with("point 1 ") && m.contains("ValueError") && m.contains("math domain error"), "{m}");
+    let a = p.audit();
+    assert_eq!((a.points, a.forbidden, a.allowed, a.errors), (3, 1, 1, 1), "the interpreted re-run is not counted");
+    // A batch fuel budget below what the points need stops the batch, not the host.
+    let tight = Sandbox::with_options(SandboxOptions {
+        limits: stpr_runtime::Limits { fuel_per_batch: 2_000, ..Default::default() },
+        tier: Tier::Compiled,
+        cache_dir: Some(PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("stpr-cache")),
+    })
+    .unwrap();
+    let mut q = tight.load(src, None).unwrap();
+    let pts = vec![[4.0, 0.0, 0.0]; 50_000];
+    let e = q.evaluate(&pts);
+    assert_eq!(e.outcome, stpr_runtime::Outcome::OutOfFuel);
+    assert!(e.verdicts[0] == Verdict::Forbidden && matches!(e.verdicts[49_999], Verdict::Error(_)));
+    // A per-point fuel limit below the module's bound keeps the predicate interpreted.
+    let small = Sandbox::with_options(SandboxOptions {
+        limits: stpr_runtime::Limits { fuel_per_point: 10, ..Default::default() },
+        tier: Tier::Auto,
+        cache_dir: Some(PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("stpr-cache")),
+    })
+    .unwrap();
+    let r = small.load(src, None);
+    if let Ok(r) = r {
+        assert_eq!(r.tier(), TierUsed::Interpreted);
+        assert!(r.tier_reason().unwrap().contains("fuel"), "{:?}", r.tier_reason());
+    }
+}
