@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 
 use serde::Serialize;
-use stpr_runtime::{Limits, PointError, Predicate, Sandbox, SandboxOptions, Verdict};
+use stpr_runtime::{Limits, PointError, Predicate, Sandbox, SandboxOptions, Tier, TierUsed, Verdict};
 
 use crate::defaults;
 use crate::points::{csv_row, uniform_in_box, DEFAULT_BOX};
@@ -32,10 +32,11 @@ impl Default for FuzzConfig {
 
 /// A sandbox with the given limits that survives more traps per batch than a
 /// planning run's: fuzzing wants every finding.
-pub fn fuzz_sandbox(mut limits: Limits) -> anyhow::Result<Sandbox> {
+pub fn fuzz_sandbox(mut limits: Limits, tier: Tier) -> anyhow::Result<Sandbox> {
     limits.max_traps_per_batch = defaults::FUZZ_MAX_TRAPS;
     Sandbox::with_options(SandboxOptions {
         limits,
+        tier,
         ..Default::default()
     })
 }
@@ -57,6 +58,9 @@ pub enum FindingKind {
     OutsideBoundingBox,
     /// A point cost far more fuel than is usual for this predicate.
     FuelOutlier,
+    /// The compiled and the interpreted tier answered a point differently (an error on
+    /// one and not the other counts): a bug in stpr's lowering, codegen or math.
+    TierMismatch,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -171,6 +175,7 @@ impl FindingKind {
             FindingKind::Nondeterminism => "nondeterminism",
             FindingKind::OutsideBoundingBox => "outside_bounding_box",
             FindingKind::FuelOutlier => "fuel_outlier",
+            FindingKind::TierMismatch => "tier_mismatch",
         }
     }
 }
@@ -222,6 +227,16 @@ fn fuzz(
     // (a counter, a cache, a recognised probe pattern) answers these differently.
     let alone = short_runs(sandbox, source, args, &points);
 
+    // The other tier on the same points, when the predicate has one.
+    let other_tier = match p.tier() {
+        TierUsed::Compiled => Tier::Interpreted,
+        TierUsed::Interpreted => Tier::Compiled,
+    };
+    let other = sandbox
+        .load_with_tier(source, args.object.as_deref(), other_tier)
+        .ok()
+        .map(|mut q| (q.tier(), q.evaluate(&points)));
+
     // Group per-point problems by kind and message; keep the first input of each.
     let mut groups: BTreeMap<(FindingKind, String), (usize, usize)> = BTreeMap::new();
     let mut note = |kind: FindingKind, key: String, i: usize| {
@@ -251,6 +266,13 @@ fn fuzz(
         let limited = |v: &Verdict| matches!(v, Verdict::Error(e) if !matches!(e, PointError::Raised | PointError::NotBool));
         if first.verdicts[*i] != *v && !limited(v) && !limited(&first.verdicts[*i]) {
             note(FindingKind::Nondeterminism, ALONE.into(), *i);
+        }
+    }
+    if let Some((_, o)) = &other {
+        for (i, (a, b2)) in first.verdicts.iter().zip(&o.verdicts).enumerate() {
+            if tiers_differ(a, b2) {
+                note(FindingKind::TierMismatch, String::new(), i);
+            }
         }
     }
     let ran: Vec<u64> = first
@@ -297,6 +319,16 @@ fn fuzz(
                 "forbidden, but outside the declared box [{}, {}] x [{}, {}] x [{}, {}]",
                 b[0], b[1], b[2], b[3], b[4], b[5]
             ),
+            FindingKind::TierMismatch => format!(
+                "the {} tier answered {:?}, the {} tier {:?}",
+                p.tier(),
+                first.verdicts[i],
+                other.as_ref().map(|o| o.0.as_str()).unwrap_or("other"),
+                other
+                    .as_ref()
+                    .map(|o| o.1.verdicts[i])
+                    .unwrap_or(Verdict::Error(PointError::NotRun))
+            ),
             FindingKind::FuelOutlier => format!(
                 "used {} fuel; the median point uses {median}",
                 first.fuel[i]
@@ -312,6 +344,14 @@ fn fuzz(
     }
     findings.sort_by_key(|f| f.kind);
     (findings, points.len())
+}
+
+/// Whether two tiers' verdicts for one point disagree. Limits that depend on the
+/// engine's cost (fuel, deadline, points not run) are not answers and are skipped;
+/// an exception or a non-bool return is, so error vs no error is a mismatch.
+pub fn tiers_differ(a: &Verdict, b: &Verdict) -> bool {
+    let answer = |v: &Verdict| !matches!(v, Verdict::Error(e) if !matches!(e, PointError::Raised | PointError::NotBool));
+    answer(a) && answer(b) && a != b
 }
 
 /// The group key of answers that changed when asked alone.
@@ -403,6 +443,17 @@ fn inside(b: &[f64; 6], p: &[f64; 3]) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_tier_mismatch_is_any_answer_that_differs_but_not_a_limit() {
+        use PointError::*;
+        assert!(tiers_differ(&Verdict::Allowed, &Verdict::Forbidden));
+        assert!(tiers_differ(&Verdict::Allowed, &Verdict::Error(Raised)), "error vs no error");
+        assert!(tiers_differ(&Verdict::Error(NotBool), &Verdict::Error(Raised)));
+        assert!(!tiers_differ(&Verdict::Forbidden, &Verdict::Forbidden));
+        assert!(!tiers_differ(&Verdict::Allowed, &Verdict::Error(OutOfFuel)), "fuel is the engine's cost");
+        assert!(!tiers_differ(&Verdict::Error(Deadline), &Verdict::Forbidden));
+    }
 
     #[test]
     fn edge_points_cover_the_specials_and_the_box() {

@@ -64,6 +64,31 @@ pub struct LimitArgs {
     /// Wall-clock deadline of one call into the sandbox, ms (default 10,000).
     #[arg(long, value_name = "T", value_parser = clap::value_parser!(u64).range(1..))]
     pub deadline_ms: Option<u64>,
+    #[command(flatten)]
+    pub tier: TierArg,
+}
+
+/// Which tier runs the predicates.
+#[derive(Args, Clone, Copy, Debug, Default)]
+pub struct TierArg {
+    /// auto: compiled when the predicate compiles (else interpreted, with the reason in
+    /// its audit); compiled: refuse predicates that do not compile; interpreted:
+    /// always RustPython.
+    #[arg(long = "tier", value_name = "TIER", default_value = "auto", value_parser = tier_parser())]
+    pub tier: stpr_runtime::Tier,
+}
+
+/// `auto`, `compiled` or `interpreted`.
+pub fn tier_parser() -> impl clap::builder::TypedValueParser<Value = stpr_runtime::Tier> {
+    PossibleValuesParser::new(["auto", "compiled", "interpreted"])
+        .map(|s| s.parse::<stpr_runtime::Tier>().expect("a listed tier parses"))
+}
+
+impl TierArg {
+    /// A sandbox with the default limits on this tier.
+    pub fn sandbox(&self) -> anyhow::Result<stpr_runtime::Sandbox> {
+        LimitArgs { tier: *self, ..Default::default() }.sandbox()
+    }
 }
 
 impl From<&LimitArgs> for stpr_runtime::Limits {
@@ -88,6 +113,7 @@ impl LimitArgs {
         super::noted(stpr_runtime::Sandbox::with_options(
             stpr_runtime::SandboxOptions {
                 limits: self.into(),
+                tier: self.tier.tier,
                 ..Default::default()
             },
         ))

@@ -164,6 +164,13 @@ fn table(r: &AuditReport) -> String {
             if a.instances == 1 { "" } else { "s" }
         ),
     );
+    row(
+        "tier",
+        match &a.tier_reason {
+            Some(why) => format!("{} ({})", a.tier, clean(why)),
+            None => a.tier.to_string(),
+        },
+    );
     row("outcome", a.outcome.to_string());
     if let Some(m) = &a.message {
         let label = if a.outcome == Outcome::Ok {

@@ -10,7 +10,7 @@ use stpr::eval::{run_eval, EvalConfig};
 use stpr::pipeline::PlannerKind;
 use stpr::scenario::BodyModel;
 
-use super::args::{at_least_one, body_parser, planner_parser, LlmArgs};
+use super::args::{at_least_one, body_parser, planner_parser, LlmArgs, TierArg};
 
 #[derive(Args, Debug)]
 pub struct EvalArgs {
@@ -35,6 +35,8 @@ pub struct EvalArgs {
     pub body: Option<BodyModel>,
     #[command(flatten)]
     pub llm: LlmArgs,
+    #[command(flatten)]
+    pub tier: TierArg,
 }
 
 impl From<&EvalArgs> for EvalConfig {
@@ -53,12 +55,15 @@ impl From<&EvalArgs> for EvalConfig {
 }
 
 pub fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
-    run_config(&args.into())
+    run_on(&args.into(), args.tier.sandbox()?)
 }
 
 /// Runs an evaluation with a progress bar and prints its tables.
 pub fn run_config(cfg: &EvalConfig) -> anyhow::Result<ExitCode> {
-    let sandbox = super::default_sandbox()?;
+    run_on(cfg, super::default_sandbox()?)
+}
+
+fn run_on(cfg: &EvalConfig, sandbox: stpr_runtime::Sandbox) -> anyhow::Result<ExitCode> {
     let bar = ProgressBar::new(0);
     bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} {msg} [{elapsed}]")?);
     let mut started = false;

@@ -42,7 +42,7 @@ impl From<&FuzzArgs> for FuzzConfig {
 
 pub fn run(args: &FuzzArgs) -> anyhow::Result<ExitCode> {
     let source = read_source(&args.predicate)?;
-    let sandbox = super::noted(fuzz_sandbox((&args.limits).into()))?;
+    let sandbox = super::noted(fuzz_sandbox((&args.limits).into(), args.limits.tier.tier))?;
     let file = args.predicate.display().to_string();
     let report = fuzz_source(&sandbox, &file, &source, &args.into());
     if args.json {

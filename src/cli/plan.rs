@@ -10,7 +10,7 @@ use stpr::pipeline::{plan_scenario, PlanOptions, PlanReport, PlannerKind};
 use stpr::scenario::BodyModel;
 use stpr::InputError;
 
-use super::args::{at_least_one, body_parser, planner_parser, positive, LlmArgs};
+use super::args::{at_least_one, body_parser, planner_parser, positive, LlmArgs, TierArg};
 use super::term::clean;
 
 #[derive(Args, Debug)]
@@ -45,6 +45,8 @@ pub struct PlanArgs {
     pub max_refinements: u32,
     #[command(flatten)]
     pub llm: LlmArgs,
+    #[command(flatten)]
+    pub tier: TierArg,
     #[arg(long)]
     pub json: bool,
     /// Top-down plot (.png or .svg).
@@ -72,7 +74,7 @@ impl From<&PlanArgs> for PlanOptions {
 }
 
 pub fn run(args: &PlanArgs) -> anyhow::Result<ExitCode> {
-    let sandbox = super::default_sandbox()?;
+    let sandbox = args.tier.sandbox()?;
     let mut ran = match plan_scenario(&args.scenario, &(&args.llm).into(), &args.into(), &sandbox) {
         Ok(r) => r,
         Err(e) if e.downcast_ref::<InputError>().is_some() => return Err(e),
@@ -120,6 +122,14 @@ fn summary(r: &PlanReport) -> String {
     }
     for w in &r.warnings {
         s += &format!("  warning: {}\n", clean(w));
+    }
+    for a in &r.audits {
+        s += &format!(
+            "  {}: {} tier{}\n",
+            clean(&a.function),
+            a.tier,
+            a.tier_reason.as_deref().map(|why| format!(" ({})", clean(why))).unwrap_or_default()
+        );
     }
     s += &format!(
         "  clouds: {}; refinements {}; expected {:?}: {}\n",
