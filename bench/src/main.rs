@@ -3,6 +3,7 @@
 //! the rows with each other rather than with numbers from another day).
 
 mod planner;
+mod tiers;
 mod worlds;
 
 use std::path::PathBuf;
@@ -24,6 +25,9 @@ pub enum Suite {
     /// The Gazebo houses: meshes as boxes with the paper's sphere against triangles
     /// with the Waffle's cylinder.
     Worlds,
+    /// The compiled tier vs the interpreted tier vs python3 vs native; compile times;
+    /// with --eval, `stpr eval --runs 1` on each tier.
+    Compiled,
 }
 
 #[derive(Parser, Debug)]
@@ -37,6 +41,9 @@ pub struct BenchArgs {
     /// Rounds per measurement (the median is reported).
     #[arg(long, default_value_t = 7)]
     rounds: usize,
+    /// `compiled` suite: also time `stpr eval --runs 1` on each tier (minutes).
+    #[arg(long)]
+    eval: bool,
 }
 
 fn main() -> ExitCode {
@@ -46,6 +53,7 @@ fn main() -> ExitCode {
         Suite::Planner => planner::run(args.rounds),
         Suite::Scenarios => scenarios(args.rounds),
         Suite::Worlds => worlds::run(),
+        Suite::Compiled => tiers::run(args.points, args.rounds, args.eval),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -259,6 +267,11 @@ fn describe(o: &stpr_runtime::ModuleOrigin) -> &'static str {
 }
 
 fn python_ns_per_point(pts: &[[f64; 3]], rounds: usize) -> anyhow::Result<f64> {
+    python_ns_per_point_of(&fireplace_path(), "is_in_constraints_fireplace", pts, rounds)
+}
+
+/// CPython's plain loop over `pts` calling `func` of `file`, ns per point (median).
+fn python_ns_per_point_of(file: &std::path::Path, func: &str, pts: &[[f64; 3]], rounds: usize) -> anyhow::Result<f64> {
     let dir = std::env::temp_dir().join(format!("stpr-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
     let csv: String = pts
@@ -272,7 +285,7 @@ import time
 src = open({src:?}).read()
 g = {{}}
 exec(src, g)
-f = g['is_in_constraints_fireplace']
+f = g[{func:?}]
 pts = [tuple(map(float, l.split(','))) for l in open({pts:?})]
 best = []
 for _ in range({rounds}):
@@ -285,7 +298,7 @@ for _ in range({rounds}):
 best.sort()
 print(best[len(best) // 2])
 "#,
-        src = fireplace_path().display().to_string(),
+        src = file.display().to_string(),
         pts = dir.join("points.csv").display().to_string(),
     );
     let out = Command::new("python3").arg("-c").arg(script).output();

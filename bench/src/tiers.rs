@@ -1,0 +1,125 @@
+//! `stpr-bench compiled`: the compiled tier against the interpreted tier, python3 and
+//! native Rust on the fireplace and the S1 camera-cone predicates; lowering + compile
+//! time per corpus predicate; optionally `stpr eval --runs 1` with each tier.
+
+use std::path::PathBuf;
+use std::process::Command;
+use std::time::Instant;
+
+use stpr::points::uniform_in_box;
+use stpr_runtime::{Sandbox, SandboxOptions, Tier, TierUsed};
+
+use crate::{median, python_ns_per_point_of, stpr_exe};
+
+fn camera_native(x: f64, y: f64, z: f64) -> bool {
+    let (cx, cy, cz) = (5.8, 3.8, 2.3);
+    let (yaw, pitch) = (225f64.to_radians(), (-30f64).to_radians());
+    let (half_h, half_v) = (90f64.to_radians() / 2.0, 60f64.to_radians() / 2.0);
+    let (fx, fy, fz) = (pitch.cos() * yaw.cos(), pitch.cos() * yaw.sin(), pitch.sin());
+    let (lx, ly, lz) = (-yaw.sin(), yaw.cos(), 0.0);
+    let (ux, uy, uz) = (fy * lz - fz * ly, fz * lx - fx * lz, fx * ly - fy * lx);
+    let (dx, dy, dz) = (x - cx, y - cy, z - cz);
+    let depth = dx * fx + dy * fy + dz * fz;
+    if !(0.3..=9.0).contains(&depth) {
+        return false;
+    }
+    let side = dx * lx + dy * ly + dz * lz;
+    let up = dx * ux + dy * uy + dz * uz;
+    side.abs() <= depth * half_h.tan() && up.abs() <= depth * half_v.tan()
+}
+
+fn ns_per_point(rounds: usize, n: usize, mut f: impl FnMut()) -> f64 {
+    let mut t = Vec::new();
+    for _ in 0..rounds.max(1) {
+        let s = Instant::now();
+        f();
+        t.push(s.elapsed().as_secs_f64() * 1e9 / n as f64);
+    }
+    median(t)
+}
+
+pub fn run(points: usize, rounds: usize, eval: bool) -> anyhow::Result<()> {
+    let sandbox = Sandbox::with_options(SandboxOptions::default())?;
+    println!("## stpr bench compiled: ns per point, median of {rounds} rounds of {points} points (one evaluate call each: fresh instance, fuel, deadline and time budget on)\n");
+    println!("| predicate | compiled | interpreted | python3 | native | compiled vs python3 | lower + compile |");
+    println!("| --- | --- | --- | --- | --- | --- | --- |");
+    let cases: [(&str, &str, fn(f64, f64, f64) -> bool); 2] = [
+        ("examples/predicates/fireplace.py", "is_in_constraints_fireplace", crate::fireplace_native),
+        ("tests/corpus/reply_s1_camera.py", "is_in_constraints_camera", camera_native),
+    ];
+    for (file, func, native) in cases {
+        let path = stpr::repo_path(file);
+        let src = std::fs::read_to_string(&path)?;
+        let mut c = sandbox.load_with_tier(&src, None, Tier::Compiled).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let mut i = sandbox.load_with_tier(&src, None, Tier::Interpreted).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let b = c.info().bbox.unwrap_or(stpr::points::DEFAULT_BOX);
+        let pts = uniform_in_box(&b, points, 7);
+        let mut agree = true;
+        let compiled = ns_per_point(rounds, pts.len(), || {
+            let e = c.evaluate(&pts);
+            std::hint::black_box(&e);
+        });
+        let interpreted = ns_per_point(rounds.min(3), pts.len(), || {
+            let e = i.evaluate(&pts);
+            std::hint::black_box(&e);
+        });
+        agree &= c.evaluate(&pts).verdicts == i.evaluate(&pts).verdicts;
+        let mut hits = 0usize;
+        let native_ns = ns_per_point(rounds, pts.len(), || {
+            hits = pts.iter().filter(|p| native(std::hint::black_box(p[0]), p[1], p[2])).count();
+        });
+        std::hint::black_box(hits);
+        let python = python_ns_per_point_of(&path, func, &pts, rounds.min(3)).ok();
+        println!(
+            "| {} | {compiled:.1} ns | {interpreted:.0} ns | {} | {native_ns:.1} ns | {} | {:.2} ms |{}",
+            path.file_name().unwrap().to_string_lossy(),
+            python.map_or("n/a".into(), |p| format!("{p:.0} ns")),
+            python.map_or("n/a".into(), |p| format!("{:.0}x faster", p / compiled)),
+            c.compile_time().map_or(0.0, |t| t.as_secs_f64() * 1e3),
+            if agree { "" } else { " (verdicts differ!)" }
+        );
+    }
+
+    // Lowering (in the guest) + compiling, every corpus file, on a fresh sandbox so
+    // nothing comes from its in-memory module cache.
+    let fresh = Sandbox::with_options(SandboxOptions::default())?;
+    let dir = stpr::repo_path("tests/corpus");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)?.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|e| e == "py")).collect();
+    files.sort();
+    let (mut times, mut compiled, mut interpreted) = (Vec::new(), 0, 0);
+    for f in &files {
+        let src = std::fs::read_to_string(f)?;
+        match fresh.load(&src, None) {
+            Ok(p) if p.tier() == TierUsed::Compiled => {
+                compiled += 1;
+                times.push(p.compile_time().unwrap_or_default().as_secs_f64() * 1e3);
+            }
+            Ok(_) => interpreted += 1,
+            Err(_) => {}
+        }
+    }
+    let mut sorted = times.clone();
+    sorted.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    println!(
+        "\ncorpus: {} files, {compiled} compiled, {interpreted} interpreted, {} load on neither tier; lower + compile per predicate: median {:.2} ms, max {:.2} ms",
+        files.len(),
+        files.len() - compiled - interpreted,
+        median(times),
+        sorted.last().copied().unwrap_or(0.0)
+    );
+
+    if eval {
+        let exe = stpr_exe()?;
+        println!("\n| stpr eval --runs 1 (S1-S4) | wall time |\n| --- | --- |");
+        for tier in ["compiled", "interpreted"] {
+            let out = std::env::temp_dir().join(format!("stpr-bench-eval-{tier}-{}", std::process::id()));
+            let t = Instant::now();
+            let status = Command::new(&exe).args(["eval", "--runs", "1", "--tier", tier, "--out"]).arg(&out).output()?;
+            let secs = t.elapsed().as_secs_f64();
+            let _ = std::fs::remove_dir_all(&out);
+            anyhow::ensure!(status.status.success(), "stpr eval --tier {tier}: {}", String::from_utf8_lossy(&status.stderr));
+            println!("| --tier {tier} | {secs:.1} s |");
+        }
+    }
+    Ok(())
+}
