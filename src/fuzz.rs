@@ -429,6 +429,8 @@ fn median(v: &[u64]) -> u64 {
 fn grow(b: &[f64; 6], frac: f64) -> [f64; 6] {
     let mut g = *b;
     for axis in 0..3 {
+        // Not clamp: max() also turns a NaN span into 1.
+        #[allow(clippy::manual_clamp)]
         let span = (b[2 * axis + 1] - b[2 * axis]).max(1.0).min(f64::MAX);
         g[2 * axis] = (g[2 * axis] - frac * span).max(f64::MIN);
         g[2 * axis + 1] = (g[2 * axis + 1] + frac * span).min(f64::MAX);

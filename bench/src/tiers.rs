@@ -11,6 +11,9 @@ use stpr_runtime::{Sandbox, SandboxOptions, Tier, TierUsed};
 
 use crate::{median, python_ns_per_point_of, stpr_exe};
 
+/// A predicate written in Rust.
+type Native = fn(f64, f64, f64) -> bool;
+
 fn camera_native(x: f64, y: f64, z: f64) -> bool {
     let (cx, cy, cz) = (5.8, 3.8, 2.3);
     let (yaw, pitch) = (225f64.to_radians(), (-30f64).to_radians());
@@ -43,7 +46,7 @@ pub fn run(points: usize, rounds: usize, eval: bool) -> anyhow::Result<()> {
     println!("## stpr bench compiled: ns per point, median of {rounds} rounds of {points} points (one evaluate call each: fresh instance, fuel, deadline and time budget on)\n");
     println!("| predicate | compiled | interpreted | python3 | native | compiled vs python3 | lower + compile |");
     println!("| --- | --- | --- | --- | --- | --- | --- |");
-    let cases: [(&str, &str, fn(f64, f64, f64) -> bool); 2] = [
+    let cases: [(&str, &str, Native); 2] = [
         ("examples/predicates/fireplace.py", "is_in_constraints_fireplace", crate::fireplace_native),
         ("tests/corpus/reply_s1_camera.py", "is_in_constraints_camera", camera_native),
     ];

@@ -119,7 +119,7 @@ fn rejects_bad_bytes() {
     // 10,000 nested negations: a depth error, not a stack overflow.
     let mut deep = bytes[..7].to_vec();
     deep.extend_from_slice(&[0, 3, 4, 0, 0, 0, 1, 0, 0]);
-    deep.extend(std::iter::repeat([5u8, 0]).take(10_000).flatten());
+    deep.extend(std::iter::repeat_n([5u8, 0], 10_000).flatten());
     assert!(decode(&deep).is_err());
 }
 
@@ -175,7 +175,7 @@ fn python_float_mod_and_floordiv() {
     assert_eq!(i_mod(-7, 2), 1);
     assert_eq!(i_mod(7, -2), -1);
     assert_eq!(i_cmp_f(3, 3.5), -1);
-    assert_eq!(i_cmp_f(i64::MAX, 9.223372036854775807e18), -1);
+    assert_eq!(i_cmp_f(i64::MAX, i64::MAX as f64), -1);
     assert_eq!(i_cmp_f(-3, -3.0), 0);
     assert_eq!(i_cmp_f(0, f64::NAN), 2);
     assert_eq!(norm(&[3.0, 4.0]), 5.0);

@@ -44,7 +44,7 @@ fn points(seed: u64, n: usize) -> Vec<[f64; 3]> {
                 0..=5 => rng.unit() * 12.0 - 6.0,
                 6 | 7 => rng.unit() * 3.0 - 1.5,
                 8 => ((rng.unit() * 48.0).floor() - 24.0) * 0.25,
-                _ if rng.next() % 3 == 0 => EDGES[(rng.next() % 12) as usize],
+                _ if rng.next().is_multiple_of(3) => EDGES[(rng.next() % 12) as usize],
                 _ => rng.unit() * 12.0 - 6.0,
             };
         }

@@ -347,3 +347,48 @@ trait DropNothing {
 impl DropNothing for InstructionSink<'_> {
     fn drop_nothing(&mut self) {}
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Calls in the predicate function (the first code entry).
+    fn calls_in_predicate(wasm: &[u8]) -> usize {
+        use wasmparser::{Operator, Parser, Payload};
+        for p in Parser::new(0).parse_all(wasm) {
+            if let Payload::CodeSectionEntry(body) = p.unwrap() {
+                let mut ops = body.get_operators_reader().unwrap();
+                let mut n = 0;
+                while !ops.eof() {
+                    n += matches!(ops.read().unwrap(), Operator::Call { .. }) as usize;
+                }
+                return n;
+            }
+        }
+        0
+    }
+
+    #[test]
+    fn squaring_is_a_multiply_and_other_powers_call_pow() {
+        let pred = |y: f64| Module {
+            object: "o".into(),
+            predicate: Func {
+                params: 3,
+                locals: vec![Ty::F64; 3],
+                body: vec![Stmt::Return(Ret::Value(vec![Expr::Bin(
+                    BinOp::FGt,
+                    Box::new(Expr::Call(Fun::Pow, vec![Expr::Local(0), Expr::F(y)])),
+                    Box::new(Expr::F(1.0)),
+                )]))],
+            },
+            bbox: None,
+        };
+        assert_eq!(calls_in_predicate(&generate(&pred(2.0))), 0);
+        assert_eq!(calls_in_predicate(&generate(&pred(3.0))), 1);
+        // The equality the shortcut rests on, at the awkward values.
+        for x in [0.0, -0.0, 1.0, -1.0, 1e200, -1e-200, 5e-324, f64::INFINITY, f64::NEG_INFINITY, 1.1, -3.7] {
+            assert_eq!(stpr_ir::mathlib::pow(x, 2.0).to_bits(), (x * x).to_bits(), "{x}");
+        }
+        assert!(stpr_ir::mathlib::pow(f64::NAN, 2.0).is_nan());
+    }
+}
