@@ -170,6 +170,63 @@ fn both_tiers_and_python_agree_on_the_corpus() {
 }
 
 #[test]
+fn hostile_ir_is_refused_without_a_crash() {
+    use stpr_runtime::compiled::{compile, CompileError, MAX_IR_BYTES};
+    let engine = wasmtime::Engine::default();
+    let mut rng = Rng(0x1234_5678);
+    let mut refused = 0;
+    for len in (0..2000).step_by(7) {
+        let bytes: Vec<u8> = (0..len).map(|_| rng.next() as u8).collect();
+        refused += compile(&engine, &bytes).is_err() as usize;
+    }
+    assert_eq!(refused, 286, "random bytes compiled");
+    // A valid module with one byte changed, at every offset: decoded, validated and
+    // compiled or refused, never a panic; and what compiles still runs.
+    use stpr_ir::{BinOp, Expr, Fun, Func, Module, Ret, Stmt, Ty};
+    let m = Module {
+        object: "o".into(),
+        predicate: Func {
+            params: 3,
+            locals: vec![Ty::F64; 4],
+            body: vec![
+                Stmt::Set(3, Expr::Call(Fun::Exp, vec![Expr::Local(0)])),
+                Stmt::If(
+                    Expr::Bin(BinOp::FGt, Box::new(Expr::Local(3)), Box::new(Expr::F(2.0))),
+                    vec![Stmt::Return(Ret::Value(vec![Expr::B(true)]))],
+                    vec![],
+                ),
+                Stmt::Return(Ret::Value(vec![Expr::Bin(BinOp::FLt, Box::new(Expr::Local(1)), Box::new(Expr::Local(2)))])),
+            ],
+        },
+        bbox: None,
+    };
+    let good = stpr_ir::encode(&m);
+    assert!(compile(&engine, &good).is_ok());
+    let mut linker = wasmtime::Linker::new(&engine);
+    stpr_runtime::compiled::define_math(&mut linker).unwrap();
+    let (mut ok, mut bad) = (0, 0);
+    for at in 0..good.len() {
+        for v in [0u8, 1, 0x7f, 0xff, rng.next() as u8] {
+            let mut b = good.clone();
+            b[at] = v;
+            match compile(&engine, &b) {
+                Ok(c) => {
+                    ok += 1;
+                    let mut store = wasmtime::Store::new(&engine, ());
+                    let inst = c.instantiate(&mut store, &linker).unwrap();
+                    let mut out = [0u8; 2];
+                    let _ = inst.eval(&mut store, &[[0.5, 1.0, 2.0], [f64::NAN, 0.0, -0.0]], &mut out);
+                }
+                Err(_) => bad += 1,
+            }
+        }
+    }
+    assert!(ok > 0 && bad > 0, "{ok} mutants compiled, {bad} refused");
+    let huge = vec![0u8; MAX_IR_BYTES + 1];
+    assert!(matches!(compile(&engine, &huge), Err(CompileError::Invalid(_))));
+}
+
+#[test]
 fn the_compiled_tier_refuses_what_does_not_compile_and_auto_says_why() {
     let src = "def is_in_constraints_w(x, y, z):\n    n = 0\n    while n < 3:\n        n += 1\n    return x > n\n";
     let sb = sandbox(Tier::Compiled);
