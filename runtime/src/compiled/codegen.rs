@@ -12,15 +12,24 @@ use wasm_encoder::{
     MemArg, MemorySection, MemoryType, TypeSection, ValType,
 };
 
+/// Pages of the module's own memory (fixed: it never grows).
 pub const MEMORY_PAGES: u64 = 4;
 /// Most points per `eval` call: 24 bytes of input and 1 of output each fit in memory.
 pub const MAX_BATCH: usize = 10_000;
+/// Where `eval` reads the points (24 bytes each).
 pub const POINTS_OFFSET: u32 = 0;
+/// Where `eval` writes one verdict byte per point.
 pub const VERDICTS_OFFSET: u32 = (MAX_BATCH * 24) as u32;
+/// Where `bbox` writes its six f64.
 pub const BBOX_OFFSET: u32 = VERDICTS_OFFSET + MAX_BATCH as u32;
 
 const VERDICT_RAISED: i32 = 2;
 const VERDICT_NOT_BOOL: i32 = 3;
+/// Not a verdict: an int left 64 bits, where Python would go on with a big int. The
+/// host asks the interpreted tier about these points (see [`VERDICT_ASK_INTERPRETER`]).
+const VERDICT_INT_OVERFLOW: i32 = VERDICT_ASK_INTERPRETER as i32;
+/// The byte `eval` writes for a point only the interpreted tier can answer.
+pub const VERDICT_ASK_INTERPRETER: u8 = 16;
 
 fn val_type(t: Ty) -> ValType {
     match t {
@@ -213,6 +222,9 @@ impl<'a> Gen<'a> {
             (Ret::NotBool, _) => {
                 s.i32_const(VERDICT_NOT_BOOL);
             }
+            (Ret::Raise(stpr_ir::ErrKind::IntOverflow), Kind::Predicate) => {
+                s.i32_const(VERDICT_INT_OVERFLOW);
+            }
             (Ret::Raise(_), _) => {
                 s.i32_const(VERDICT_RAISED);
             }
@@ -239,6 +251,13 @@ impl<'a> Gen<'a> {
                 self.expr(s, a);
                 self.expr(s, b);
                 binop(s, *op);
+            }
+            // libm's pow returns x * x for y == 2 (after its 1 and NaN cases, which
+            // x * x gives too): the same value without the call.
+            Expr::Call(Fun::Pow, args) if args.len() == 2 && matches!(args[1], Expr::F(y) if y.to_bits() == 2f64.to_bits()) => {
+                let t = self.scratch(ValType::F64);
+                self.expr(s, &args[0]);
+                s.local_tee(t).local_get(t).f64_mul();
             }
             Expr::Call(f, args) => {
                 for a in args {
@@ -327,4 +346,49 @@ trait DropNothing {
 }
 impl DropNothing for InstructionSink<'_> {
     fn drop_nothing(&mut self) {}
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Calls in the predicate function (the first code entry).
+    fn calls_in_predicate(wasm: &[u8]) -> usize {
+        use wasmparser::{Operator, Parser, Payload};
+        for p in Parser::new(0).parse_all(wasm) {
+            if let Payload::CodeSectionEntry(body) = p.unwrap() {
+                let mut ops = body.get_operators_reader().unwrap();
+                let mut n = 0;
+                while !ops.eof() {
+                    n += matches!(ops.read().unwrap(), Operator::Call { .. }) as usize;
+                }
+                return n;
+            }
+        }
+        0
+    }
+
+    #[test]
+    fn squaring_is_a_multiply_and_other_powers_call_pow() {
+        let pred = |y: f64| Module {
+            object: "o".into(),
+            predicate: Func {
+                params: 3,
+                locals: vec![Ty::F64; 3],
+                body: vec![Stmt::Return(Ret::Value(vec![Expr::Bin(
+                    BinOp::FGt,
+                    Box::new(Expr::Call(Fun::Pow, vec![Expr::Local(0), Expr::F(y)])),
+                    Box::new(Expr::F(1.0)),
+                )]))],
+            },
+            bbox: None,
+        };
+        assert_eq!(calls_in_predicate(&generate(&pred(2.0))), 0);
+        assert_eq!(calls_in_predicate(&generate(&pred(3.0))), 1);
+        // The equality the shortcut rests on, at the awkward values.
+        for x in [0.0, -0.0, 1.0, -1.0, 1e200, -1e-200, 5e-324, f64::INFINITY, f64::NEG_INFINITY, 1.1, -3.7] {
+            assert_eq!(stpr_ir::mathlib::pow(x, 2.0).to_bits(), (x * x).to_bits(), "{x}");
+        }
+        assert!(stpr_ir::mathlib::pow(f64::NAN, 2.0).is_nan());
+    }
 }
