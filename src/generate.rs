@@ -7,7 +7,9 @@ use serde::Serialize;
 use stpr_planner::world::World;
 use stpr_runtime::{PointError, Sandbox, Verdict};
 
-use crate::llm::{conversation_hash, Backend, LlmConfig, Message, Params, Usage};
+use rand::{Rng, SeedableRng};
+
+use crate::llm::{conversation_hash, Backend, LlmConfig, LlmKind, Message, Params, Usage};
 use crate::prompts::{render, repair_message, Templates};
 use crate::scenario::Scenario;
 
@@ -81,6 +83,8 @@ pub struct Transcript {
     pub completion_tokens: u64,
     /// Repair turns sent, over every constraint.
     pub repair_rounds: u32,
+    /// Seed of the validation probes' jitter (live runs), to reproduce a validation.
+    pub probe_seed: Option<u64>,
 }
 
 /// The code of a reply: its fenced blocks (```python, ```py or bare ```) that define
@@ -324,8 +328,18 @@ fn reorder_wrapper(object: &str) -> String {
 
 /// Extracts the code of a reply and validates it; see [`validate`].
 pub fn check_reply(sandbox: &Sandbox, reply: &str, object: &str) -> Result<Accepted, Refused> {
+    check_reply_with(sandbox, reply, object, None)
+}
+
+/// [`check_reply`] with the probe points drawn from `probe_seed` (see [`validate_with`]).
+pub fn check_reply_with(
+    sandbox: &Sandbox,
+    reply: &str,
+    object: &str,
+    probe_seed: Option<u64>,
+) -> Result<Accepted, Refused> {
     match extract_code(reply) {
-        Ok(code) => validate(sandbox, &code, object),
+        Ok(code) => validate_with(sandbox, &code, object, probe_seed),
         Err(e) => Err(Refused {
             problems: vec![Problem::new("extract", e)],
             notes: vec![],
@@ -339,6 +353,20 @@ pub fn check_reply(sandbox: &Sandbox, reply: &str, object: &str) -> Result<Accep
 /// reported in `notes`: `import math` before code that uses math without it, and a box
 /// given in (xmin, ymin, zmin, xmax, ymax, zmax) order when only that reading is a box.
 pub fn validate(sandbox: &Sandbox, code: &str, object: &str) -> Result<Accepted, Refused> {
+    validate_with(sandbox, code, object, None)
+}
+
+/// [`validate`], with every probe point jittered inside its lattice cell by a generator
+/// seeded with `probe_seed`. Live runs draw a fresh seed, so a predicate cannot pass
+/// validation by recognising a fixed probe lattice; replay and `--record` keep the
+/// lattice's cell centres (`None`), because a repair turn quotes the probe point that
+/// failed and replies are keyed by the whole conversation.
+pub fn validate_with(
+    sandbox: &Sandbox,
+    code: &str,
+    object: &str,
+    probe_seed: Option<u64>,
+) -> Result<Accepted, Refused> {
     let want = format!("is_in_constraints_{object}");
     let want_box = format!("get_bounding_box_{object}");
     let mut notes = Vec::new();
@@ -449,14 +477,20 @@ pub fn validate(sandbox: &Sandbox, code: &str, object: &str) -> Result<Accepted,
     // Probes: a 12^3 lattice in the box and points around it in a box twice as large;
     // with no valid box, a coarse lattice over a 20 m floor, for the answers alone.
     let n = 12;
-    let lattice = |r: [(f64, f64); 3], n: usize| {
+    let mut rng = probe_seed.map(rand_chacha::ChaCha8Rng::seed_from_u64);
+    let mut lattice = |r: [(f64, f64); 3], n: usize| {
         let mut v = Vec::with_capacity(n * n * n);
         for i in 0..n {
             for j in 0..n {
                 for k in 0..n {
-                    let f =
-                        |r: (f64, f64), t: usize| r.0 + (r.1 - r.0) * (t as f64 + 0.5) / n as f64;
-                    v.push([f(r[0], i), f(r[1], j), f(r[2], k)]);
+                    let mut f = |r: (f64, f64), t: usize| {
+                        // Where in its cell the probe sits: the centre, or at random.
+                        // (This formula's exact rounding is in stored repair turns.)
+                        let u = rng.as_mut().map_or(0.5, |g| g.random_range(0.05..0.95));
+                        r.0 + (r.1 - r.0) * (t as f64 + u) / n as f64
+                    };
+                    let p = [f(r[0], i), f(r[1], j), f(r[2], k)];
+                    v.push(p);
                 }
             }
         }
@@ -578,6 +612,8 @@ pub struct Generator<'a> {
     pub sandbox: &'a Sandbox,
     pub params: Params,
     pub max_repairs: u32,
+    /// Seed of the validation probes' jitter (`None`: the lattice's cell centres).
+    pub probe_seed: Option<u64>,
 }
 
 impl Generator<'_> {
@@ -603,6 +639,7 @@ impl Generator<'_> {
             prompt_tokens: 0,
             completion_tokens: 0,
             repair_rounds: 0,
+            probe_seed: self.probe_seed,
         };
         let mut out = Vec::new();
         for c in &s.constraints {
@@ -647,7 +684,7 @@ impl Generator<'_> {
                         break; // a failed request is not the model's mistake: no repair turn
                     }
                 };
-                let checked = check_reply(self.sandbox, &reply.content, &c.object);
+                let checked = check_reply_with(self.sandbox, &reply.content, &c.object, self.probe_seed);
                 let (validation, notes) = match &checked {
                     Ok(a) => (
                         Validation::Ok {
@@ -750,6 +787,9 @@ pub fn generate_predicates(
         sandbox,
         params: llm.params(),
         max_repairs: llm.max_repairs,
+        // Live runs probe at fresh random points; replay and recording need the fixed
+        // lattice so that repair turns (which quote probe points) stay the same.
+        probe_seed: (llm.kind == LlmKind::Openai && !llm.record).then(rand::random::<u64>),
     };
     g.run(s, world, backend.as_mut())
 }

@@ -1532,8 +1532,11 @@ mod tests {
             max_traps_per_batch: 32,
             ..Limits::default()
         };
+        // The sandbox is built before the clock starts: on a cold artifact cache that
+        // compiles the guest, which must not count as a load.
+        let warm = sandbox(generous.clone());
         let t = Instant::now();
-        drop(sandbox(generous.clone()).load(src, None).unwrap());
+        drop(warm.load(src, None).unwrap());
         let one_load = t.elapsed();
         let deadline = one_load * 4 / 3;
         // The load itself has only 4/3 of a load's time: on a busy machine, try again.
