@@ -145,7 +145,11 @@ fn sandbox(args: &BenchArgs) -> anyhow::Result<()> {
     let sb = stpr_runtime::Sandbox::new()?;
     let setup = t.elapsed();
     let origin = sb.origin().clone();
-    let mut p = sb.load(&source, None).map_err(|r| anyhow::anyhow!("{r}"))?;
+    // The interpreted tier (RustPython) here; `stpr-bench compiled` compares the tiers.
+    let interpreted = stpr_runtime::Tier::Interpreted;
+    let mut p = sb
+        .load_with_tier(&source, None, interpreted)
+        .map_err(|r| anyhow::anyhow!("{r}"))?;
     let b = p.info().bbox.expect("fireplace declares a box");
     let pts = uniform_in_box(&b, args.points, 1);
 
@@ -189,7 +193,9 @@ fn sandbox(args: &BenchArgs) -> anyhow::Result<()> {
     for _ in 0..50 {
         bare.push(sb.time_fresh_instance()?.as_secs_f64() * 1e6);
         let t = Instant::now();
-        let q = sb.load(&source, None).map_err(|r| anyhow::anyhow!("{r}"))?;
+        let q = sb
+            .load_with_tier(&source, None, interpreted)
+            .map_err(|r| anyhow::anyhow!("{r}"))?;
         std::hint::black_box(q.info());
         loaded.push(t.elapsed().as_secs_f64() * 1e6);
     }
@@ -229,7 +235,7 @@ fn sandbox(args: &BenchArgs) -> anyhow::Result<()> {
         Err(e) => println!("| python3 (CPython, no sandbox) | not measured: {e} | |"),
     }
     println!(
-        "| stpr sandbox (RustPython in wasm, fuel + deadline) | {w:.0} ns/point | {:.0}x native |",
+        "| stpr sandbox, interpreted tier (RustPython in wasm, fuel + deadline) | {w:.0} ns/point | {:.0}x native |",
         w / n
     );
     if let Ok(py) = &python {
@@ -244,7 +250,7 @@ fn sandbox(args: &BenchArgs) -> anyhow::Result<()> {
         median(bare)
     );
     println!(
-        "| fresh predicate (instantiate + load fireplace.py) | {:.0} us | |",
+        "| fresh predicate, interpreted (instantiate + load fireplace.py) | {:.0} us | |",
         median(loaded)
     );
     println!(
