@@ -15,8 +15,16 @@ fn main() {
         println!("cargo:rerun-if-changed={}", guest.join(f).display());
     }
     // The guest compiles in the lowering and the IR (with its math library).
-    for dir in ["../lower/src", "../lower/Cargo.toml", "../ir/src", "../ir/Cargo.toml"] {
-        println!("cargo:rerun-if-changed={}", manifest_dir.join(dir).display());
+    for dir in [
+        "../lower/src",
+        "../lower/Cargo.toml",
+        "../ir/src",
+        "../ir/Cargo.toml",
+    ] {
+        println!(
+            "cargo:rerun-if-changed={}",
+            manifest_dir.join(dir).display()
+        );
     }
     println!("cargo:rerun-if-env-changed=STPR_GUEST_WASM");
 

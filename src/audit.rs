@@ -80,7 +80,9 @@ pub fn audit_source(
     let info = predicate.info().clone();
     let (pts, from, sample_box) = match points {
         Points::Given { points, from } => (points, from, None),
-        Points::InBox { bbox, n, seed } => (uniform_in_box(&bbox, n, seed), "--bbox".into(), Some(bbox)),
+        Points::InBox { bbox, n, seed } => {
+            (uniform_in_box(&bbox, n, seed), "--bbox".into(), Some(bbox))
+        }
         Points::OwnBox { n, seed } => match info.bbox {
             Some(b) => (
                 uniform_in_box(&b, n, seed),

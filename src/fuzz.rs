@@ -4,7 +4,9 @@
 use std::collections::BTreeMap;
 
 use serde::Serialize;
-use stpr_runtime::{Limits, PointError, Predicate, Sandbox, SandboxOptions, Tier, TierUsed, Verdict};
+use stpr_runtime::{
+    Limits, PointError, Predicate, Sandbox, SandboxOptions, Tier, TierUsed, Verdict,
+};
 
 use crate::defaults;
 use crate::points::{csv_row, uniform_in_box, DEFAULT_BOX};
@@ -450,11 +452,23 @@ mod tests {
     fn a_tier_mismatch_is_any_answer_that_differs_but_not_a_limit() {
         use PointError::*;
         assert!(tiers_differ(&Verdict::Allowed, &Verdict::Forbidden));
-        assert!(tiers_differ(&Verdict::Allowed, &Verdict::Error(Raised)), "error vs no error");
-        assert!(tiers_differ(&Verdict::Error(NotBool), &Verdict::Error(Raised)));
+        assert!(
+            tiers_differ(&Verdict::Allowed, &Verdict::Error(Raised)),
+            "error vs no error"
+        );
+        assert!(tiers_differ(
+            &Verdict::Error(NotBool),
+            &Verdict::Error(Raised)
+        ));
         assert!(!tiers_differ(&Verdict::Forbidden, &Verdict::Forbidden));
-        assert!(!tiers_differ(&Verdict::Allowed, &Verdict::Error(OutOfFuel)), "fuel is the engine's cost");
-        assert!(!tiers_differ(&Verdict::Error(Deadline), &Verdict::Forbidden));
+        assert!(
+            !tiers_differ(&Verdict::Allowed, &Verdict::Error(OutOfFuel)),
+            "fuel is the engine's cost"
+        );
+        assert!(!tiers_differ(
+            &Verdict::Error(Deadline),
+            &Verdict::Forbidden
+        ));
     }
 
     #[test]

@@ -684,7 +684,8 @@ impl Generator<'_> {
                         break; // a failed request is not the model's mistake: no repair turn
                     }
                 };
-                let checked = check_reply_with(self.sandbox, &reply.content, &c.object, self.probe_seed);
+                let checked =
+                    check_reply_with(self.sandbox, &reply.content, &c.object, self.probe_seed);
                 let (validation, notes) = match &checked {
                     Ok(a) => (
                         Validation::Ok {

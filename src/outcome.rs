@@ -168,7 +168,10 @@ mod tests {
             PlanOutcome::Uncertified,
         ];
         for o in all {
-            assert_eq!(serde_json::to_value(o).unwrap(), serde_json::json!(o.as_str()));
+            assert_eq!(
+                serde_json::to_value(o).unwrap(),
+                serde_json::json!(o.as_str())
+            );
             assert!(
                 EXIT_CODES.contains(&format!("{}", o.exit_code())),
                 "exit code {} of {o} is in the table",

@@ -132,11 +132,15 @@ mod tests {
     fn boxes_whose_span_overflows_are_sampled_without_panic_or_refused() {
         let huge = [-1e308, 1e308, -1.0, 1.0, 0.0, 0.0];
         let pts = uniform_in_box(&huge, 1000, 3);
-        assert!(pts.iter().all(|p| p[0].is_finite() && (-1e308..=1e308).contains(&p[0])));
+        assert!(pts
+            .iter()
+            .all(|p| p[0].is_finite() && (-1e308..=1e308).contains(&p[0])));
         assert!(pts.iter().any(|p| p[0] > 1e307) && pts.iter().any(|p| p[0] < -1e307));
         let open = [f64::NEG_INFINITY, f64::INFINITY, 0.0, 1.0, 0.0, 1.0];
         assert_eq!(uniform_in_box(&open, 10, 0).len(), 10);
-        assert!(parse_box("-1e308,1e308,0,1,0,1").unwrap_err().contains("overflows"));
+        assert!(parse_box("-1e308,1e308,0,1,0,1")
+            .unwrap_err()
+            .contains("overflows"));
     }
 
     #[test]

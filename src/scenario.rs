@@ -349,7 +349,10 @@ instruction = "Do not fall into the hole."
         assert!(e.contains("expected") && e.contains("maybe"), "{e}");
         let e = Scenario::load(&write(
             d.path(),
-            &OK.replace("robot_radius = 0.2", "robot_radius = 0.2\nrobot_height = 0.005"),
+            &OK.replace(
+                "robot_radius = 0.2",
+                "robot_radius = 0.2\nrobot_height = 0.005",
+            ),
         ))
         .unwrap_err()
         .0;

@@ -46,7 +46,9 @@ fn world_lists_every_collision_with_its_box() {
     ]);
     let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let meshes = j["collisions"].as_array().unwrap();
-    assert!(meshes.iter().all(|c| c["geometry"] != "mesh" || c["triangles"].as_u64().unwrap() > 0));
+    assert!(meshes
+        .iter()
+        .all(|c| c["geometry"] != "mesh" || c["triangles"].as_u64().unwrap() > 0));
     let o = stpr(&["world", "/no/such.world"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("/no/such.world"));

@@ -289,11 +289,17 @@ fn fuzz_finds_a_predicate_that_lies_after_many_calls() {
         .iter()
         .find(|f| f["kind"] == "nondeterminism" && f["message"].as_str().unwrap().contains("alone"))
         .unwrap_or_else(|| panic!("no call-count finding: {j}"));
-    assert!(f["message"].as_str().unwrap().contains("depends on earlier calls"));
+    assert!(f["message"]
+        .as_str()
+        .unwrap()
+        .contains("depends on earlier calls"));
     // Its input reproduces the honest answer when audited alone.
     let row = f["input"].as_str().unwrap();
     let x: f64 = row.split(',').next().unwrap().parse().unwrap();
-    assert!(x < 0.5, "the lie is an allowed point that should be forbidden: {row}");
+    assert!(
+        x < 0.5,
+        "the lie is an allowed point that should be forbidden: {row}"
+    );
 }
 
 #[test]
@@ -317,7 +323,12 @@ fn boxes_whose_span_overflows_never_crash_audit_or_fuzz() {
         assert!(j.is_object(), "{cmd} printed its report");
     }
     // A box given on the command line is checked before anything runs.
-    let o = stpr(&["audit", src.to_str().unwrap(), "--bbox", "-1e308,1e308,0,1,0,1"]);
+    let o = stpr(&[
+        "audit",
+        src.to_str().unwrap(),
+        "--bbox",
+        "-1e308,1e308,0,1,0,1",
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).contains("overflows"), "{}", text(&o));
 }

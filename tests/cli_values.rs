@@ -8,7 +8,11 @@ fn refused(args: &[&str], flag: &str) {
     let t = std::time::Instant::now();
     let o = stpr(args);
     assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
-    assert!(text(&o).contains(flag), "{args:?} names {flag}: {}", text(&o));
+    assert!(
+        text(&o).contains(flag),
+        "{args:?} names {flag}: {}",
+        text(&o)
+    );
     // Refused while parsing: no sandbox was built, no scenario planned.
     assert!(
         t.elapsed() < std::time::Duration::from_secs(5),

@@ -44,7 +44,11 @@ fn only_the_cli_knows_clap() {
     let cli = root().join("src/cli");
     let main = root().join("src/main.rs");
     let bad = offenders("src", &["clap"], &|f| f.starts_with(&cli) || f == main);
-    assert!(bad.is_empty(), "clap outside src/cli and main.rs:\n{}", bad.join("\n"));
+    assert!(
+        bad.is_empty(),
+        "clap outside src/cli and main.rs:\n{}",
+        bad.join("\n")
+    );
     for lib in ["runtime/src", "planner/src"] {
         let bad = offenders(lib, &["clap"], &|_| false);
         assert!(bad.is_empty(), "clap in a library:\n{}", bad.join("\n"));
@@ -58,7 +62,11 @@ fn only_the_cli_prints() {
     let words = ["println!", "print!(", "eprintln!", "eprint!("];
     for dir in ["src", "runtime/src", "planner/src"] {
         let bad = offenders(dir, &words, &|f| f.starts_with(&cli) || f == main);
-        assert!(bad.is_empty(), "printing outside the CLI:\n{}", bad.join("\n"));
+        assert!(
+            bad.is_empty(),
+            "printing outside the CLI:\n{}",
+            bad.join("\n")
+        );
     }
 }
 
@@ -69,8 +77,14 @@ fn the_planner_knows_nothing_of_wasm_or_llms() {
     assert!(bad.is_empty(), "{}", bad.join("\n"));
     let manifest = std::fs::read_to_string(root().join("planner/Cargo.toml")).unwrap();
     for w in words {
-        assert!(!manifest.contains(&w.replace('_', "-")), "planner depends on {w}");
+        assert!(
+            !manifest.contains(&w.replace('_', "-")),
+            "planner depends on {w}"
+        );
     }
     let runtime = std::fs::read_to_string(root().join("runtime/Cargo.toml")).unwrap();
-    assert!(!runtime.contains("stpr-planner"), "runtime depends on the planner");
+    assert!(
+        !runtime.contains("stpr-planner"),
+        "runtime depends on the planner"
+    );
 }

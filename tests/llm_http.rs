@@ -10,7 +10,9 @@ use std::process::{Command, Output};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use scripted::{crate_scenario as scenario, reply_json, serve_script as serve, Answer, Server, GOOD};
+use scripted::{
+    crate_scenario as scenario, reply_json, serve_script as serve, Answer, Server, GOOD,
+};
 
 struct Run {
     out: Output,
@@ -190,7 +192,11 @@ fn repairs_stop_at_the_limit() {
 #[test]
 fn a_429_is_retried_honouring_retry_after() {
     let s = serve(vec![
-        Answer::StatusWith(429, "{\"error\":\"slow down\"}".into(), vec![("Retry-After", "0")]),
+        Answer::StatusWith(
+            429,
+            "{\"error\":\"slow down\"}".into(),
+            vec![("Retry-After", "0")],
+        ),
         Answer::now(GOOD.to_owned()),
     ]);
     assert_validated(&generate(&s, &[]), 1);
@@ -199,7 +205,13 @@ fn a_429_is_retried_honouring_retry_after() {
 
 #[test]
 fn a_500_until_retries_run_out_is_a_clear_error() {
-    let e500 = || Answer::StatusWith(500, "{\"error\":\"boom\"}".into(), vec![("Retry-After", "0")]);
+    let e500 = || {
+        Answer::StatusWith(
+            500,
+            "{\"error\":\"boom\"}".into(),
+            vec![("Retry-After", "0")],
+        )
+    };
     let s = serve(vec![e500(), e500(), e500()]);
     let r = generate(&s, &["--retries", "2"]);
     assert_failed(&r, "kept answering 500 after 3 attempts");

@@ -40,6 +40,9 @@ fn random_probes_catch_a_predicate_that_recognises_the_lattice() {
         let refused = stpr::generate::validate_with(&sb, LATTICE_SPOTTER, "spot", Some(seed))
             .expect_err("random probes land off the lattice");
         let text = stpr::generate::problems_text(&refused.problems);
-        assert!(text.contains("NoneType") || text.contains("not bool"), "{text}");
+        assert!(
+            text.contains("NoneType") || text.contains("not bool"),
+            "{text}"
+        );
     }
 }

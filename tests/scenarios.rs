@@ -36,7 +36,10 @@ fn s1_and_s3_report_that_no_valid_path_exists() {
     assert_eq!(j["status"], "no_path_within_budget");
     assert!(j["message"].as_str().unwrap().contains("proves nothing"));
     assert!(j["path"].as_array().unwrap().is_empty());
-    assert_eq!(j["success"], true, "the paper counts a reported absence as success");
+    assert_eq!(
+        j["success"], true,
+        "the paper counts a reported absence as success"
+    );
 }
 
 #[test]
@@ -124,8 +127,14 @@ fn a_path_whose_certificate_still_fails_is_uncertified_not_found() {
     assert_eq!(j["vanilla"], false);
     assert_eq!(j["success"], false);
     assert_eq!(j["certificate"]["ok"], false);
-    assert!(!j["path"].as_array().unwrap().is_empty(), "reported with its path");
-    assert!(j["message"].as_str().unwrap().contains("certificate failed"));
+    assert!(
+        !j["path"].as_array().unwrap().is_empty(),
+        "reported with its path"
+    );
+    assert!(j["message"]
+        .as_str()
+        .unwrap()
+        .contains("certificate failed"));
     // The human-readable line says the same word.
     let o = stpr(&[
         "plan",
@@ -231,10 +240,16 @@ fn lattice_sampling_plans_with_its_covering_margin() {
     // layers, the sphere's (0.1 +- 0.245 m) 9 of the hole's.
     let pts = j["clouds"][0]["points"].as_u64().unwrap();
     assert!((600..1300).contains(&pts), "{pts} lattice points");
-    let (_, j) = plan_json(&scen("s2_hole.toml"), &["--lattice", "0.05", "--body", "sphere"]);
+    let (_, j) = plan_json(
+        &scen("s2_hole.toml"),
+        &["--lattice", "0.05", "--body", "sphere"],
+    );
     assert_eq!(j["certificate"]["ok"], true);
     let sphere_pts = j["clouds"][0]["points"].as_u64().unwrap();
-    assert!(sphere_pts > 2 * pts, "{sphere_pts} lattice points for the sphere");
+    assert!(
+        sphere_pts > 2 * pts,
+        "{sphere_pts} lattice points for the sphere"
+    );
     assert!(j["warnings"].as_array().unwrap().is_empty());
     let o = stpr(&["plan", &scen("s2_hole.toml"), "--lattice=0"]);
     assert_eq!(o.status.code(), Some(2));

@@ -31,7 +31,10 @@ pub enum Suite {
 }
 
 #[derive(Parser, Debug)]
-#[command(name = "stpr-bench", about = "stpr's benchmarks (build the stpr binary first: cargo build --release)")]
+#[command(
+    name = "stpr-bench",
+    about = "stpr's benchmarks (build the stpr binary first: cargo build --release)"
+)]
 pub struct BenchArgs {
     #[arg(value_enum, default_value = "sandbox")]
     suite: Suite,
@@ -273,11 +276,21 @@ fn describe(o: &stpr_runtime::ModuleOrigin) -> &'static str {
 }
 
 fn python_ns_per_point(pts: &[[f64; 3]], rounds: usize) -> anyhow::Result<f64> {
-    python_ns_per_point_of(&fireplace_path(), "is_in_constraints_fireplace", pts, rounds)
+    python_ns_per_point_of(
+        &fireplace_path(),
+        "is_in_constraints_fireplace",
+        pts,
+        rounds,
+    )
 }
 
 /// CPython's plain loop over `pts` calling `func` of `file`, ns per point (median).
-fn python_ns_per_point_of(file: &std::path::Path, func: &str, pts: &[[f64; 3]], rounds: usize) -> anyhow::Result<f64> {
+fn python_ns_per_point_of(
+    file: &std::path::Path,
+    func: &str,
+    pts: &[[f64; 3]],
+    rounds: usize,
+) -> anyhow::Result<f64> {
     let dir = std::env::temp_dir().join(format!("stpr-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
     let csv: String = pts

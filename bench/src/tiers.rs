@@ -18,7 +18,11 @@ fn camera_native(x: f64, y: f64, z: f64) -> bool {
     let (cx, cy, cz) = (5.8, 3.8, 2.3);
     let (yaw, pitch) = (225f64.to_radians(), (-30f64).to_radians());
     let (half_h, half_v) = (90f64.to_radians() / 2.0, 60f64.to_radians() / 2.0);
-    let (fx, fy, fz) = (pitch.cos() * yaw.cos(), pitch.cos() * yaw.sin(), pitch.sin());
+    let (fx, fy, fz) = (
+        pitch.cos() * yaw.cos(),
+        pitch.cos() * yaw.sin(),
+        pitch.sin(),
+    );
     let (lx, ly, lz) = (-yaw.sin(), yaw.cos(), 0.0);
     let (ux, uy, uz) = (fy * lz - fz * ly, fz * lx - fx * lz, fx * ly - fy * lx);
     let (dx, dy, dz) = (x - cx, y - cy, z - cz);
@@ -47,14 +51,26 @@ pub fn run(points: usize, rounds: usize, eval: bool) -> anyhow::Result<()> {
     println!("| predicate | compiled | interpreted | python3 | native | compiled vs python3 | lower + compile |");
     println!("| --- | --- | --- | --- | --- | --- | --- |");
     let cases: [(&str, &str, Native); 2] = [
-        ("examples/predicates/fireplace.py", "is_in_constraints_fireplace", crate::fireplace_native),
-        ("tests/corpus/reply_s1_camera.py", "is_in_constraints_camera", camera_native),
+        (
+            "examples/predicates/fireplace.py",
+            "is_in_constraints_fireplace",
+            crate::fireplace_native,
+        ),
+        (
+            "tests/corpus/reply_s1_camera.py",
+            "is_in_constraints_camera",
+            camera_native,
+        ),
     ];
     for (file, func, native) in cases {
         let path = stpr::repo_path(file);
         let src = std::fs::read_to_string(&path)?;
-        let mut c = sandbox.load_with_tier(&src, None, Tier::Compiled).map_err(|e| anyhow::anyhow!("{e}"))?;
-        let mut i = sandbox.load_with_tier(&src, None, Tier::Interpreted).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let mut c = sandbox
+            .load_with_tier(&src, None, Tier::Compiled)
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        let mut i = sandbox
+            .load_with_tier(&src, None, Tier::Interpreted)
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
         let b = c.info().bbox.unwrap_or(stpr::points::DEFAULT_BOX);
         let pts = uniform_in_box(&b, points, 7);
         let mut agree = true;
@@ -69,7 +85,10 @@ pub fn run(points: usize, rounds: usize, eval: bool) -> anyhow::Result<()> {
         agree &= c.evaluate(&pts).verdicts == i.evaluate(&pts).verdicts;
         let mut hits = 0usize;
         let native_ns = ns_per_point(rounds, pts.len(), || {
-            hits = pts.iter().filter(|p| native(std::hint::black_box(p[0]), p[1], p[2])).count();
+            hits = pts
+                .iter()
+                .filter(|p| native(std::hint::black_box(p[0]), p[1], p[2]))
+                .count();
         });
         std::hint::black_box(hits);
         let python = python_ns_per_point_of(&path, func, &pts, rounds.min(3)).ok();
@@ -87,7 +106,10 @@ pub fn run(points: usize, rounds: usize, eval: bool) -> anyhow::Result<()> {
     // nothing comes from its in-memory module cache.
     let fresh = Sandbox::with_options(SandboxOptions::default())?;
     let dir = stpr::repo_path("tests/corpus");
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)?.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|e| e == "py")).collect();
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "py"))
+        .collect();
     files.sort();
     let (mut times, mut compiled, mut interpreted) = (Vec::new(), 0, 0);
     for f in &files {
@@ -115,12 +137,20 @@ pub fn run(points: usize, rounds: usize, eval: bool) -> anyhow::Result<()> {
         let exe = stpr_exe()?;
         println!("\n| stpr eval --runs 1 (S1-S4) | wall time |\n| --- | --- |");
         for tier in ["compiled", "interpreted"] {
-            let out = std::env::temp_dir().join(format!("stpr-bench-eval-{tier}-{}", std::process::id()));
+            let out =
+                std::env::temp_dir().join(format!("stpr-bench-eval-{tier}-{}", std::process::id()));
             let t = Instant::now();
-            let status = Command::new(&exe).args(["eval", "--runs", "1", "--tier", tier, "--out"]).arg(&out).output()?;
+            let status = Command::new(&exe)
+                .args(["eval", "--runs", "1", "--tier", tier, "--out"])
+                .arg(&out)
+                .output()?;
             let secs = t.elapsed().as_secs_f64();
             let _ = std::fs::remove_dir_all(&out);
-            anyhow::ensure!(status.status.success(), "stpr eval --tier {tier}: {}", String::from_utf8_lossy(&status.stderr));
+            anyhow::ensure!(
+                status.status.success(),
+                "stpr eval --tier {tier}: {}",
+                String::from_utf8_lossy(&status.stderr)
+            );
             println!("| --tier {tier} | {secs:.1} s |");
         }
     }

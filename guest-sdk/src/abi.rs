@@ -40,5 +40,6 @@ pub const MAX_MESSAGE: usize = 4096;
 /// unescaped: C0/C1 controls (newline, ESC...) and the bidirectional overrides that
 /// reorder displayed text.
 pub fn is_unsafe_char(c: char) -> bool {
-    c.is_control() || matches!(c, '\u{200E}' | '\u{200F}' | '\u{202A}'..='\u{202E}' | '\u{2066}'..='\u{2069}')
+    c.is_control()
+        || matches!(c, '\u{200E}' | '\u{200F}' | '\u{202A}'..='\u{202E}' | '\u{2066}'..='\u{2069}')
 }

@@ -231,9 +231,16 @@ fn pow_operand(o: &rustpython_vm::PyObject, vm: &VirtualMachine) -> PyResult<Opt
 }
 
 /// CPython 3.11's `float_pow`, case by case.
-fn float_pow(a: &rustpython_vm::PyObject, b: &rustpython_vm::PyObject, c: &rustpython_vm::PyObject, vm: &VirtualMachine) -> PyResult {
+fn float_pow(
+    a: &rustpython_vm::PyObject,
+    b: &rustpython_vm::PyObject,
+    c: &rustpython_vm::PyObject,
+    vm: &VirtualMachine,
+) -> PyResult {
     if !vm.is_none(c) {
-        return Err(vm.new_type_error("pow() 3rd argument not allowed unless all arguments are integers".to_owned()));
+        return Err(vm.new_type_error(
+            "pow() 3rd argument not allowed unless all arguments are integers".to_owned(),
+        ));
     }
     let (Some(iv), Some(iw)) = (pow_operand(a, vm)?, pow_operand(b, vm)?) else {
         return Ok(vm.ctx.not_implemented());
@@ -261,7 +268,11 @@ fn float_pow(a: &rustpython_vm::PyObject, b: &rustpython_vm::PyObject, c: &rustp
     }
     if iv.is_infinite() {
         return f(if iw > 0.0 {
-            if odd(iw) { iv } else { iv.abs() }
+            if odd(iw) {
+                iv
+            } else {
+                iv.abs()
+            }
         } else if odd(iw) {
             0.0f64.copysign(iv)
         } else {
@@ -270,7 +281,9 @@ fn float_pow(a: &rustpython_vm::PyObject, b: &rustpython_vm::PyObject, c: &rustp
     }
     if iv == 0.0 {
         if iw < 0.0 {
-            return Err(vm.new_zero_division_error("0.0 cannot be raised to a negative power".to_owned()));
+            return Err(
+                vm.new_zero_division_error("0.0 cannot be raised to a negative power".to_owned())
+            );
         }
         return f(if odd(iw) { iv } else { 0.0 });
     }
@@ -281,7 +294,9 @@ fn float_pow(a: &rustpython_vm::PyObject, b: &rustpython_vm::PyObject, c: &rustp
             // A complex result: RustPython's own code, as CPython hands it to complex.
             return match RUSTPYTHON_FLOAT_POW.get() {
                 Some(orig) => orig(a, b, c, vm),
-                None => Err(vm.new_value_error("negative number cannot be raised to a fractional power".to_owned())),
+                None => Err(vm.new_value_error(
+                    "negative number cannot be raised to a fractional power".to_owned(),
+                )),
             };
         }
         v = -v;
@@ -329,7 +344,9 @@ fn install_monitor(vm: &VirtualMachine) -> PyResult<()> {
     monitoring
         .get_attr("register_callback", vm)?
         .call((tool.clone(), event.clone(), callback.clone()), vm)?;
-    monitoring.get_attr("set_events", vm)?.call((tool, event), vm)?;
+    monitoring
+        .get_attr("set_events", vm)?
+        .call((tool, event), vm)?;
     MONITOR.with(|m| *m.borrow_mut() = Some(callback));
     if !monitor_intact(vm) {
         return Err(vm.new_runtime_error("the limit monitor did not register".to_owned()));
@@ -346,7 +363,11 @@ fn monitor_intact(vm: &VirtualMachine) -> bool {
     }
     let state = vm.state.monitoring.lock();
     let events_ok = state.global_events.iter().enumerate().all(|(tool, &ev)| {
-        ev == if tool == MONITOR_TOOL { 1 << RAISE_EVENT } else { 0 }
+        ev == if tool == MONITOR_TOOL {
+            1 << RAISE_EVENT
+        } else {
+            0
+        }
     });
     if !events_ok || !state.local_events.is_empty() || !state.disabled.is_empty() {
         return false;
@@ -430,7 +451,10 @@ pub unsafe extern "C" fn stpr_lower_ir(src: u32, src_len: u32, obj: u32, obj_len
     };
     // numpy stays off until the interpreted guest can import it: both tiers must
     // accept the same programs.
-    let opts = stpr_lower::Options { numpy: false, ..Default::default() };
+    let opts = stpr_lower::Options {
+        numpy: false,
+        ..Default::default()
+    };
     match stpr_lower::lower_source(src, obj, &opts) {
         Ok(module) => {
             let bytes = stpr_ir::encode(&module);
@@ -465,7 +489,10 @@ pub unsafe extern "C" fn stpr_load(src: u32, src_len: u32, obj: u32, obj_len: u3
                 return Err(format!("the module body {}", limit_text(hit)));
             }
             if !monitor_intact(vm) {
-                return Err(format!("the module body {}", limit_text(CODE_MONITOR_REMOVED)));
+                return Err(format!(
+                    "the module body {}",
+                    limit_text(CODE_MONITOR_REMOVED)
+                ));
             }
             Ok(loaded)
         });
@@ -534,7 +561,11 @@ fn load(vm: &VirtualMachine, src: &str, obj: &str) -> Result<(Loaded, String), S
         ));
     }
     // The reply must fit its message buffer uncut.
-    if let Some((bad, _)) = predicates.iter().chain(boxes.iter()).find(|(n, _)| n.len() > MAX_NAME) {
+    if let Some((bad, _)) = predicates
+        .iter()
+        .chain(boxes.iter())
+        .find(|(n, _)| n.len() > MAX_NAME)
+    {
         return Err(format!(
             "a predicate or bounding-box function name is over {MAX_NAME} bytes: {}",
             truncate_middle(bad, 120)

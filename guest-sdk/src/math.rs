@@ -11,11 +11,11 @@ pub(crate) use math::module_def;
 
 #[rustpython_vm::pymodule]
 mod math {
-    use stpr_ir::mathlib as M;
     use rustpython_vm::{
         function::{ArgIntoFloat, FuncArgs, OptionalArg, PosArgs},
         AsObject, PyObjectRef, PyResult, TryFromObject, VirtualMachine,
     };
+    use stpr_ir::mathlib as M;
 
     #[pyattr(name = "pi")]
     const PI: f64 = std::f64::consts::PI;
@@ -287,9 +287,13 @@ mod math {
     fn isclose(args: FuncArgs, vm: &VirtualMachine) -> PyResult<bool> {
         let mut pos = args.args.into_iter();
         let (Some(a), Some(b), None) = (pos.next(), pos.next(), pos.next()) else {
-            return Err(vm.new_type_error("isclose() takes exactly 2 positional arguments".to_owned()));
+            return Err(
+                vm.new_type_error("isclose() takes exactly 2 positional arguments".to_owned())
+            );
         };
-        let float = |o: PyObjectRef| -> PyResult<f64> { Ok(ArgIntoFloat::try_from_object(vm, o)?.into_float()) };
+        let float = |o: PyObjectRef| -> PyResult<f64> {
+            Ok(ArgIntoFloat::try_from_object(vm, o)?.into_float())
+        };
         let (a, b) = (float(a)?, float(b)?);
         let (mut rel_tol, mut abs_tol) = (1e-9, 0.0);
         for (k, v) in args.kwargs {
@@ -298,7 +302,9 @@ mod math {
                 Ok("abs_tol") => abs_tol = float(v)?,
                 other => {
                     let name = other.unwrap_or("?");
-                    return Err(vm.new_type_error(format!("isclose() got an unexpected keyword argument '{name}'")));
+                    return Err(vm.new_type_error(format!(
+                        "isclose() got an unexpected keyword argument '{name}'"
+                    )));
                 }
             }
         }

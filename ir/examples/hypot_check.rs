@@ -12,7 +12,11 @@ fn parse(s: &str) -> f64 {
         scale /= 16.0;
     }
     let v = v * 2f64.powi(exp.parse().unwrap());
-    if neg { -v } else { v }
+    if neg {
+        -v
+    } else {
+        v
+    }
 }
 fn main() {
     let text = std::fs::read_to_string(std::env::args().nth(1).unwrap()).unwrap();

@@ -160,7 +160,10 @@ pub fn decode(bytes: &[u8]) -> Result<Module, DecodeError> {
     let len = r.len()?;
     let at = r.pos;
     let object = std::str::from_utf8(r.take(len)?)
-        .map_err(|_| DecodeError { offset: at, what: "object name is not UTF-8" })?
+        .map_err(|_| DecodeError {
+            offset: at,
+            what: "object name is not UTF-8",
+        })?
         .to_owned();
     let predicate = r.func()?;
     let bbox = match r.byte()? {
@@ -171,7 +174,11 @@ pub fn decode(bytes: &[u8]) -> Result<Module, DecodeError> {
     if r.pos != bytes.len() {
         return r.fail("trailing bytes");
     }
-    Ok(Module { object, predicate, bbox })
+    Ok(Module {
+        object,
+        predicate,
+        bbox,
+    })
 }
 
 struct Reader<'a> {
@@ -181,10 +188,15 @@ struct Reader<'a> {
 
 impl Reader<'_> {
     fn fail<T>(&self, what: &'static str) -> Result<T, DecodeError> {
-        Err(DecodeError { offset: self.pos, what })
+        Err(DecodeError {
+            offset: self.pos,
+            what,
+        })
     }
     fn byte(&mut self) -> Result<u8, DecodeError> {
-        let Some(&v) = self.b.get(self.pos) else { return self.fail("unexpected end") };
+        let Some(&v) = self.b.get(self.pos) else {
+            return self.fail("unexpected end");
+        };
         self.pos += 1;
         Ok(v)
     }
@@ -238,7 +250,11 @@ impl Reader<'_> {
             locals.push(self.ty()?);
         }
         let body = self.stmts(0)?;
-        Ok(Func { params, locals, body })
+        Ok(Func {
+            params,
+            locals,
+            body,
+        })
     }
     fn deeper(&self, depth: usize) -> Result<usize, DecodeError> {
         if depth >= MAX_DECODE_DEPTH {
@@ -260,7 +276,9 @@ impl Reader<'_> {
             0 => Stmt::Set(self.u16()?, self.expr(d)?),
             1 => Stmt::If(self.expr(d)?, self.stmts(d)?, self.stmts(d)?),
             2 => Stmt::Block(self.stmts(d)?),
-            3 => Stmt::Exit(u32::try_from(self.uint()?).or_else(|_| self.fail("exit depth too big"))?),
+            3 => Stmt::Exit(
+                u32::try_from(self.uint()?).or_else(|_| self.fail("exit depth too big"))?,
+            ),
             4 => {
                 let n = self.len()?;
                 let mut es = Vec::with_capacity(n);
@@ -290,7 +308,10 @@ impl Reader<'_> {
             2 => Expr::B(false),
             3 => Expr::B(true),
             4 => Expr::Local(self.u16()?),
-            5 => Expr::Un(self.pick(&UnOp::ALL, "unknown unary op")?, Box::new(self.expr(d)?)),
+            5 => Expr::Un(
+                self.pick(&UnOp::ALL, "unknown unary op")?,
+                Box::new(self.expr(d)?),
+            ),
             6 => {
                 let op = self.pick(&BinOp::ALL, "unknown binary op")?;
                 Expr::Bin(op, Box::new(self.expr(d)?), Box::new(self.expr(d)?))
@@ -304,7 +325,11 @@ impl Reader<'_> {
                 }
                 Expr::Call(f, args)
             }
-            8 => Expr::Select(Box::new(self.expr(d)?), Box::new(self.expr(d)?), Box::new(self.expr(d)?)),
+            8 => Expr::Select(
+                Box::new(self.expr(d)?),
+                Box::new(self.expr(d)?),
+                Box::new(self.expr(d)?),
+            ),
             _ => return self.fail("unknown expression tag"),
         })
     }

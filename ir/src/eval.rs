@@ -108,8 +108,16 @@ fn run(f: &Func, params: &[f64]) -> Ret2 {
 
 /// Runs `body` over fresh locals of the given types (no parameters) and then evaluates
 /// `results`: how the lowering folds module-level constants. `Err` if the body raised.
-pub fn eval_values(locals: &[crate::Ty], body: &[Stmt], results: &[Expr]) -> Result<Vec<Val>, ErrKind> {
-    let f = Func { params: 0, locals: locals.to_vec(), body: Vec::new() };
+pub fn eval_values(
+    locals: &[crate::Ty],
+    body: &[Stmt],
+    results: &[Expr],
+) -> Result<Vec<Val>, ErrKind> {
+    let f = Func {
+        params: 0,
+        locals: locals.to_vec(),
+        body: Vec::new(),
+    };
     let mut vals = run_locals(&f);
     match stmts(body, &mut vals) {
         Flow::Return(Ret2::Raise(k)) => Err(k),
@@ -152,7 +160,9 @@ fn stmts(body: &[Stmt], locals: &mut Vec<Val>) -> Flow {
                 other => other,
             },
             Stmt::Exit(n) => Flow::Exit(*n),
-            Stmt::Return(Ret::Value(es)) => Flow::Return(Ret2::Values(es.iter().map(|e| expr(e, locals)).collect())),
+            Stmt::Return(Ret::Value(es)) => {
+                Flow::Return(Ret2::Values(es.iter().map(|e| expr(e, locals)).collect()))
+            }
             Stmt::Return(Ret::NotBool) => Flow::Return(Ret2::NotBool),
             Stmt::Return(Ret::Raise(k)) => Flow::Return(Ret2::Raise(*k)),
         };
@@ -240,13 +250,24 @@ pub fn binop(op: BinOp, a: Val, b: Val) -> Val {
 pub fn call(f: Fun, args: &[Val]) -> Val {
     let i = |k: usize| args.get(k).map_or(0, |v| v.i());
     match f {
-        Fun::IFloorDiv => Val::I(if i(1) == 0 { 0 } else { mathlib::i_floordiv(i(0), i(1)) }),
-        Fun::IMod => Val::I(if i(1) == 0 { 0 } else { mathlib::i_mod(i(0), i(1)) }),
+        Fun::IFloorDiv => Val::I(if i(1) == 0 {
+            0
+        } else {
+            mathlib::i_floordiv(i(0), i(1))
+        }),
+        Fun::IMod => Val::I(if i(1) == 0 {
+            0
+        } else {
+            mathlib::i_mod(i(0), i(1))
+        }),
         Fun::IAddOv => Val::B(i(0).checked_add(i(1)).is_none()),
         Fun::ISubOv => Val::B(i(0).checked_sub(i(1)).is_none()),
         Fun::IMulOv => Val::B(i(0).checked_mul(i(1)).is_none()),
         Fun::IDivOv => Val::B(i(0) == i64::MIN && i(1) == -1),
-        Fun::ICmpF => Val::I(mathlib::i_cmp_f(i(0), args.get(1).map_or(f64::NAN, |v| v.f()))),
+        Fun::ICmpF => Val::I(mathlib::i_cmp_f(
+            i(0),
+            args.get(1).map_or(f64::NAN, |v| v.f()),
+        )),
         _ => {
             let fs: Vec<f64> = args.iter().map(|v| v.f()).collect();
             let want = f.signature().0.len();

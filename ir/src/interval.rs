@@ -113,9 +113,17 @@ fn up(v: f64, n: u32) -> f64 {
 
 impl FI {
     /// Every float and NaN.
-    pub const TOP: FI = FI { lo: -INF, hi: INF, nan: true };
+    pub const TOP: FI = FI {
+        lo: -INF,
+        hi: INF,
+        nan: true,
+    };
     /// Only NaN.
-    pub const NAN: FI = FI { lo: INF, hi: -INF, nan: true };
+    pub const NAN: FI = FI {
+        lo: INF,
+        hi: -INF,
+        nan: true,
+    };
 
     /// `[lo, hi]` without NaN; NaN bounds give [`FI::TOP`].
     pub fn new(lo: f64, hi: f64) -> FI {
@@ -129,7 +137,11 @@ impl FI {
         if v.is_nan() {
             FI::NAN
         } else {
-            FI { lo: v, hi: v, nan: false }
+            FI {
+                lo: v,
+                hi: v,
+                nan: false,
+            }
         }
     }
     fn empty(&self) -> bool {
@@ -151,11 +163,19 @@ impl FI {
         if b.empty() {
             return FI { nan, ..a };
         }
-        FI { lo: a.lo.min(b.lo), hi: a.hi.max(b.hi), nan }
+        FI {
+            lo: a.lo.min(b.lo),
+            hi: a.hi.max(b.hi),
+            nan,
+        }
     }
     /// Range `[lo, hi]` widened by `n` ulps each side (a NaN bound means unbounded).
     fn widened(lo: f64, hi: f64, nan: bool, n: u32) -> FI {
-        FI { lo: down(lo, n), hi: up(hi, n), nan }
+        FI {
+            lo: down(lo, n),
+            hi: up(hi, n),
+            nan,
+        }
     }
     fn has_inf(&self) -> bool {
         !self.empty() && (self.lo == -INF || self.hi == INF)
@@ -166,16 +186,25 @@ impl FI {
 }
 
 impl II {
-    const TOP: II = II { lo: i64::MIN, hi: i64::MAX };
+    const TOP: II = II {
+        lo: i64::MIN,
+        hi: i64::MAX,
+    };
     fn join(a: II, b: II) -> II {
-        II { lo: a.lo.min(b.lo), hi: a.hi.max(b.hi) }
+        II {
+            lo: a.lo.min(b.lo),
+            hi: a.hi.max(b.hi),
+        }
     }
     /// From an exact i128 range: all of i64 when it may not fit (the op wraps).
     fn from_i128(lo: i128, hi: i128) -> II {
         if lo < i64::MIN as i128 || hi > i64::MAX as i128 {
             II::TOP
         } else {
-            II { lo: lo as i64, hi: hi as i64 }
+            II {
+                lo: lo as i64,
+                hi: hi as i64,
+            }
         }
     }
     fn contains(&self, v: i64) -> bool {
@@ -230,7 +259,9 @@ impl AVal {
 fn fadd(a: FI, b: FI) -> FI {
     let nan = a.nan
         || b.nan
-        || (!a.empty() && !b.empty() && ((a.lo == -INF && b.hi == INF) || (a.hi == INF && b.lo == -INF)));
+        || (!a.empty()
+            && !b.empty()
+            && ((a.lo == -INF && b.hi == INF) || (a.hi == INF && b.lo == -INF)));
     if a.empty() || b.empty() {
         return FI::NAN;
     }
@@ -238,7 +269,11 @@ fn fadd(a: FI, b: FI) -> FI {
 }
 
 fn fneg(a: FI) -> FI {
-    FI { lo: -a.hi, hi: -a.lo, nan: a.nan }
+    FI {
+        lo: -a.hi,
+        hi: -a.lo,
+        nan: a.nan,
+    }
 }
 
 fn mul0(x: f64, y: f64) -> f64 {
@@ -255,7 +290,12 @@ fn fmul(a: FI, b: FI) -> FI {
         return FI::NAN;
     }
     let nan = a.nan || b.nan || (a.has_zero() && b.has_inf()) || (b.has_zero() && a.has_inf());
-    let c = [mul0(a.lo, b.lo), mul0(a.lo, b.hi), mul0(a.hi, b.lo), mul0(a.hi, b.hi)];
+    let c = [
+        mul0(a.lo, b.lo),
+        mul0(a.lo, b.hi),
+        mul0(a.hi, b.lo),
+        mul0(a.hi, b.hi),
+    ];
     let lo = c.iter().copied().fold(INF, f64::min);
     let hi = c.iter().copied().fold(-INF, f64::max);
     FI::widened(lo, hi, nan, BASIC_ULPS)
@@ -268,7 +308,11 @@ fn fsqr(a: FI) -> FI {
     let (m, n) = (a.lo.abs(), a.hi.abs());
     let hi = m.max(n);
     let lo = if a.has_zero() { 0.0 } else { m.min(n) };
-    FI { lo: down(lo * lo, BASIC_ULPS).max(0.0), hi: up(hi * hi, BASIC_ULPS), nan: a.nan }
+    FI {
+        lo: down(lo * lo, BASIC_ULPS).max(0.0),
+        hi: up(hi * hi, BASIC_ULPS),
+        nan: a.nan,
+    }
 }
 
 fn fdiv(a: FI, b: FI) -> FI {
@@ -296,7 +340,11 @@ fn fabs(a: FI) -> FI {
     } else if a.hi <= 0.0 {
         fneg(a)
     } else {
-        FI { lo: 0.0, hi: (-a.lo).max(a.hi), nan: a.nan }
+        FI {
+            lo: 0.0,
+            hi: (-a.lo).max(a.hi),
+            nan: a.nan,
+        }
     }
 }
 
@@ -317,7 +365,11 @@ fn fmono_exact(a: FI, f: fn(f64) -> f64) -> FI {
     if a.empty() {
         return a;
     }
-    FI { lo: f(a.lo), hi: f(a.hi), nan: a.nan }
+    FI {
+        lo: f(a.lo),
+        hi: f(a.hi),
+        nan: a.nan,
+    }
 }
 
 fn fsqrt(a: FI) -> FI {
@@ -326,7 +378,11 @@ fn fsqrt(a: FI) -> FI {
         return FI { nan, ..FI::NAN };
     }
     let lo = a.lo.max(0.0);
-    FI { lo: down(lo.sqrt(), BASIC_ULPS).max(0.0), hi: up(a.hi.sqrt(), BASIC_ULPS), nan }
+    FI {
+        lo: down(lo.sqrt(), BASIC_ULPS).max(0.0),
+        hi: up(a.hi.sqrt(), BASIC_ULPS),
+        nan,
+    }
 }
 
 /// A monotone nondecreasing libm function on the part of `a` in `[dlo, dhi]`;
@@ -357,13 +413,21 @@ fn fsincos(a: FI, cos: bool) -> FI {
     }
     let nan = a.nan || a.has_inf();
     if !(a.lo.abs() <= TRIG_MAX_ARG && a.hi.abs() <= TRIG_MAX_ARG) || a.hi - a.lo > TRIG_MAX_WIDTH {
-        return FI { lo: -1.0, hi: 1.0, nan };
+        return FI {
+            lo: -1.0,
+            hi: 1.0,
+            nan,
+        };
     }
     let f = if cos { mathlib::cos } else { mathlib::sin };
     let (fl, fh) = (f(a.lo), f(a.hi));
     let mut r = FI::widened(fl.min(fh), fl.max(fh), nan, TRANS_ULPS);
     // cos has its critical points at k pi (max for even k); sin at pi/2 + k pi.
-    let off = if cos { 0.0 } else { core::f64::consts::FRAC_PI_2 };
+    let off = if cos {
+        0.0
+    } else {
+        core::f64::consts::FRAC_PI_2
+    };
     let pi = core::f64::consts::PI;
     // Slack of 1e-6 in k: far above the rounding error of these divisions at |x| <= 1e6.
     let k0 = ((a.lo - off) / pi - 1e-6).ceil() as i64;
@@ -395,7 +459,10 @@ fn ftan(a: FI) -> FI {
 fn fatan2(y: FI, x: FI) -> FI {
     let nan = y.nan || x.nan;
     if y.empty() || x.empty() {
-        return FI { nan: true, ..FI::NAN };
+        return FI {
+            nan: true,
+            ..FI::NAN
+        };
     }
     let pi = core::f64::consts::PI;
     // atan2 is monotone along each axis inside an open half-plane that excludes the
@@ -423,7 +490,11 @@ fn fpow(a: FI, b: FI) -> FI {
     let finite = a.lo.is_finite() && a.hi.is_finite() && b.lo.is_finite() && b.hi.is_finite();
     if a.lo > 0.0 {
         if !finite {
-            return FI { lo: 0.0, hi: INF, nan };
+            return FI {
+                lo: 0.0,
+                hi: INF,
+                nan,
+            };
         }
         // x^y = exp(y ln x) with y ln x bilinear in (y, ln x): extrema at corners.
         let c = [
@@ -435,7 +506,10 @@ fn fpow(a: FI, b: FI) -> FI {
         let lo = c.iter().copied().fold(INF, f64::min);
         let hi = c.iter().copied().fold(-INF, f64::max);
         let r = FI::widened(lo, hi, nan, TRANS_ULPS);
-        return FI { lo: r.lo.max(0.0), ..r };
+        return FI {
+            lo: r.lo.max(0.0),
+            ..r
+        };
     }
     // A fixed small integer exponent over any base: x^n is monotone on each side of 0.
     if b.lo == b.hi && b.lo.fract() == 0.0 && b.lo.abs() <= 64.0 && finite {
@@ -490,12 +564,20 @@ fn fpymod(a: FI, b: FI) -> FI {
         if !a.empty() && a.lo >= 0.0 && a.hi < b.lo {
             return a;
         }
-        FI { lo: 0.0, hi: b.hi, nan }
+        FI {
+            lo: 0.0,
+            hi: b.hi,
+            nan,
+        }
     } else {
         if !a.empty() && a.hi <= 0.0 && a.lo > b.hi {
             return a;
         }
-        FI { lo: b.lo, hi: 0.0, nan }
+        FI {
+            lo: b.lo,
+            hi: 0.0,
+            nan,
+        }
     }
 }
 
@@ -514,8 +596,16 @@ fn fpyfloordiv(a: FI, b: FI) -> FI {
     let nan = a.nan || a.has_inf() || b.has_inf();
     let (lo, hi) = (down(q.lo, TRANS_ULPS).floor(), up(q.hi, TRANS_ULPS).floor());
     const EXACT: f64 = (1u64 << 50) as f64;
-    let n = if lo.abs() < EXACT && hi.abs() < EXACT { 0 } else { TRANS_ULPS };
-    FI { lo: down(lo, n), hi: up(hi, n), nan: nan || q.nan }
+    let n = if lo.abs() < EXACT && hi.abs() < EXACT {
+        0
+    } else {
+        TRANS_ULPS
+    };
+    FI {
+        lo: down(lo, n),
+        hi: up(hi, n),
+        nan: nan || q.nan,
+    }
 }
 
 fn fnorm(args: &[FI]) -> FI {
@@ -527,7 +617,11 @@ fn fnorm(args: &[FI]) -> FI {
         let a = fabs(args[i]);
         nan |= a.nan;
         if a.empty() {
-            return FI { lo: 0.0, hi: INF, nan: true };
+            return FI {
+                lo: 0.0,
+                hi: INF,
+                nan: true,
+            };
         }
         lo[i] = a.lo;
         hi[i] = a.hi;
@@ -535,16 +629,31 @@ fn fnorm(args: &[FI]) -> FI {
     // Monotone in every |coordinate| (norm is within 1 ulp of the true norm).
     let (l, h) = (mathlib::norm(&lo[..n]), mathlib::norm(&hi[..n]));
     let r = FI::widened(l, h, nan, TRANS_ULPS);
-    FI { lo: r.lo.max(0.0), ..r }
+    FI {
+        lo: r.lo.max(0.0),
+        ..r
+    }
 }
 
 fn fhypot(a: FI, b: FI) -> FI {
     let (a, b) = (fabs(a), fabs(b));
     if a.empty() || b.empty() {
-        return FI { lo: 0.0, hi: INF, nan: true };
+        return FI {
+            lo: 0.0,
+            hi: INF,
+            nan: true,
+        };
     }
-    let r = FI::widened(mathlib::hypot(a.lo, b.lo), mathlib::hypot(a.hi, b.hi), a.nan || b.nan, TRANS_ULPS);
-    FI { lo: r.lo.max(0.0), ..r }
+    let r = FI::widened(
+        mathlib::hypot(a.lo, b.lo),
+        mathlib::hypot(a.hi, b.hi),
+        a.nan || b.nan,
+        TRANS_ULPS,
+    );
+    FI {
+        lo: r.lo.max(0.0),
+        ..r
+    }
 }
 
 // ---------- comparisons ----------
@@ -553,7 +662,11 @@ fn fcmp(op: BinOp, a: FI, b: FI) -> BI {
     let any_nan = a.nan || b.nan;
     if a.empty() || b.empty() {
         // Only NaN on a side: every ordered comparison is False, != is True.
-        return if op == BinOp::FNe { BI::point(true) } else { BI::point(false) };
+        return if op == BinOp::FNe {
+            BI::point(true)
+        } else {
+            BI::point(false)
+        };
     }
     let (t, f) = match op {
         BinOp::FLt => (a.lo < b.hi, a.hi >= b.lo),
@@ -647,7 +760,10 @@ fn i_floordiv(a: II, b: II) -> II {
                 mathlib::i_floordiv(a.hi, bl),
                 mathlib::i_floordiv(a.hi, bh),
             ];
-            add(II { lo: *c.iter().min().unwrap(), hi: *c.iter().max().unwrap() });
+            add(II {
+                lo: *c.iter().min().unwrap(),
+                hi: *c.iter().max().unwrap(),
+            });
         }
     }
     r.unwrap_or(II::TOP)
@@ -656,8 +772,16 @@ fn i_floordiv(a: II, b: II) -> II {
 fn i_mod(a: II, b: II) -> II {
     if a.lo == a.hi && b.lo == b.hi {
         return II {
-            lo: if b.lo == 0 { 0 } else { mathlib::i_mod(a.lo, b.lo) },
-            hi: if b.lo == 0 { 0 } else { mathlib::i_mod(a.lo, b.lo) },
+            lo: if b.lo == 0 {
+                0
+            } else {
+                mathlib::i_mod(a.lo, b.lo)
+            },
+            hi: if b.lo == 0 {
+                0
+            } else {
+                mathlib::i_mod(a.lo, b.lo)
+            },
         };
     }
     if b.lo > 0 && a.lo >= 0 && a.hi < b.lo {
@@ -685,7 +809,10 @@ fn i_cmp_f(i: II, f: FI) -> II {
     let mut r: Option<II> = None;
     for (k, &on) in codes.iter().enumerate() {
         if on {
-            let v = II { lo: vals[k], hi: vals[k] };
+            let v = II {
+                lo: vals[k],
+                hi: vals[k],
+            };
             r = Some(r.map_or(v, |w| II::join(w, v)));
         }
     }
@@ -752,7 +879,14 @@ fn unop(op: UnOp, a: AVal) -> AVal {
         FToI => {
             let a = a.f();
             // `as` saturates and is monotone; NaN gives 0.
-            let mut r = if a.empty() { II { lo: 0, hi: 0 } } else { II { lo: a.lo as i64, hi: a.hi as i64 } };
+            let mut r = if a.empty() {
+                II { lo: 0, hi: 0 }
+            } else {
+                II {
+                    lo: a.lo as i64,
+                    hi: a.hi as i64,
+                }
+            };
             if a.nan {
                 r = II::join(r, II { lo: 0, hi: 0 });
             }
@@ -769,14 +903,23 @@ fn unop(op: UnOp, a: AVal) -> AVal {
             } else if a.lo >= 0 {
                 AVal::I(a)
             } else if a.hi <= 0 {
-                AVal::I(II { lo: -a.hi, hi: -a.lo })
+                AVal::I(II {
+                    lo: -a.hi,
+                    hi: -a.lo,
+                })
             } else {
-                AVal::I(II { lo: 0, hi: (-a.lo).max(a.hi) })
+                AVal::I(II {
+                    lo: 0,
+                    hi: (-a.lo).max(a.hi),
+                })
             }
         }
         BToI => {
             let a = a.b();
-            AVal::I(II { lo: if a.f { 0 } else { 1 }, hi: if a.t { 1 } else { 0 } })
+            AVal::I(II {
+                lo: if a.f { 0 } else { 1 },
+                hi: if a.t { 1 } else { 0 },
+            })
         }
         Not => {
             let a = a.b();
@@ -806,7 +949,10 @@ fn binop(op: BinOp, a: AVal, b: AVal) -> AVal {
         }
         BEq => {
             let (a, b) = (a.b(), b.b());
-            AVal::B(BI::of((a.t && b.t) || (a.f && b.f), (a.t && b.f) || (a.f && b.t)))
+            AVal::B(BI::of(
+                (a.t && b.t) || (a.f && b.f),
+                (a.t && b.f) || (a.f && b.t),
+            ))
         }
     }
 }
@@ -834,7 +980,11 @@ fn call(f: Fun, args: &[AVal]) -> AVal {
         Fun::Acos => trans_dec(fa(0), -1.0, 1.0, mathlib::acos),
         Fun::Atan => {
             let r = trans_inc(fa(0), -INF, INF, mathlib::atan);
-            FI { lo: r.lo.max(down(-pi / 2.0, TRANS_ULPS)), hi: r.hi.min(up(pi / 2.0, TRANS_ULPS)), ..r }
+            FI {
+                lo: r.lo.max(down(-pi / 2.0, TRANS_ULPS)),
+                hi: r.hi.min(up(pi / 2.0, TRANS_ULPS)),
+                ..r
+            }
         }
         Fun::Atan2 => fatan2(fa(0), fa(1)),
         Fun::Pow => fpow(fa(0), fa(1)),
@@ -882,7 +1032,12 @@ struct Flow {
 fn join_locals(a: Option<Vec<AVal>>, b: Option<Vec<AVal>>) -> Option<Vec<AVal>> {
     match (a, b) {
         (None, x) | (x, None) => x,
-        (Some(a), Some(b)) => Some(a.into_iter().zip(b).map(|(x, y)| AVal::join(x, y)).collect()),
+        (Some(a), Some(b)) => Some(
+            a.into_iter()
+                .zip(b)
+                .map(|(x, y)| AVal::join(x, y))
+                .collect(),
+        ),
     }
 }
 
@@ -984,7 +1139,10 @@ fn run(f: &Func, params: &[FI]) -> Rets {
 /// A box with a NaN or infinite bound, or with `lo > hi` on an axis, is [`BoxVerdict::Unknown`].
 pub fn eval_box(m: &Module, x: (f64, f64), y: (f64, f64), z: (f64, f64)) -> BoxVerdict {
     let axes = [x, y, z];
-    if axes.iter().any(|&(lo, hi)| !(lo.is_finite() && hi.is_finite() && lo <= hi)) {
+    if axes
+        .iter()
+        .any(|&(lo, hi)| !(lo.is_finite() && hi.is_finite() && lo <= hi))
+    {
         return BoxVerdict::Unknown;
     }
     let params: Vec<FI> = axes.iter().map(|&(lo, hi)| FI::new(lo, hi)).collect();

@@ -185,10 +185,32 @@ impl Fun {
         }
     }
     pub const ALL: [Fun; 26] = [
-        Fun::Exp, Fun::Log, Fun::Log2, Fun::Log10, Fun::Sin, Fun::Cos, Fun::Tan, Fun::Asin,
-        Fun::Acos, Fun::Atan, Fun::Atan2, Fun::Pow, Fun::Fmod, Fun::Hypot, Fun::Norm2,
-        Fun::Norm3, Fun::Norm4, Fun::PyMod, Fun::PyFloorDiv, Fun::IFloorDiv, Fun::IMod,
-        Fun::IAddOv, Fun::ISubOv, Fun::IMulOv, Fun::IDivOv, Fun::ICmpF,
+        Fun::Exp,
+        Fun::Log,
+        Fun::Log2,
+        Fun::Log10,
+        Fun::Sin,
+        Fun::Cos,
+        Fun::Tan,
+        Fun::Asin,
+        Fun::Acos,
+        Fun::Atan,
+        Fun::Atan2,
+        Fun::Pow,
+        Fun::Fmod,
+        Fun::Hypot,
+        Fun::Norm2,
+        Fun::Norm3,
+        Fun::Norm4,
+        Fun::PyMod,
+        Fun::PyFloorDiv,
+        Fun::IFloorDiv,
+        Fun::IMod,
+        Fun::IAddOv,
+        Fun::ISubOv,
+        Fun::IMulOv,
+        Fun::IDivOv,
+        Fun::ICmpF,
     ];
 }
 
@@ -207,9 +229,22 @@ impl UnOp {
         }
     }
     pub const ALL: [UnOp; 16] = [
-        UnOp::FNeg, UnOp::FAbs, UnOp::FSqrt, UnOp::FFloor, UnOp::FCeil, UnOp::FTrunc,
-        UnOp::FNearest, UnOp::FIsNan, UnOp::FIsInf, UnOp::FIsFinite, UnOp::IToF, UnOp::FToI,
-        UnOp::INeg, UnOp::IAbs, UnOp::BToI, UnOp::Not,
+        UnOp::FNeg,
+        UnOp::FAbs,
+        UnOp::FSqrt,
+        UnOp::FFloor,
+        UnOp::FCeil,
+        UnOp::FTrunc,
+        UnOp::FNearest,
+        UnOp::FIsNan,
+        UnOp::FIsInf,
+        UnOp::FIsFinite,
+        UnOp::IToF,
+        UnOp::FToI,
+        UnOp::INeg,
+        UnOp::IAbs,
+        UnOp::BToI,
+        UnOp::Not,
     ];
 }
 
@@ -226,10 +261,29 @@ impl BinOp {
         }
     }
     pub const ALL: [BinOp; 23] = [
-        BinOp::FAdd, BinOp::FSub, BinOp::FMul, BinOp::FDiv, BinOp::FCopysign, BinOp::FEq,
-        BinOp::FNe, BinOp::FLt, BinOp::FLe, BinOp::FGt, BinOp::FGe, BinOp::IAdd, BinOp::ISub,
-        BinOp::IMul, BinOp::IEq, BinOp::INe, BinOp::ILt, BinOp::ILe, BinOp::IGt, BinOp::IGe,
-        BinOp::BAnd, BinOp::BOr, BinOp::BEq,
+        BinOp::FAdd,
+        BinOp::FSub,
+        BinOp::FMul,
+        BinOp::FDiv,
+        BinOp::FCopysign,
+        BinOp::FEq,
+        BinOp::FNe,
+        BinOp::FLt,
+        BinOp::FLe,
+        BinOp::FGt,
+        BinOp::FGe,
+        BinOp::IAdd,
+        BinOp::ISub,
+        BinOp::IMul,
+        BinOp::IEq,
+        BinOp::INe,
+        BinOp::ILt,
+        BinOp::ILe,
+        BinOp::IGt,
+        BinOp::IGe,
+        BinOp::BAnd,
+        BinOp::BOr,
+        BinOp::BEq,
     ];
 }
 
@@ -254,8 +308,14 @@ pub enum ErrKind {
 
 impl ErrKind {
     pub const ALL: [ErrKind; 8] = [
-        ErrKind::ZeroDivision, ErrKind::MathDomain, ErrKind::Overflow, ErrKind::Type,
-        ErrKind::Explicit, ErrKind::Value, ErrKind::IntOverflow, ErrKind::BadBox,
+        ErrKind::ZeroDivision,
+        ErrKind::MathDomain,
+        ErrKind::Overflow,
+        ErrKind::Type,
+        ErrKind::Explicit,
+        ErrKind::Value,
+        ErrKind::IntOverflow,
+        ErrKind::BadBox,
     ];
     pub fn message(self) -> &'static str {
         match self {

@@ -14,7 +14,11 @@ pub struct Limits {
 
 impl Default for Limits {
     fn default() -> Self {
-        Limits { max_locals: 4096, max_nodes: 200_000, max_depth: 64 }
+        Limits {
+            max_locals: 4096,
+            max_nodes: 200_000,
+            max_depth: 64,
+        }
     }
 }
 
@@ -47,7 +51,10 @@ struct Checker<'a> {
 
 pub fn validate(m: &Module, limits: &Limits) -> Result<(), ValidateError> {
     if m.object.len() > 256 {
-        return Err(ValidateError { func: "module", what: "object name longer than 256 bytes".into() });
+        return Err(ValidateError {
+            func: "module",
+            what: "object name longer than 256 bytes".into(),
+        });
     }
     check_func(&m.predicate, Kind::Predicate, limits)?;
     if let Some(b) = &m.bbox {
@@ -57,17 +64,36 @@ pub fn validate(m: &Module, limits: &Limits) -> Result<(), ValidateError> {
 }
 
 fn check_func(func: &Func, kind: Kind, limits: &Limits) -> Result<(), ValidateError> {
-    let name = if kind == Kind::Predicate { "predicate" } else { "bounding-box" };
-    let mut c = Checker { func, kind, limits: *limits, nodes: 0, name };
+    let name = if kind == Kind::Predicate {
+        "predicate"
+    } else {
+        "bounding-box"
+    };
+    let mut c = Checker {
+        func,
+        kind,
+        limits: *limits,
+        nodes: 0,
+        name,
+    };
     let want_params = if kind == Kind::Predicate { 3 } else { 0 };
     if func.params != want_params {
-        return c.err(format!("has {} parameters, expected {want_params}", func.params));
+        return c.err(format!(
+            "has {} parameters, expected {want_params}",
+            func.params
+        ));
     }
     if func.locals.len() > limits.max_locals {
-        return c.err(format!("{} locals, more than {}", func.locals.len(), limits.max_locals));
+        return c.err(format!(
+            "{} locals, more than {}",
+            func.locals.len(),
+            limits.max_locals
+        ));
     }
     if func.locals.len() < func.params as usize
-        || func.locals[..func.params as usize].iter().any(|t| *t != Ty::F64)
+        || func.locals[..func.params as usize]
+            .iter()
+            .any(|t| *t != Ty::F64)
     {
         return c.err("parameters must be F64 locals".into());
     }
@@ -76,7 +102,10 @@ fn check_func(func: &Func, kind: Kind, limits: &Limits) -> Result<(), ValidateEr
 
 impl Checker<'_> {
     fn err<T>(&self, what: String) -> Result<T, ValidateError> {
-        Err(ValidateError { func: self.name, what })
+        Err(ValidateError {
+            func: self.name,
+            what,
+        })
     }
 
     fn count(&mut self, depth: usize) -> Result<(), ValidateError> {
@@ -93,7 +122,10 @@ impl Checker<'_> {
     fn slot(&self, s: u16) -> Result<Ty, ValidateError> {
         match self.func.locals.get(s as usize) {
             Some(t) => Ok(*t),
-            None => self.err(format!("slot {s} out of range ({} locals)", self.func.locals.len())),
+            None => self.err(format!(
+                "slot {s} out of range ({} locals)",
+                self.func.locals.len()
+            )),
         }
     }
 
@@ -127,7 +159,9 @@ impl Checker<'_> {
 
     fn ret(&mut self, r: &Ret, depth: usize) -> Result<(), ValidateError> {
         match (r, self.kind) {
-            (Ret::Value(es), Kind::Predicate) if es.len() == 1 => self.expect(&es[0], Ty::Bool, depth),
+            (Ret::Value(es), Kind::Predicate) if es.len() == 1 => {
+                self.expect(&es[0], Ty::Bool, depth)
+            }
             (Ret::Value(es), Kind::BBox) if es.len() == 6 => {
                 es.iter().try_for_each(|e| self.expect(e, Ty::F64, depth))
             }
@@ -166,7 +200,11 @@ impl Checker<'_> {
             Expr::Call(fun, args) => {
                 let (params, res) = fun.signature();
                 if params.len() != args.len() {
-                    return self.err(format!("{fun:?} takes {} arguments, given {}", params.len(), args.len()));
+                    return self.err(format!(
+                        "{fun:?} takes {} arguments, given {}",
+                        params.len(),
+                        args.len()
+                    ));
                 }
                 for (a, t) in args.iter().zip(params) {
                     self.expect(a, *t, depth + 1)?;

@@ -4,7 +4,9 @@
 
 use proptest::prelude::*;
 use stpr_ir::interval::{eval_box, BoxVerdict};
-use stpr_ir::{eval_predicate, BinOp, ErrKind, EvalVerdict, Expr, Fun, Func, Module, Ret, Stmt, Ty, UnOp};
+use stpr_ir::{
+    eval_predicate, BinOp, ErrKind, EvalVerdict, Expr, Fun, Func, Module, Ret, Stmt, Ty, UnOp,
+};
 
 fn l(s: u16) -> Expr {
     Expr::Local(s)
@@ -27,7 +29,15 @@ fn ret(e: Expr) -> Stmt {
 fn module(name: &str, locals: Vec<Ty>, body: Vec<Stmt>) -> Module {
     let mut all = vec![Ty::F64; 3];
     all.extend(locals);
-    Module { object: name.into(), predicate: Func { params: 3, locals: all, body }, bbox: None }
+    Module {
+        object: name.into(),
+        predicate: Func {
+            params: 3,
+            locals: all,
+            body,
+        },
+        bbox: None,
+    }
 }
 
 /// Hand-lowered modules in the shapes the lowering produces for the corpus.
@@ -44,7 +54,11 @@ fn corpus() -> Vec<Module> {
                 Stmt::Set(4, b(FSub, l(1), f(2.0))),
                 ret(b(
                     BAnd,
-                    b(FLt, b(FAdd, b(FMul, l(3), l(3)), b(FMul, l(4), l(4))), f(1.0)),
+                    b(
+                        FLt,
+                        b(FAdd, b(FMul, l(3), l(3)), b(FMul, l(4), l(4))),
+                        f(1.0),
+                    ),
                     b(FLt, l(2), f(0.5)),
                 )),
             ],
@@ -54,7 +68,11 @@ fn corpus() -> Vec<Module> {
             "recip",
             vec![],
             vec![
-                Stmt::If(b(FEq, l(0), f(0.0)), vec![Stmt::Return(Ret::Raise(ErrKind::ZeroDivision))], vec![]),
+                Stmt::If(
+                    b(FEq, l(0), f(0.0)),
+                    vec![Stmt::Return(Ret::Raise(ErrKind::ZeroDivision))],
+                    vec![],
+                ),
                 ret(b(FGt, b(FDiv, f(1.0), l(0)), f(2.0))),
             ],
         ),
@@ -63,8 +81,16 @@ fn corpus() -> Vec<Module> {
             "sqrt_trig",
             vec![],
             vec![
-                Stmt::If(b(FLt, l(0), f(0.0)), vec![Stmt::Return(Ret::Raise(ErrKind::MathDomain))], vec![]),
-                ret(b(FGt, b(FAdd, u(FSqrt, l(0)), c(Fun::Sin, vec![l(1)])), c(Fun::Cos, vec![l(2)]))),
+                Stmt::If(
+                    b(FLt, l(0), f(0.0)),
+                    vec![Stmt::Return(Ret::Raise(ErrKind::MathDomain))],
+                    vec![],
+                ),
+                ret(b(
+                    FGt,
+                    b(FAdd, u(FSqrt, l(0)), c(Fun::Sin, vec![l(1)])),
+                    c(Fun::Cos, vec![l(2)]),
+                )),
             ],
         ),
         // Checkerboard of ints: floor, int(), //, %, overflow check.
@@ -74,10 +100,18 @@ fn corpus() -> Vec<Module> {
             vec![
                 Stmt::Set(3, u(FToI, u(FFloor, b(FDiv, l(0), f(0.5))))),
                 Stmt::Set(4, u(FToI, c(Fun::PyFloorDiv, vec![l(1), f(0.5)]))),
-                Stmt::If(c(Fun::IAddOv, vec![l(3), l(4)]), vec![Stmt::Return(Ret::Raise(ErrKind::IntOverflow))], vec![]),
+                Stmt::If(
+                    c(Fun::IAddOv, vec![l(3), l(4)]),
+                    vec![Stmt::Return(Ret::Raise(ErrKind::IntOverflow))],
+                    vec![],
+                ),
                 ret(b(
                     BAnd,
-                    b(IEq, c(Fun::IMod, vec![b(IAdd, l(3), l(4)), Expr::I(2)]), Expr::I(0)),
+                    b(
+                        IEq,
+                        c(Fun::IMod, vec![b(IAdd, l(3), l(4)), Expr::I(2)]),
+                        Expr::I(0),
+                    ),
                     b(FLt, l(2), f(0.1)),
                 )),
             ],
@@ -89,7 +123,11 @@ fn corpus() -> Vec<Module> {
             vec![
                 Stmt::Set(3, f(0.0)),
                 Stmt::Block(vec![
-                    Stmt::If(b(FGt, l(0), f(0.0)), vec![Stmt::Set(3, f(1.0)), Stmt::Exit(0)], vec![]),
+                    Stmt::If(
+                        b(FGt, l(0), f(0.0)),
+                        vec![Stmt::Set(3, f(1.0)), Stmt::Exit(0)],
+                        vec![],
+                    ),
                     Stmt::Set(3, b(FAdd, l(3), l(1))),
                     Stmt::If(b(FGt, l(3), f(1.0)), vec![Stmt::Exit(0)], vec![]),
                     Stmt::Set(3, b(FMul, l(3), f(2.0))),
@@ -102,9 +140,17 @@ fn corpus() -> Vec<Module> {
             "notbool",
             vec![],
             vec![
-                Stmt::If(b(FGt, l(1), f(1.0)), vec![Stmt::Return(Ret::NotBool)], vec![]),
+                Stmt::If(
+                    b(FGt, l(1), f(1.0)),
+                    vec![Stmt::Return(Ret::NotBool)],
+                    vec![],
+                ),
                 Stmt::If(b(FLt, l(0), l(1)), vec![ret(Expr::B(true))], vec![]),
-                Stmt::If(b(FGt, l(0), b(FAdd, l(1), f(1.0))), vec![ret(Expr::B(false))], vec![]),
+                Stmt::If(
+                    b(FGt, l(0), b(FAdd, l(1), f(1.0))),
+                    vec![ret(Expr::B(false))],
+                    vec![],
+                ),
             ],
         ),
         // log with a guard, atan2, pow of a positive base.
@@ -112,10 +158,18 @@ fn corpus() -> Vec<Module> {
             "transcendental",
             vec![],
             vec![
-                Stmt::If(b(FLe, l(1), f(0.0)), vec![Stmt::Return(Ret::Raise(ErrKind::MathDomain))], vec![]),
+                Stmt::If(
+                    b(FLe, l(1), f(0.0)),
+                    vec![Stmt::Return(Ret::Raise(ErrKind::MathDomain))],
+                    vec![],
+                ),
                 ret(b(
                     FLt,
-                    b(FAdd, c(Fun::Log, vec![l(1)]), c(Fun::Atan2, vec![l(0), l(2)])),
+                    b(
+                        FAdd,
+                        c(Fun::Log, vec![l(1)]),
+                        c(Fun::Atan2, vec![l(0), l(2)]),
+                    ),
                     c(Fun::Pow, vec![b(FAdd, u(FAbs, l(0)), f(0.5)), f(1.5)]),
                 )),
             ],
@@ -136,11 +190,27 @@ fn corpus() -> Vec<Module> {
                 Stmt::If(u(FIsNan, l(3)), vec![ret(Expr::B(true))], vec![]),
                 ret(b(
                     BOr,
-                    b(FLt, b(FAdd, c(Fun::Fmod, vec![l(3), f(0.7)]), c(Fun::PyMod, vec![l(2), f(-0.3)])), f(0.2)),
+                    b(
+                        FLt,
+                        b(
+                            FAdd,
+                            c(Fun::Fmod, vec![l(3), f(0.7)]),
+                            c(Fun::PyMod, vec![l(2), f(-0.3)]),
+                        ),
+                        f(0.2),
+                    ),
                     b(
                         BAnd,
-                        b(FGt, c(Fun::Tan, vec![l(0)]), c(Fun::Asin, vec![b(FMul, l(1), f(0.1))])),
-                        b(FLt, b(FCopysign, c(Fun::Exp, vec![l(2)]), l(1)), c(Fun::Acos, vec![f(0.3)])),
+                        b(
+                            FGt,
+                            c(Fun::Tan, vec![l(0)]),
+                            c(Fun::Asin, vec![b(FMul, l(1), f(0.1))]),
+                        ),
+                        b(
+                            FLt,
+                            b(FCopysign, c(Fun::Exp, vec![l(2)]), l(1)),
+                            c(Fun::Acos, vec![f(0.3)]),
+                        ),
                     ),
                 )),
             ],
@@ -151,11 +221,26 @@ fn corpus() -> Vec<Module> {
             vec![Ty::I64],
             vec![
                 Stmt::Set(3, u(FToI, u(FNearest, b(FMul, l(0), f(3.0))))),
-                Stmt::If(c(Fun::IMulOv, vec![l(3), l(3)]), vec![Stmt::Return(Ret::Raise(ErrKind::IntOverflow))], vec![]),
+                Stmt::If(
+                    c(Fun::IMulOv, vec![l(3), l(3)]),
+                    vec![Stmt::Return(Ret::Raise(ErrKind::IntOverflow))],
+                    vec![],
+                ),
                 ret(b(
                     BEq,
-                    b(ILt, c(Fun::ICmpF, vec![b(IMul, l(3), l(3)), l(1)]), Expr::I(1)),
-                    u(Not, b(IGe, c(Fun::IFloorDiv, vec![u(INeg, l(3)), Expr::I(3)]), u(IAbs, u(FToI, l(2))))),
+                    b(
+                        ILt,
+                        c(Fun::ICmpF, vec![b(IMul, l(3), l(3)), l(1)]),
+                        Expr::I(1),
+                    ),
+                    u(
+                        Not,
+                        b(
+                            IGe,
+                            c(Fun::IFloorDiv, vec![u(INeg, l(3)), Expr::I(3)]),
+                            u(IAbs, u(FToI, l(2))),
+                        ),
+                    ),
                 )),
             ],
         ),
@@ -185,11 +270,21 @@ fn boxes() -> impl Strategy<Value = ([(f64, f64); 3], Vec<[f64; 3]>)> {
             });
             let mut pts: Vec<[f64; 3]> = fr
                 .iter()
-                .map(|t| std::array::from_fn(|i| (bx[i].0 + t[i] * (bx[i].1 - bx[i].0)).clamp(bx[i].0, bx[i].1)))
+                .map(|t| {
+                    std::array::from_fn(|i| {
+                        (bx[i].0 + t[i] * (bx[i].1 - bx[i].0)).clamp(bx[i].0, bx[i].1)
+                    })
+                })
                 .collect();
             // The corners too: where the outward rounding matters most.
             let k = corners as usize;
-            pts.push(std::array::from_fn(|i| if k >> i & 1 == 0 { bx[i].0 } else { bx[i].1 }));
+            pts.push(std::array::from_fn(|i| {
+                if k >> i & 1 == 0 {
+                    bx[i].0
+                } else {
+                    bx[i].1
+                }
+            }));
             (bx, pts)
         })
 }
@@ -233,23 +328,55 @@ fn fexpr() -> impl Strategy<Value = Expr> {
     ];
     leaf.prop_recursive(4, 24, 3, |inner| {
         let un = [
-            UnOp::FNeg, UnOp::FAbs, UnOp::FSqrt, UnOp::FFloor, UnOp::FCeil, UnOp::FTrunc, UnOp::FNearest,
+            UnOp::FNeg,
+            UnOp::FAbs,
+            UnOp::FSqrt,
+            UnOp::FFloor,
+            UnOp::FCeil,
+            UnOp::FTrunc,
+            UnOp::FNearest,
         ];
-        let bin = [BinOp::FAdd, BinOp::FSub, BinOp::FMul, BinOp::FDiv, BinOp::FCopysign];
+        let bin = [
+            BinOp::FAdd,
+            BinOp::FSub,
+            BinOp::FMul,
+            BinOp::FDiv,
+            BinOp::FCopysign,
+        ];
         let f1 = [
-            Fun::Exp, Fun::Log, Fun::Log2, Fun::Log10, Fun::Sin, Fun::Cos, Fun::Tan, Fun::Asin, Fun::Acos, Fun::Atan,
+            Fun::Exp,
+            Fun::Log,
+            Fun::Log2,
+            Fun::Log10,
+            Fun::Sin,
+            Fun::Cos,
+            Fun::Tan,
+            Fun::Asin,
+            Fun::Acos,
+            Fun::Atan,
         ];
-        let f2 = [Fun::Atan2, Fun::Pow, Fun::Fmod, Fun::Hypot, Fun::Norm2, Fun::PyMod, Fun::PyFloorDiv];
+        let f2 = [
+            Fun::Atan2,
+            Fun::Pow,
+            Fun::Fmod,
+            Fun::Hypot,
+            Fun::Norm2,
+            Fun::PyMod,
+            Fun::PyFloorDiv,
+        ];
         prop_oneof![
             (0..un.len(), inner.clone()).prop_map(move |(k, a)| u(un[k], a)),
             (0..bin.len(), inner.clone(), inner.clone()).prop_map(move |(k, a, c)| b(bin[k], a, c)),
             // x * x: the square rule.
             inner.clone().prop_map(|a| b(BinOp::FMul, a.clone(), a)),
             (0..f1.len(), inner.clone()).prop_map(move |(k, a)| c(f1[k], vec![a])),
-            (0..f2.len(), inner.clone(), inner.clone()).prop_map(move |(k, a, d)| c(f2[k], vec![a, d])),
-            (inner.clone(), inner.clone(), inner.clone()).prop_map(|(a, d, e)| c(Fun::Norm3, vec![a, d, e])),
-            (inner.clone(), inner.clone(), inner.clone(), inner)
-                .prop_map(|(p, q, a, d)| Expr::Select(Box::new(b(BinOp::FLt, p, q)), Box::new(a), Box::new(d))),
+            (0..f2.len(), inner.clone(), inner.clone())
+                .prop_map(move |(k, a, d)| c(f2[k], vec![a, d])),
+            (inner.clone(), inner.clone(), inner.clone())
+                .prop_map(|(a, d, e)| c(Fun::Norm3, vec![a, d, e])),
+            (inner.clone(), inner.clone(), inner.clone(), inner).prop_map(|(p, q, a, d)| {
+                Expr::Select(Box::new(b(BinOp::FLt, p, q)), Box::new(a), Box::new(d))
+            }),
         ]
     })
 }
@@ -258,49 +385,112 @@ fn fexpr() -> impl Strategy<Value = Expr> {
 fn the_evaluator_decides_boxes_away_from_the_boundary() {
     let m = &corpus()[0];
     // Inside the disk, below z 0.5: forbidden; far outside: allowed; across: unknown.
-    assert_eq!(eval_box(m, (0.9, 1.1), (1.9, 2.1), (0.0, 0.4)), BoxVerdict::Forbidden);
-    assert_eq!(eval_box(m, (3.0, 4.0), (-1.0, 0.0), (0.0, 0.4)), BoxVerdict::Allowed);
-    assert_eq!(eval_box(m, (0.9, 1.1), (1.9, 2.1), (0.6, 1.0)), BoxVerdict::Allowed);
-    assert_eq!(eval_box(m, (0.0, 1.0), (2.0, 3.0), (0.0, 0.4)), BoxVerdict::Unknown);
+    assert_eq!(
+        eval_box(m, (0.9, 1.1), (1.9, 2.1), (0.0, 0.4)),
+        BoxVerdict::Forbidden
+    );
+    assert_eq!(
+        eval_box(m, (3.0, 4.0), (-1.0, 0.0), (0.0, 0.4)),
+        BoxVerdict::Allowed
+    );
+    assert_eq!(
+        eval_box(m, (0.9, 1.1), (1.9, 2.1), (0.6, 1.0)),
+        BoxVerdict::Allowed
+    );
+    assert_eq!(
+        eval_box(m, (0.0, 1.0), (2.0, 3.0), (0.0, 0.4)),
+        BoxVerdict::Unknown
+    );
 }
 
 #[test]
 fn errors_and_non_bools_are_never_decided() {
     let c = corpus();
     // 1/x over a box holding 0: the raise is possible.
-    assert_eq!(eval_box(&c[1], (-0.1, 0.1), (0.0, 0.0), (0.0, 0.0)), BoxVerdict::Unknown);
+    assert_eq!(
+        eval_box(&c[1], (-0.1, 0.1), (0.0, 0.0), (0.0, 0.0)),
+        BoxVerdict::Unknown
+    );
     // Away from 0 it decides: 1/x > 2 for x in [0.1, 0.4].
-    assert_eq!(eval_box(&c[1], (0.1, 0.4), (0.0, 0.0), (0.0, 0.0)), BoxVerdict::Forbidden);
-    assert_eq!(eval_box(&c[1], (1.0, 3.0), (0.0, 0.0), (0.0, 0.0)), BoxVerdict::Allowed);
+    assert_eq!(
+        eval_box(&c[1], (0.1, 0.4), (0.0, 0.0), (0.0, 0.0)),
+        BoxVerdict::Forbidden
+    );
+    assert_eq!(
+        eval_box(&c[1], (1.0, 3.0), (0.0, 0.0), (0.0, 0.0)),
+        BoxVerdict::Allowed
+    );
     // sqrt of a possibly negative x raises (guarded): unknown.
-    assert_eq!(eval_box(&c[2], (-1.0, 1.0), (0.0, 0.1), (0.0, 0.1)), BoxVerdict::Unknown);
+    assert_eq!(
+        eval_box(&c[2], (-1.0, 1.0), (0.0, 0.1), (0.0, 0.1)),
+        BoxVerdict::Unknown
+    );
     // Non-bool return for y > 1; falling off the end between y and y + 1.
-    assert_eq!(eval_box(&c[5], (0.0, 0.1), (1.5, 2.0), (0.0, 0.0)), BoxVerdict::Unknown);
-    assert_eq!(eval_box(&c[5], (0.5, 0.6), (0.0, 0.1), (0.0, 0.0)), BoxVerdict::Unknown);
-    assert_eq!(eval_box(&c[5], (0.0, 0.1), (0.5, 0.9), (0.0, 0.0)), BoxVerdict::Forbidden);
-    assert_eq!(eval_box(&c[5], (3.0, 4.0), (0.0, 0.9), (0.0, 0.0)), BoxVerdict::Allowed);
+    assert_eq!(
+        eval_box(&c[5], (0.0, 0.1), (1.5, 2.0), (0.0, 0.0)),
+        BoxVerdict::Unknown
+    );
+    assert_eq!(
+        eval_box(&c[5], (0.5, 0.6), (0.0, 0.1), (0.0, 0.0)),
+        BoxVerdict::Unknown
+    );
+    assert_eq!(
+        eval_box(&c[5], (0.0, 0.1), (0.5, 0.9), (0.0, 0.0)),
+        BoxVerdict::Forbidden
+    );
+    assert_eq!(
+        eval_box(&c[5], (3.0, 4.0), (0.0, 0.9), (0.0, 0.0)),
+        BoxVerdict::Allowed
+    );
     // Bad boxes.
-    assert_eq!(eval_box(&c[0], (f64::NAN, 1.0), (0.0, 0.0), (0.0, 0.0)), BoxVerdict::Unknown);
-    assert_eq!(eval_box(&c[0], (1.0, 0.0), (0.0, 0.0), (0.0, 0.0)), BoxVerdict::Unknown);
+    assert_eq!(
+        eval_box(&c[0], (f64::NAN, 1.0), (0.0, 0.0), (0.0, 0.0)),
+        BoxVerdict::Unknown
+    );
+    assert_eq!(
+        eval_box(&c[0], (1.0, 0.0), (0.0, 0.0), (0.0, 0.0)),
+        BoxVerdict::Unknown
+    );
 }
 
 #[test]
 fn branches_join_and_trig_widens() {
     let c = corpus();
     // blocks: x > 0 gives acc = 1 (>= 1: True) on every point of x in [1, 2].
-    assert_eq!(eval_box(&c[4], (1.0, 2.0), (-5.0, 5.0), (0.0, 0.0)), BoxVerdict::Forbidden);
+    assert_eq!(
+        eval_box(&c[4], (1.0, 2.0), (-5.0, 5.0), (0.0, 0.0)),
+        BoxVerdict::Forbidden
+    );
     // x <= 0 and y in [2, 3]: acc = y > 1, exits: True.
-    assert_eq!(eval_box(&c[4], (-2.0, 0.0), (2.0, 3.0), (0.0, 0.0)), BoxVerdict::Forbidden);
+    assert_eq!(
+        eval_box(&c[4], (-2.0, 0.0), (2.0, 3.0), (0.0, 0.0)),
+        BoxVerdict::Forbidden
+    );
     // x <= 0, y in [0.1, 0.4]: acc = 2y < 1: False.
-    assert_eq!(eval_box(&c[4], (-2.0, 0.0), (0.1, 0.4), (0.0, 0.0)), BoxVerdict::Allowed);
+    assert_eq!(
+        eval_box(&c[4], (-2.0, 0.0), (0.1, 0.4), (0.0, 0.0)),
+        BoxVerdict::Allowed
+    );
     // x across 0: both branches joined, y small: unknown.
-    assert_eq!(eval_box(&c[4], (-1.0, 1.0), (0.1, 0.4), (0.0, 0.0)), BoxVerdict::Unknown);
+    assert_eq!(
+        eval_box(&c[4], (-1.0, 1.0), (0.1, 0.4), (0.0, 0.0)),
+        BoxVerdict::Unknown
+    );
     // sin(y) over a wide y reaches 1: sqrt(x)+sin(y) > cos(z) is not decided.
-    assert_eq!(eval_box(&c[2], (0.0, 0.01), (0.0, 100.0), (3.0, 3.1)), BoxVerdict::Unknown);
+    assert_eq!(
+        eval_box(&c[2], (0.0, 0.01), (0.0, 100.0), (3.0, 3.1)),
+        BoxVerdict::Unknown
+    );
     // sin(y) <= sin(0.5) < 1 = cos(0): False everywhere.
-    assert_eq!(eval_box(&c[2], (0.0, 0.0), (0.0, 0.5), (0.0, 0.0)), BoxVerdict::Allowed);
+    assert_eq!(
+        eval_box(&c[2], (0.0, 0.0), (0.0, 0.5), (0.0, 0.0)),
+        BoxVerdict::Allowed
+    );
     // z near pi: cos(z) ~ -1 < sin(y) + sqrt(x) for y in [0, 0.1].
-    assert_eq!(eval_box(&c[2], (0.0, 0.01), (0.0, 0.1), (3.0, 3.2)), BoxVerdict::Forbidden);
+    assert_eq!(
+        eval_box(&c[2], (0.0, 0.01), (0.0, 0.1), (3.0, 3.2)),
+        BoxVerdict::Forbidden
+    );
 }
 
 #[test]
@@ -330,11 +520,23 @@ fn most_small_boxes_are_decided() {
 /// Random int expressions: floats of the box converted, big constants, every int op.
 fn iexpr() -> impl Strategy<Value = Expr> {
     let leaf = prop_oneof![
-        (0u16..3, prop_oneof![Just(1.0), Just(3.7), Just(1e18), Just(-2.5e18)])
+        (
+            0u16..3,
+            prop_oneof![Just(1.0), Just(3.7), Just(1e18), Just(-2.5e18)]
+        )
             .prop_map(|(s, k)| u(UnOp::FToI, u(UnOp::FFloor, b(BinOp::FMul, l(s), f(k))))),
         (0u16..3).prop_map(|s| u(UnOp::FToI, u(UnOp::FNearest, l(s)))),
-        prop_oneof![Just(0i64), Just(1), Just(-1), Just(2), Just(7), Just(i64::MAX), Just(i64::MIN), -100i64..100]
-            .prop_map(Expr::I),
+        prop_oneof![
+            Just(0i64),
+            Just(1),
+            Just(-1),
+            Just(2),
+            Just(7),
+            Just(i64::MAX),
+            Just(i64::MIN),
+            -100i64..100
+        ]
+        .prop_map(Expr::I),
         (0u16..3).prop_map(|s| u(UnOp::BToI, b(BinOp::FLt, l(s), f(0.5)))),
     ];
     leaf.prop_recursive(3, 16, 2, |inner| {
@@ -350,14 +552,23 @@ fn iexpr() -> impl Strategy<Value = Expr> {
                 let safe = Expr::Select(Box::new(is_min), Box::new(Expr::I(0)), Box::new(a));
                 c(fun[k], vec![safe, d])
             }),
-            (inner.clone(), 0u16..3).prop_map(|(a, s)| c(Fun::ICmpF, vec![a, b(BinOp::FMul, l(s), f(1e18))])),
-            (inner, 0u16..3).prop_map(|(a, s)| u(UnOp::FToI, b(BinOp::FAdd, u(UnOp::IToF, a), l(s)))),
+            (inner.clone(), 0u16..3)
+                .prop_map(|(a, s)| c(Fun::ICmpF, vec![a, b(BinOp::FMul, l(s), f(1e18))])),
+            (inner, 0u16..3)
+                .prop_map(|(a, s)| u(UnOp::FToI, b(BinOp::FAdd, u(UnOp::IToF, a), l(s)))),
         ]
     })
 }
 
 fn bexpr() -> impl Strategy<Value = Expr> {
-    let cmp = [BinOp::IEq, BinOp::INe, BinOp::ILt, BinOp::ILe, BinOp::IGt, BinOp::IGe];
+    let cmp = [
+        BinOp::IEq,
+        BinOp::INe,
+        BinOp::ILt,
+        BinOp::ILe,
+        BinOp::IGt,
+        BinOp::IGe,
+    ];
     let ov = [Fun::IAddOv, Fun::ISubOv, Fun::IMulOv, Fun::IDivOv];
     let atom = prop_oneof![
         (0..cmp.len(), iexpr(), iexpr()).prop_map(move |(k, a, d)| b(cmp[k], a, d)),

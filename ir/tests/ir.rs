@@ -8,19 +8,39 @@ fn sample() -> Module {
         UnOp::FSqrt,
         Box::new(Expr::Bin(
             BinOp::FAdd,
-            Box::new(Expr::Bin(BinOp::FMul, Box::new(Expr::Local(0)), Box::new(Expr::Local(0)))),
-            Box::new(Expr::Bin(BinOp::FMul, Box::new(Expr::Local(1)), Box::new(Expr::Local(1)))),
+            Box::new(Expr::Bin(
+                BinOp::FMul,
+                Box::new(Expr::Local(0)),
+                Box::new(Expr::Local(0)),
+            )),
+            Box::new(Expr::Bin(
+                BinOp::FMul,
+                Box::new(Expr::Local(1)),
+                Box::new(Expr::Local(1)),
+            )),
         )),
     );
     let body = vec![
         Stmt::Set(3, d),
         Stmt::If(
-            Expr::Bin(BinOp::FLt, Box::new(Expr::Local(2)), Box::new(Expr::F(-100.0))),
+            Expr::Bin(
+                BinOp::FLt,
+                Box::new(Expr::Local(2)),
+                Box::new(Expr::F(-100.0)),
+            ),
             vec![Stmt::Return(Ret::Raise(ErrKind::Explicit))],
             vec![],
         ),
-        Stmt::Block(vec![Stmt::Set(4, Expr::I(-7)), Stmt::Exit(0), Stmt::Return(Ret::NotBool)]),
-        Stmt::Return(Ret::Value(vec![Expr::Bin(BinOp::FLt, Box::new(Expr::Local(3)), Box::new(Expr::F(1.0)))])),
+        Stmt::Block(vec![
+            Stmt::Set(4, Expr::I(-7)),
+            Stmt::Exit(0),
+            Stmt::Return(Ret::NotBool),
+        ]),
+        Stmt::Return(Ret::Value(vec![Expr::Bin(
+            BinOp::FLt,
+            Box::new(Expr::Local(3)),
+            Box::new(Expr::F(1.0)),
+        )])),
     ];
     let bbox = Func {
         params: 0,
@@ -36,7 +56,11 @@ fn sample() -> Module {
     };
     Module {
         object: "disc".into(),
-        predicate: Func { params: 3, locals: vec![Ty::F64, Ty::F64, Ty::F64, Ty::F64, Ty::I64], body },
+        predicate: Func {
+            params: 3,
+            locals: vec![Ty::F64, Ty::F64, Ty::F64, Ty::F64, Ty::I64],
+            body,
+        },
         bbox: Some(bbox),
     }
 }
@@ -57,7 +81,10 @@ fn evaluates() {
     assert_eq!(eval_predicate(&m, 0.5, 0.0, 0.0), EvalVerdict::Forbidden);
     assert_eq!(eval_predicate(&m, 2.0, 0.0, 0.0), EvalVerdict::Allowed);
     assert_eq!(eval_predicate(&m, f64::NAN, 0.0, 0.0), EvalVerdict::Allowed);
-    assert_eq!(eval_predicate(&m, 0.0, 0.0, -200.0), EvalVerdict::Raised(ErrKind::Explicit));
+    assert_eq!(
+        eval_predicate(&m, 0.0, 0.0, -200.0),
+        EvalVerdict::Raised(ErrKind::Explicit)
+    );
     assert_eq!(eval_bbox(&m).unwrap().unwrap()[3], 1.0);
 }
 
@@ -69,7 +96,11 @@ fn invalid(m: &Module) -> String {
 fn rejects_malformed() {
     let mut m = sample();
     m.predicate.body.push(Stmt::Set(9, Expr::F(0.0)));
-    assert!(invalid(&m).contains("slot 9 out of range"), "{}", invalid(&m));
+    assert!(
+        invalid(&m).contains("slot 9 out of range"),
+        "{}",
+        invalid(&m)
+    );
 
     let mut m = sample();
     m.predicate.body.insert(0, Stmt::Set(3, Expr::I(1)));
@@ -84,7 +115,9 @@ fn rejects_malformed() {
     assert!(invalid(&m).contains("exit 0 with only 0"));
 
     let mut m = sample();
-    m.predicate.body.push(Stmt::Return(Ret::Value(vec![Expr::F(1.0)])));
+    m.predicate
+        .body
+        .push(Stmt::Return(Ret::Value(vec![Expr::F(1.0)])));
     assert!(invalid(&m).contains("expected Bool"));
 
     let mut m = sample();
@@ -92,7 +125,9 @@ fn rejects_malformed() {
     assert!(invalid(&m).contains("parameters"));
 
     let mut m = sample();
-    m.predicate.body.push(Stmt::Set(3, Expr::Call(Fun::Atan2, vec![Expr::F(1.0)])));
+    m.predicate
+        .body
+        .push(Stmt::Set(3, Expr::Call(Fun::Atan2, vec![Expr::F(1.0)])));
     assert!(invalid(&m).contains("takes 2 arguments"));
 
     let mut m = sample();
@@ -111,7 +146,10 @@ fn rejects_bad_bytes() {
     let mut extra = bytes.clone();
     extra.push(0);
     assert!(decode(&extra).unwrap_err().to_string().contains("trailing"));
-    assert!(decode(b"STPRIR\x02").unwrap_err().to_string().contains("version"));
+    assert!(decode(b"STPRIR\x02")
+        .unwrap_err()
+        .to_string()
+        .contains("version"));
     // A length claiming 2^60 items must fail fast, not allocate.
     let mut huge = b"STPRIR\x01".to_vec();
     huge.extend_from_slice(&[0x80, 0x80, 0x80, 0x80, 0x80, 0x80, 0x80, 0x80, 0x10]);

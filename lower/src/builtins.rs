@@ -34,7 +34,10 @@ pub(crate) fn import<'a>(s: &Stmt, opts: &Options, line: u32) -> R<Vec<(String, 
                 match &a.asname {
                     Some(n) => out.push((n.id.as_str().to_owned(), Lv::Module(m))),
                     // `import numpy.linalg` binds `numpy`.
-                    None => out.push((full.split('.').next().unwrap_or(full).to_owned(), Lv::Module(module(full.split('.').next().unwrap_or(full)).unwrap_or(m)))),
+                    None => out.push((
+                        full.split('.').next().unwrap_or(full).to_owned(),
+                        Lv::Module(module(full.split('.').next().unwrap_or(full)).unwrap_or(m)),
+                    )),
                 }
             }
         }
@@ -42,7 +45,9 @@ pub(crate) fn import<'a>(s: &Stmt, opts: &Options, line: u32) -> R<Vec<(String, 
             if i.level != 0 {
                 return refuse("relative import".into());
             }
-            let Some(mname) = &i.module else { return refuse("import from nothing".into()) };
+            let Some(mname) = &i.module else {
+                return refuse("import from nothing".into());
+            };
             let m = match module(mname.id.as_str()) {
                 Ok(m) => m,
                 Err(e) => return refuse(e),
@@ -54,9 +59,15 @@ pub(crate) fn import<'a>(s: &Stmt, opts: &Options, line: u32) -> R<Vec<(String, 
                 }
                 let v = module_attr(m, n);
                 if let Lv::Unsupported(_) = v {
-                    return refuse(format!("{n} from {} is outside the compiled subset", mname.id.as_str()));
+                    return refuse(format!(
+                        "{n} from {} is outside the compiled subset",
+                        mname.id.as_str()
+                    ));
                 }
-                out.push((a.asname.as_ref().unwrap_or(&a.name).id.as_str().to_owned(), v));
+                out.push((
+                    a.asname.as_ref().unwrap_or(&a.name).id.as_str().to_owned(),
+                    v,
+                ));
             }
         }
         _ => {}
@@ -65,21 +76,79 @@ pub(crate) fn import<'a>(s: &Stmt, opts: &Options, line: u32) -> R<Vec<(String, 
 }
 
 pub(crate) fn builtin<'a>(name: &str) -> Option<Lv<'a>> {
-    const NAMES: &[&str] = &["abs", "min", "max", "round", "float", "int", "bool", "pow", "len", "sum", "range", "enumerate", "zip"];
+    const NAMES: &[&str] = &[
+        "abs",
+        "min",
+        "max",
+        "round",
+        "float",
+        "int",
+        "bool",
+        "pow",
+        "len",
+        "sum",
+        "range",
+        "enumerate",
+        "zip",
+    ];
     if let Some(n) = NAMES.iter().find(|n| **n == name) {
         return Some(Lv::Builtin(n));
     }
     const KNOWN: &[&str] = &[
-        "print", "isinstance", "type", "list", "tuple", "dict", "set", "str", "any", "all", "map", "filter",
-        "sorted", "reversed", "divmod", "complex", "open", "eval", "exec", "__import__", "getattr", "setattr",
-        "globals", "locals", "vars", "iter", "next", "hash", "id", "input", "repr", "format", "object",
-        "ValueError", "TypeError", "ZeroDivisionError", "Exception",
+        "print",
+        "isinstance",
+        "type",
+        "list",
+        "tuple",
+        "dict",
+        "set",
+        "str",
+        "any",
+        "all",
+        "map",
+        "filter",
+        "sorted",
+        "reversed",
+        "divmod",
+        "complex",
+        "open",
+        "eval",
+        "exec",
+        "__import__",
+        "getattr",
+        "setattr",
+        "globals",
+        "locals",
+        "vars",
+        "iter",
+        "next",
+        "hash",
+        "id",
+        "input",
+        "repr",
+        "format",
+        "object",
+        "ValueError",
+        "TypeError",
+        "ZeroDivisionError",
+        "Exception",
     ];
-    KNOWN.contains(&name).then(|| Lv::Unsupported(format!("builtin {name}")))
+    KNOWN
+        .contains(&name)
+        .then(|| Lv::Unsupported(format!("builtin {name}")))
 }
 
 fn module_attr<'a>(m: Modu, attr: &str) -> Lv<'a> {
-    let f = |v: f64| Lv::S(Scalar::new(if m == Modu::Math { PyTy::Float } else { PyTy::NpFloat }, Expr::F(v)));
+    let f = |v: f64| {
+        Lv::S(Scalar::new(
+            if m == Modu::Math {
+                PyTy::Float
+            } else {
+                PyTy::NpFloat
+            },
+            Expr::F(v),
+        ))
+    };
     use std::f64::consts;
     match (m, attr) {
         (Modu::Math | Modu::Numpy, "pi") => f(consts::PI),
@@ -91,26 +160,76 @@ fn module_attr<'a>(m: Modu, attr: &str) -> Lv<'a> {
         _ => {
             let known: &[&'static str] = match m {
                 Modu::Math => &[
-                    "math.sqrt", "math.hypot", "math.dist", "math.atan2", "math.atan", "math.asin", "math.acos",
-                    "math.sin", "math.cos", "math.tan", "math.exp", "math.log", "math.log10", "math.log2",
-                    "math.pow", "math.fabs", "math.floor", "math.ceil", "math.trunc", "math.copysign", "math.fmod",
-                    "math.radians", "math.degrees", "math.isclose", "math.isnan", "math.isinf", "math.isfinite",
+                    "math.sqrt",
+                    "math.hypot",
+                    "math.dist",
+                    "math.atan2",
+                    "math.atan",
+                    "math.asin",
+                    "math.acos",
+                    "math.sin",
+                    "math.cos",
+                    "math.tan",
+                    "math.exp",
+                    "math.log",
+                    "math.log10",
+                    "math.log2",
+                    "math.pow",
+                    "math.fabs",
+                    "math.floor",
+                    "math.ceil",
+                    "math.trunc",
+                    "math.copysign",
+                    "math.fmod",
+                    "math.radians",
+                    "math.degrees",
+                    "math.isclose",
+                    "math.isnan",
+                    "math.isinf",
+                    "math.isfinite",
                 ],
                 Modu::Numpy => &[
-                    "np.sqrt", "np.abs", "np.absolute", "np.fabs", "np.hypot", "np.arctan2", "np.sin", "np.cos",
-                    "np.tan", "np.arcsin", "np.arccos", "np.arctan", "np.exp", "np.log", "np.log10", "np.log2",
-                    "np.deg2rad", "np.rad2deg", "np.radians", "np.degrees", "np.clip", "np.minimum",
-                    "np.maximum", "np.dot", "np.array", "np.asarray", "np.float64", "np.square",
+                    "np.sqrt",
+                    "np.abs",
+                    "np.absolute",
+                    "np.fabs",
+                    "np.hypot",
+                    "np.arctan2",
+                    "np.sin",
+                    "np.cos",
+                    "np.tan",
+                    "np.arcsin",
+                    "np.arccos",
+                    "np.arctan",
+                    "np.exp",
+                    "np.log",
+                    "np.log10",
+                    "np.log2",
+                    "np.deg2rad",
+                    "np.rad2deg",
+                    "np.radians",
+                    "np.degrees",
+                    "np.clip",
+                    "np.minimum",
+                    "np.maximum",
+                    "np.dot",
+                    "np.array",
+                    "np.asarray",
+                    "np.float64",
+                    "np.square",
                 ],
                 Modu::Linalg => &["np.linalg.norm"],
             };
             match known.iter().find(|k| k.rsplit('.').next() == Some(attr)) {
                 Some(k) => Lv::Builtin(k),
-                None => Lv::Unsupported(format!("{}.{attr}", match m {
-                    Modu::Math => "math",
-                    Modu::Numpy => "numpy",
-                    Modu::Linalg => "numpy.linalg",
-                })),
+                None => Lv::Unsupported(format!(
+                    "{}.{attr}",
+                    match m {
+                        Modu::Math => "math",
+                        Modu::Numpy => "numpy",
+                        Modu::Linalg => "numpy.linalg",
+                    }
+                )),
             }
         }
     }
@@ -160,7 +279,12 @@ fn le(a: &Expr, v: f64) -> Expr {
     bin(BinOp::FLe, a, &Expr::F(v))
 }
 
-pub(crate) fn call<'a>(fx: &mut Fx<'a, '_>, name: &'static str, args: Vec<Lv<'a>>, kw: Vec<(String, Lv<'a>)>) -> R<Lv<'a>> {
+pub(crate) fn call<'a>(
+    fx: &mut Fx<'a, '_>,
+    name: &'static str,
+    args: Vec<Lv<'a>>,
+    kw: Vec<(String, Lv<'a>)>,
+) -> R<Lv<'a>> {
     if !kw.is_empty() && name != "math.isclose" {
         return fx.refuse(format!("keyword arguments to {name}"));
     }
@@ -194,7 +318,10 @@ pub(crate) fn call<'a>(fx: &mut Fx<'a, '_>, name: &'static str, args: Vec<Lv<'a>
             let [a] = one(fx, name, args)?;
             let s = scalar(fx, a)?;
             let f = fx.as_float(&s)?;
-            Ok(Lv::S(Scalar { ty: PyTy::Float, ..f }))
+            Ok(Lv::S(Scalar {
+                ty: PyTy::Float,
+                ..f
+            }))
         }
         "int" => {
             if args.is_empty() {
@@ -233,14 +360,18 @@ pub(crate) fn call<'a>(fx: &mut Fx<'a, '_>, name: &'static str, args: Vec<Lv<'a>
         }
         "sum" => {
             let [a] = one(fx, name, args)?;
-            let Lv::Tuple(items) = a else { return fx.refuse("sum() of something other than a literal sequence".into()) };
+            let Lv::Tuple(items) = a else {
+                return fx.refuse("sum() of something other than a literal sequence".into());
+            };
             let mut acc = Lv::S(Scalar::new(PyTy::Int, Expr::I(0)));
             for it in items {
                 acc = fx.binop(ast::Operator::Add, acc, it)?;
             }
             Ok(acc)
         }
-        _ => fx.refuse(format!("{name}() here (range/enumerate/zip only as a for loop's iterable)")),
+        _ => fx.refuse(format!(
+            "{name}() here (range/enumerate/zip only as a for loop's iterable)"
+        )),
     }
 }
 
@@ -302,7 +433,10 @@ fn abs<'a>(fx: &mut Fx<'a, '_>, a: Lv<'a>) -> R<Lv<'a>> {
     match s.ty {
         PyTy::Int | PyTy::Bool => {
             let i = as_int(&s);
-            fx.check(bin(BinOp::IEq, &i, &Expr::I(i64::MIN)), ErrKind::IntOverflow);
+            fx.check(
+                bin(BinOp::IEq, &i, &Expr::I(i64::MIN)),
+                ErrKind::IntOverflow,
+            );
             let mut r = fx.val(PyTy::Int, un(UnOp::IAbs, &i))?;
             r.nonneg = true;
             Ok(Lv::S(r))
@@ -368,14 +502,21 @@ fn unify_minmax(fx: &mut Fx<'_, '_>, items: &mut [Scalar]) -> R<PyTy> {
     if items.iter().all(|s| s.ty == first) {
         return Ok(first);
     }
-    if items.iter().any(|s| matches!(s.ty, PyTy::NpFloat | PyTy::NpBool)) {
+    if items
+        .iter()
+        .any(|s| matches!(s.ty, PyTy::NpFloat | PyTy::NpBool))
+    {
         return fx.refuse("min/max mixing numpy and Python numbers".into());
     }
     for s in items.iter_mut() {
         if s.ty != PyTy::Float {
             match s.konst_i() {
-                Some(k) if (k as f64).abs() <= 9_007_199_254_740_992.0 => *s = Scalar::new(PyTy::Float, Expr::F(k as f64)),
-                _ => return fx.refuse("min/max mixing ints computed at run time and floats".into()),
+                Some(k) if (k as f64).abs() <= 9_007_199_254_740_992.0 => {
+                    *s = Scalar::new(PyTy::Float, Expr::F(k as f64))
+                }
+                _ => {
+                    return fx.refuse("min/max mixing ints computed at run time and floats".into())
+                }
             }
         }
     }
@@ -386,7 +527,12 @@ fn flt(fx: &mut Fx<'_, '_>, e: Expr) -> R<Lv<'static>> {
     Ok(Lv::S(fx.val(PyTy::Float, e)?))
 }
 
-fn math_call<'a>(fx: &mut Fx<'a, '_>, f: &str, args: Vec<Lv<'a>>, kw: Vec<(String, Lv<'a>)>) -> R<Lv<'a>> {
+fn math_call<'a>(
+    fx: &mut Fx<'a, '_>,
+    f: &str,
+    args: Vec<Lv<'a>>,
+    kw: Vec<(String, Lv<'a>)>,
+) -> R<Lv<'a>> {
     if f == "isclose" {
         return isclose(fx, args, kw);
     }
@@ -399,7 +545,8 @@ fn math_call<'a>(fx: &mut Fx<'a, '_>, f: &str, args: Vec<Lv<'a>>, kw: Vec<(Strin
     }
     if f == "dist" {
         let mut it = args.into_iter();
-        let (Some(Lv::Tuple(p)), Some(Lv::Tuple(q)), None) = (it.next(), it.next(), it.next()) else {
+        let (Some(Lv::Tuple(p)), Some(Lv::Tuple(q)), None) = (it.next(), it.next(), it.next())
+        else {
             return fx.refuse("math.dist of something other than two literal sequences".into());
         };
         if p.len() != q.len() {
@@ -438,7 +585,10 @@ fn math_call<'a>(fx: &mut Fx<'a, '_>, f: &str, args: Vec<Lv<'a>>, kw: Vec<(Strin
         }
         "exp" => {
             let r = fx.val(PyTy::Float, call(Fun::Exp, vec![x.clone()]))?;
-            fx.check(and(un(UnOp::FIsInf, &r.e), un(UnOp::FIsFinite, &x)), ErrKind::Overflow);
+            fx.check(
+                and(un(UnOp::FIsInf, &r.e), un(UnOp::FIsFinite, &x)),
+                ErrKind::Overflow,
+            );
             Ok(Lv::S(Scalar { nonneg: true, ..r }))
         }
         "log" | "log2" | "log10" => {
@@ -454,7 +604,10 @@ fn math_call<'a>(fx: &mut Fx<'a, '_>, f: &str, args: Vec<Lv<'a>>, kw: Vec<(Strin
             fx.check(le(&y, 0.0), dom);
             let num = fx.val(PyTy::Float, call(Fun::Log, vec![x]))?;
             let den = fx.val(PyTy::Float, call(Fun::Log, vec![y]))?;
-            fx.check(bin(BinOp::FEq, &den.e, &Expr::F(0.0)), ErrKind::ZeroDivision);
+            fx.check(
+                bin(BinOp::FEq, &den.e, &Expr::F(0.0)),
+                ErrKind::ZeroDivision,
+            );
             flt(fx, bin(BinOp::FDiv, &num.e, &den.e))
         }
         "sin" | "cos" | "tan" => {
@@ -468,7 +621,10 @@ fn math_call<'a>(fx: &mut Fx<'a, '_>, f: &str, args: Vec<Lv<'a>>, kw: Vec<(Strin
         }
         "asin" | "acos" => {
             fx.check(bin(BinOp::FGt, &un(UnOp::FAbs, &x), &Expr::F(1.0)), dom);
-            flt(fx, call(if f == "asin" { Fun::Asin } else { Fun::Acos }, vec![x]))
+            flt(
+                fx,
+                call(if f == "asin" { Fun::Asin } else { Fun::Acos }, vec![x]),
+            )
         }
         "atan" => flt(fx, call(Fun::Atan, vec![x])),
         "atan2" => flt(fx, call(Fun::Atan2, vec![x, y])),
@@ -479,7 +635,10 @@ fn math_call<'a>(fx: &mut Fx<'a, '_>, f: &str, args: Vec<Lv<'a>>, kw: Vec<(Strin
             fx.check(and(both_finite, bad), dom);
             Ok(Lv::S(r))
         }
-        "fabs" => Ok(Lv::S(Scalar { nonneg: true, ..fx.val(PyTy::Float, un(UnOp::FAbs, &x))? })),
+        "fabs" => Ok(Lv::S(Scalar {
+            nonneg: true,
+            ..fx.val(PyTy::Float, un(UnOp::FAbs, &x))?
+        })),
         "floor" | "ceil" | "trunc" => {
             let op = match f {
                 "floor" => UnOp::FFloor,
@@ -493,13 +652,22 @@ fn math_call<'a>(fx: &mut Fx<'a, '_>, f: &str, args: Vec<Lv<'a>>, kw: Vec<(Strin
         "fmod" => {
             let bad = and(
                 or(bin(BinOp::FEq, &y, &Expr::F(0.0)), un(UnOp::FIsInf, &x)),
-                and(un(UnOp::Not, &un(UnOp::FIsNan, &x)), un(UnOp::Not, &un(UnOp::FIsNan, &y))),
+                and(
+                    un(UnOp::Not, &un(UnOp::FIsNan, &x)),
+                    un(UnOp::Not, &un(UnOp::FIsNan, &y)),
+                ),
             );
             fx.check(bad, dom);
             flt(fx, call(Fun::Fmod, vec![x, y]))
         }
-        "radians" => flt(fx, bin(BinOp::FMul, &x, &Expr::F(std::f64::consts::PI / 180.0))),
-        "degrees" => flt(fx, bin(BinOp::FMul, &x, &Expr::F(180.0 / std::f64::consts::PI))),
+        "radians" => flt(
+            fx,
+            bin(BinOp::FMul, &x, &Expr::F(std::f64::consts::PI / 180.0)),
+        ),
+        "degrees" => flt(
+            fx,
+            bin(BinOp::FMul, &x, &Expr::F(180.0 / std::f64::consts::PI)),
+        ),
         "isnan" => Ok(Lv::S(fx.val(PyTy::Bool, un(UnOp::FIsNan, &x))?)),
         "isinf" => Ok(Lv::S(fx.val(PyTy::Bool, un(UnOp::FIsInf, &x))?)),
         "isfinite" => Ok(Lv::S(fx.val(PyTy::Bool, un(UnOp::FIsFinite, &x))?)),
@@ -517,7 +685,10 @@ fn norm(fx: &mut Fx<'_, '_>, v: Vec<Expr>) -> R<Lv<'static>> {
         4 => Expr::Call(Fun::Norm4, v),
         _ => return fx.refuse("hypot/dist of more than 4 coordinates".into()),
     };
-    Ok(Lv::S(Scalar { nonneg: true, ..fx.val(PyTy::Float, e)? }))
+    Ok(Lv::S(Scalar {
+        nonneg: true,
+        ..fx.val(PyTy::Float, e)?
+    }))
 }
 
 fn isclose<'a>(fx: &mut Fx<'a, '_>, args: Vec<Lv<'a>>, kw: Vec<(String, Lv<'a>)>) -> R<Lv<'a>> {
@@ -527,8 +698,12 @@ fn isclose<'a>(fx: &mut Fx<'a, '_>, args: Vec<Lv<'a>>, kw: Vec<(String, Lv<'a>)>
     let mut rel = 1e-9;
     let mut abs_tol = 0.0;
     for (k, v) in kw {
-        let Lv::S(s) = v else { return fx.refuse("isclose tolerance that is not a number".into()) };
-        let Some(c) = s.konst_f() else { return fx.refuse("isclose tolerance that is not a constant".into()) };
+        let Lv::S(s) = v else {
+            return fx.refuse("isclose tolerance that is not a number".into());
+        };
+        let Some(c) = s.konst_f() else {
+            return fx.refuse("isclose tolerance that is not a constant".into());
+        };
         match k.as_str() {
             "rel_tol" => rel = c,
             "abs_tol" => abs_tol = c,
@@ -541,16 +716,30 @@ fn isclose<'a>(fx: &mut Fx<'a, '_>, args: Vec<Lv<'a>>, kw: Vec<(String, Lv<'a>)>
     let mut it = args.into_iter();
     let a = farg(fx, it.next().unwrap_or(Lv::None))?.e;
     let b = farg(fx, it.next().unwrap_or(Lv::None))?.e;
-    let diff = fx.val(PyTy::Float, un(UnOp::FAbs, &bin(BinOp::FSub, &b, &a)))?.e;
+    let diff = fx
+        .val(PyTy::Float, un(UnOp::FAbs, &bin(BinOp::FSub, &b, &a)))?
+        .e;
     let within = or(
         or(
-            bin(BinOp::FLe, &diff, &un(UnOp::FAbs, &bin(BinOp::FMul, &Expr::F(rel), &b))),
-            bin(BinOp::FLe, &diff, &un(UnOp::FAbs, &bin(BinOp::FMul, &Expr::F(rel), &a))),
+            bin(
+                BinOp::FLe,
+                &diff,
+                &un(UnOp::FAbs, &bin(BinOp::FMul, &Expr::F(rel), &b)),
+            ),
+            bin(
+                BinOp::FLe,
+                &diff,
+                &un(UnOp::FAbs, &bin(BinOp::FMul, &Expr::F(rel), &a)),
+            ),
         ),
         bin(BinOp::FLe, &diff, &Expr::F(abs_tol)),
     );
     let inf = or(un(UnOp::FIsInf, &a), un(UnOp::FIsInf, &b));
-    let e = Expr::Select(Box::new(bin(BinOp::FEq, &a, &b)), Box::new(Expr::B(true)), Box::new(and(un(UnOp::Not, &inf), within)));
+    let e = Expr::Select(
+        Box::new(bin(BinOp::FEq, &a, &b)),
+        Box::new(Expr::B(true)),
+        Box::new(and(un(UnOp::Not, &inf), within)),
+    );
     Ok(Lv::S(fx.val(PyTy::Bool, e)?))
 }
 
@@ -559,7 +748,9 @@ fn numpy_call<'a>(fx: &mut Fx<'a, '_>, f: &str, args: Vec<Lv<'a>>) -> R<Lv<'a>> 
     match f {
         "array" | "asarray" => {
             let [a] = one(fx, f, args)?;
-            let Lv::Tuple(items) = a else { return fx.refuse("np.array of something other than a literal sequence".into()) };
+            let Lv::Tuple(items) = a else {
+                return fx.refuse("np.array of something other than a literal sequence".into());
+            };
             if items.len() < 2 || items.len() > 4 {
                 return fx.refuse("np.array of other than 2 to 4 numbers".into());
             }
@@ -590,7 +781,9 @@ fn numpy_call<'a>(fx: &mut Fx<'a, '_>, f: &str, args: Vec<Lv<'a>>) -> R<Lv<'a>> 
     // Elementwise over arrays, scalar otherwise.
     if let Some(Lv::Array(_)) = args.first() {
         if args.len() == 1 {
-            let Some(Lv::Array(items)) = args.into_iter().next() else { unreachable!() };
+            let Some(Lv::Array(items)) = args.into_iter().next() else {
+                unreachable!()
+            };
             let mut out = Vec::new();
             for s in items {
                 match np_scalar(fx, f, vec![s])? {
@@ -626,8 +819,20 @@ fn np_scalar<'a>(fx: &mut Fx<'a, '_>, f: &str, a: Vec<Scalar>) -> R<Lv<'a>> {
         s.nonneg = nonneg;
         Ok(Lv::S(s))
     };
-    let max = |p: &Expr, q: &Expr| Expr::Select(Box::new(or(bin(BinOp::FGe, p, q), un(UnOp::FIsNan, p))), bx(p), bx(q));
-    let min = |p: &Expr, q: &Expr| Expr::Select(Box::new(or(bin(BinOp::FLe, p, q), un(UnOp::FIsNan, p))), bx(p), bx(q));
+    let max = |p: &Expr, q: &Expr| {
+        Expr::Select(
+            Box::new(or(bin(BinOp::FGe, p, q), un(UnOp::FIsNan, p))),
+            bx(p),
+            bx(q),
+        )
+    };
+    let min = |p: &Expr, q: &Expr| {
+        Expr::Select(
+            Box::new(or(bin(BinOp::FLe, p, q), un(UnOp::FIsNan, p))),
+            bx(p),
+            bx(q),
+        )
+    };
     match f {
         "sqrt" => np(fx, un(UnOp::FSqrt, &x), true),
         "abs" | "absolute" | "fabs" => np(fx, un(UnOp::FAbs, &x), true),
@@ -642,8 +847,16 @@ fn np_scalar<'a>(fx: &mut Fx<'a, '_>, f: &str, a: Vec<Scalar>) -> R<Lv<'a>> {
         "arcsin" => np(fx, c1(Fun::Asin), false),
         "arccos" => np(fx, c1(Fun::Acos), false),
         "arctan" => np(fx, c1(Fun::Atan), false),
-        "deg2rad" | "radians" => np(fx, bin(BinOp::FMul, &x, &Expr::F(std::f64::consts::PI / 180.0)), false),
-        "rad2deg" | "degrees" => np(fx, bin(BinOp::FMul, &x, &Expr::F(180.0 / std::f64::consts::PI)), false),
+        "deg2rad" | "radians" => np(
+            fx,
+            bin(BinOp::FMul, &x, &Expr::F(std::f64::consts::PI / 180.0)),
+            false,
+        ),
+        "rad2deg" | "degrees" => np(
+            fx,
+            bin(BinOp::FMul, &x, &Expr::F(180.0 / std::f64::consts::PI)),
+            false,
+        ),
         "float64" => np(fx, x, a[0].nonneg),
         "hypot" => np(fx, Expr::Call(Fun::Hypot, vec![x, a[1].e.clone()]), true),
         "arctan2" => np(fx, Expr::Call(Fun::Atan2, vec![x, a[1].e.clone()]), false),
@@ -664,7 +877,10 @@ fn np_arg<'a>(fx: &mut Fx<'a, '_>, v: Lv<'a>) -> R<Scalar> {
         return fx.refuse("a numpy bool as a number".into());
     }
     let f = fx.as_float(&s)?;
-    Ok(Scalar { ty: PyTy::NpFloat, ..f })
+    Ok(Scalar {
+        ty: PyTy::NpFloat,
+        ..f
+    })
 }
 
 fn np_vec<'a>(fx: &mut Fx<'a, '_>, v: Lv<'a>) -> R<Vec<Scalar>> {

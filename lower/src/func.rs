@@ -23,7 +23,11 @@ pub struct Options {
 
 impl Default for Options {
     fn default() -> Self {
-        Options { numpy: true, max_unroll: 256, max_stmts: 20_000 }
+        Options {
+            numpy: true,
+            max_unroll: 256,
+            max_stmts: 20_000,
+        }
     }
 }
 
@@ -63,41 +67,77 @@ pub(crate) struct Fx<'a, 'g> {
     pub line: u32,
 }
 
-pub(crate) fn lower_predicate<'a>(def: &'a ast::StmtFunctionDef, g: &Globals<'a>, src: &Src, opts: &Options) -> R<Func> {
+pub(crate) fn lower_predicate<'a>(
+    def: &'a ast::StmtFunctionDef,
+    g: &Globals<'a>,
+    src: &Src,
+    opts: &Options,
+) -> R<Func> {
     let mut fx = Fx::new(g, src, opts, def);
     let params = simple_params(def, &fx)?;
     if params.len() != 3 {
-        return fx.refuse(format!("the predicate takes {} parameters, not (x, y, z)", params.len()));
+        return fx.refuse(format!(
+            "the predicate takes {} parameters, not (x, y, z)",
+            params.len()
+        ));
     }
     for (i, p) in params.iter().enumerate() {
         fx.locals.push(Ty::F64);
-        fx.env.insert(p.clone(), Bind::Val(Lv::S(Scalar::new(PyTy::Float, Expr::Local(i as Slot)))));
+        fx.env.insert(
+            p.clone(),
+            Bind::Val(Lv::S(Scalar::new(PyTy::Float, Expr::Local(i as Slot)))),
+        );
     }
     fx.body(&def.body)?;
     if !fx.done {
         fx.emit(IStmt::Return(Ret::NotBool));
     }
-    Ok(Func { params: 3, locals: fx.locals, body: fx.out })
+    Ok(Func {
+        params: 3,
+        locals: fx.locals,
+        body: fx.out,
+    })
 }
 
-pub(crate) fn lower_bbox<'a>(def: &'a ast::StmtFunctionDef, g: &Globals<'a>, src: &Src, opts: &Options) -> R<Func> {
+pub(crate) fn lower_bbox<'a>(
+    def: &'a ast::StmtFunctionDef,
+    g: &Globals<'a>,
+    src: &Src,
+    opts: &Options,
+) -> R<Func> {
     let mut fx = Fx::new(g, src, opts, def);
     let params = simple_params(def, &fx)?;
     if !params.is_empty() {
         return fx.refuse("the bounding-box function takes parameters".into());
     }
-    fx.inline.push(Inline { block_depth: usize::MAX, result: None, name: "<bbox>".into() });
+    fx.inline.push(Inline {
+        block_depth: usize::MAX,
+        result: None,
+        name: "<bbox>".into(),
+    });
     fx.body(&def.body)?;
     if !fx.done {
         fx.emit(IStmt::Return(Ret::Raise(ErrKind::BadBox)));
     }
-    Ok(Func { params: 0, locals: fx.locals, body: fx.out })
+    Ok(Func {
+        params: 0,
+        locals: fx.locals,
+        body: fx.out,
+    })
 }
 
 /// A module-level assignment: the value is computed now, with the IR evaluator.
-pub(crate) fn module_assign<'a>(stmt: &'a Stmt, g: &mut Globals<'a>, src: &Src, opts: &Options) -> R<()> {
+pub(crate) fn module_assign<'a>(
+    stmt: &'a Stmt,
+    g: &mut Globals<'a>,
+    src: &Src,
+    opts: &Options,
+) -> R<()> {
     let gs = g.clone();
-    let mut fx = Fx { line: src.line(stmt.range().start().to_usize()), ..Fx::bare(&gs, src, opts) };
+    let mut fx = Fx {
+        line: src.line(stmt.range().start().to_usize()),
+        ..Fx::bare(&gs, src, opts)
+    };
     // Module scope: every name is global; the "locals" of this pass are the globals.
     for (k, v) in &gs {
         fx.env.insert(k.clone(), Bind::Val(v.clone()));
@@ -156,7 +196,11 @@ fn substitute<'a>(v: Lv<'a>, it: &mut impl Iterator<Item = stpr_ir::Val>) -> Lv<
             let c = lit(it.next());
             let mut n = Scalar { e, ..s.clone() };
             n.nonneg = s.nonneg || Scalar::new(s.ty, n.e.clone()).nonneg;
-            n.cplx = if c == Expr::B(true) { Some(Expr::B(true)) } else { None };
+            n.cplx = if c == Expr::B(true) {
+                Some(Expr::B(true))
+            } else {
+                None
+            };
             Lv::S(n)
         }
         Lv::Tuple(items) => Lv::Tuple(items.into_iter().map(|i| substitute(i, it)).collect()),
@@ -177,9 +221,16 @@ fn substitute<'a>(v: Lv<'a>, it: &mut impl Iterator<Item = stpr_ir::Val>) -> Lv<
 fn simple_params(def: &ast::StmtFunctionDef, fx: &Fx) -> R<Vec<String>> {
     let p = &def.parameters;
     if p.vararg.is_some() || p.kwarg.is_some() || !p.kwonlyargs.is_empty() {
-        return fx.refuse(format!("function {} has *args, **kwargs or keyword-only parameters", def.name.id.as_str()));
+        return fx.refuse(format!(
+            "function {} has *args, **kwargs or keyword-only parameters",
+            def.name.id.as_str()
+        ));
     }
-    Ok(p.posonlyargs.iter().chain(p.args.iter()).map(|a| a.parameter.name.id.as_str().to_owned()).collect())
+    Ok(p.posonlyargs
+        .iter()
+        .chain(p.args.iter())
+        .map(|a| a.parameter.name.id.as_str().to_owned())
+        .collect())
 }
 
 /// Names bound anywhere in `body` (not inside nested defs): Python's local names.
@@ -248,18 +299,32 @@ impl<'a, 'g> Fx<'a, 'g> {
         }
     }
 
-    fn new(g: &'g Globals<'a>, src: &'g Src, opts: &'g Options, def: &'a ast::StmtFunctionDef) -> Self {
+    fn new(
+        g: &'g Globals<'a>,
+        src: &'g Src,
+        opts: &'g Options,
+        def: &'a ast::StmtFunctionDef,
+    ) -> Self {
         let mut fx = Fx::bare(g, src, opts);
         fx.line = src.line(def.range.start().to_usize());
         collect_assigned(&def.body, &mut fx.local_names);
-        for p in def.parameters.args.iter().chain(def.parameters.posonlyargs.iter()) {
-            fx.local_names.insert(p.parameter.name.id.as_str().to_owned());
+        for p in def
+            .parameters
+            .args
+            .iter()
+            .chain(def.parameters.posonlyargs.iter())
+        {
+            fx.local_names
+                .insert(p.parameter.name.id.as_str().to_owned());
         }
         fx
     }
 
     pub fn refuse<T>(&self, reason: String) -> R<T> {
-        Err(NotCompiled { reason, line: self.line })
+        Err(NotCompiled {
+            reason,
+            line: self.line,
+        })
     }
 
     fn at(&mut self, node: &impl Ranged) {
@@ -294,14 +359,22 @@ impl<'a, 'g> Fx<'a, 'g> {
     pub fn check(&mut self, cond: Expr, kind: ErrKind) {
         let cond = fold(cond);
         if cond != Expr::B(false) {
-            self.emit(IStmt::If(cond, vec![IStmt::Return(Ret::Raise(kind))], vec![]));
+            self.emit(IStmt::If(
+                cond,
+                vec![IStmt::Return(Ret::Raise(kind))],
+                vec![],
+            ));
         }
     }
 
     /// The operation always raises here (a NameError, a TypeError Python would find).
     /// The path goes on as dead code with a placeholder value.
     pub fn raise_now(&mut self, kind: ErrKind) -> Lv<'a> {
-        self.emit(IStmt::If(Expr::B(true), vec![IStmt::Return(Ret::Raise(kind))], vec![]));
+        self.emit(IStmt::If(
+            Expr::B(true),
+            vec![IStmt::Return(Ret::Raise(kind))],
+            vec![],
+        ));
         Lv::Dead
     }
 
@@ -325,7 +398,10 @@ impl<'a, 'g> Fx<'a, 'g> {
                 break;
             }
             if self.stmts_emitted > self.opts.max_stmts {
-                return self.refuse(format!("more than {} IR statements after inlining and unrolling", self.opts.max_stmts));
+                return self.refuse(format!(
+                    "more than {} IR statements after inlining and unrolling",
+                    self.opts.max_stmts
+                ));
             }
             self.stmt(s)?;
         }
@@ -352,7 +428,8 @@ impl<'a, 'g> Fx<'a, 'g> {
             },
             Stmt::AugAssign(a) => {
                 let ast::Expr::Name(_) = &*a.target else {
-                    return self.refuse("augmented assignment to something other than a name".into());
+                    return self
+                        .refuse("augmented assignment to something other than a name".into());
                 };
                 let cur = self.expr(&a.target)?;
                 let rhs = self.expr(&a.value)?;
@@ -362,7 +439,10 @@ impl<'a, 'g> Fx<'a, 'g> {
             Stmt::If(i) => self.if_chain(&i.test, &i.body, &i.elif_else_clauses),
             Stmt::For(f) => self.for_loop(f),
             Stmt::Expr(e) => {
-                if matches!(*e.value, ast::Expr::StringLiteral(_) | ast::Expr::NumberLiteral(_)) {
+                if matches!(
+                    *e.value,
+                    ast::Expr::StringLiteral(_) | ast::Expr::NumberLiteral(_)
+                ) {
                     return Ok(());
                 }
                 self.expr(&e.value).map(|_| ())
@@ -462,10 +542,26 @@ impl<'a, 'g> Fx<'a, 'g> {
                 let (first, more) = items.split_first().expect("two or more");
                 let v = self.expr(first)?;
                 let t = self.truth(&v)?;
-                let more = if more.len() == 1 { RestBoolOp::One(more[0]) } else { RestBoolOp::Many(*op, more.to_vec()) };
+                let more = if more.len() == 1 {
+                    RestBoolOp::One(more[0])
+                } else {
+                    RestBoolOp::Many(*op, more.to_vec())
+                };
                 let and = *op == ast::BoolOp::And;
-                let (yes, a) = self.branch(|fx| if and { fx.return_rest(&more) } else { fx.return_value(&v) })?;
-                let (no, b) = self.branch(|fx| if and { fx.return_value(&v) } else { fx.return_rest(&more) })?;
+                let (yes, a) = self.branch(|fx| {
+                    if and {
+                        fx.return_rest(&more)
+                    } else {
+                        fx.return_value(&v)
+                    }
+                })?;
+                let (no, b) = self.branch(|fx| {
+                    if and {
+                        fx.return_value(&v)
+                    } else {
+                        fx.return_rest(&more)
+                    }
+                })?;
                 self.emit(IStmt::If(t, yes, no));
                 self.done = a && b;
                 Ok(())
@@ -499,7 +595,9 @@ impl<'a, 'g> Fx<'a, 'g> {
         let mut out = Vec::new();
         for it in items {
             match it {
-                Lv::S(s) if s.cplx.is_none() && s.ty == PyTy::Int => out.push(Expr::Un(UnOp::IToF, Box::new(s.e))),
+                Lv::S(s) if s.cplx.is_none() && s.ty == PyTy::Int => {
+                    out.push(Expr::Un(UnOp::IToF, Box::new(s.e)))
+                }
                 Lv::S(s) if s.cplx.is_none() && s.ty.is_float() => out.push(s.e),
                 _ => {
                     self.emit(IStmt::Return(Ret::Raise(ErrKind::BadBox)));
@@ -551,9 +649,14 @@ impl<'a, 'g> Fx<'a, 'g> {
                     return self.refuse("a possibly complex value flows out of a helper".into());
                 }
                 let slot = self.slot(s.ty.ir())?;
-                Lv::S(Scalar { nonneg: s.nonneg, ..Scalar::new(s.ty, Expr::Local(slot)) })
+                Lv::S(Scalar {
+                    nonneg: s.nonneg,
+                    ..Scalar::new(s.ty, Expr::Local(slot))
+                })
             }
-            Lv::Tuple(items) => Lv::Tuple(items.iter().map(|i| self.fresh_like(i)).collect::<R<_>>()?),
+            Lv::Tuple(items) => {
+                Lv::Tuple(items.iter().map(|i| self.fresh_like(i)).collect::<R<_>>()?)
+            }
             Lv::Array(items) => {
                 let mut out = Vec::new();
                 for s in items {
@@ -603,7 +706,8 @@ impl<'a, 'g> Fx<'a, 'g> {
                 self.env.insert(n.id.as_str().to_owned(), Bind::Val(v));
                 Ok(())
             }
-            ast::Expr::Tuple(ast::ExprTuple { elts, .. }) | ast::Expr::List(ast::ExprList { elts, .. }) => {
+            ast::Expr::Tuple(ast::ExprTuple { elts, .. })
+            | ast::Expr::List(ast::ExprList { elts, .. }) => {
                 if elts.iter().any(|e| matches!(e, ast::Expr::Starred(_))) {
                     return self.refuse("starred assignment".into());
                 }
@@ -631,7 +735,12 @@ impl<'a, 'g> Fx<'a, 'g> {
         }
     }
 
-    fn if_chain(&mut self, test: &'a ast::Expr, body: &'a [Stmt], rest: &'a [ast::ElifElseClause]) -> R<()> {
+    fn if_chain(
+        &mut self,
+        test: &'a ast::Expr,
+        body: &'a [Stmt],
+        rest: &'a [ast::ElifElseClause],
+    ) -> R<()> {
         let c = self.cond(test)?;
         if let Expr::B(k) = fold(c.clone()) {
             // A constant condition (`if not animal_present:`): only one branch exists.
@@ -697,7 +806,13 @@ impl<'a, 'g> Fx<'a, 'g> {
         Ok(out)
     }
 
-    fn join(&mut self, x: &Lv<'a>, xo: &mut Vec<IStmt>, y: &Lv<'a>, yo: &mut Vec<IStmt>) -> R<Bind<'a>> {
+    fn join(
+        &mut self,
+        x: &Lv<'a>,
+        xo: &mut Vec<IStmt>,
+        y: &Lv<'a>,
+        yo: &mut Vec<IStmt>,
+    ) -> R<Bind<'a>> {
         Ok(match (x, y) {
             (Lv::S(p), Lv::S(q)) if p.ty == q.ty && p.cplx.is_none() && q.cplx.is_none() => {
                 if p.e == q.e {
@@ -706,7 +821,10 @@ impl<'a, 'g> Fx<'a, 'g> {
                     let s = self.slot(p.ty.ir())?;
                     xo.push(IStmt::Set(s, p.e.clone()));
                     yo.push(IStmt::Set(s, q.e.clone()));
-                    Bind::Val(Lv::S(Scalar { nonneg: p.nonneg && q.nonneg, ..Scalar::new(p.ty, Expr::Local(s)) }))
+                    Bind::Val(Lv::S(Scalar {
+                        nonneg: p.nonneg && q.nonneg,
+                        ..Scalar::new(p.ty, Expr::Local(s))
+                    }))
                 }
             }
             (Lv::Tuple(p), Lv::Tuple(q)) if p.len() == q.len() => {
@@ -733,7 +851,11 @@ impl<'a, 'g> Fx<'a, 'g> {
         }
         let items = self.iteration_items(&f.iter)?;
         if items.len() > self.opts.max_unroll {
-            return self.refuse(format!("a loop of {} iterations (more than {})", items.len(), self.opts.max_unroll));
+            return self.refuse(format!(
+                "a loop of {} iterations (more than {})",
+                items.len(),
+                self.opts.max_unroll
+            ));
         }
         for item in items {
             if self.done {
@@ -755,15 +877,24 @@ impl<'a, 'g> Fx<'a, 'g> {
         if let ast::Expr::Call(c) = it {
             if let ast::Expr::Name(n) = &*c.func {
                 let name = n.id.as_str();
-                if matches!(self.lookup_global(name), Some(Lv::Builtin(_)) | None) && !self.local_names.contains(name) {
+                if matches!(self.lookup_global(name), Some(Lv::Builtin(_)) | None)
+                    && !self.local_names.contains(name)
+                {
                     match name {
                         "range" => return self.range_items(c),
-                        "enumerate" if c.arguments.args.len() == 1 && c.arguments.keywords.is_empty() => {
+                        "enumerate"
+                            if c.arguments.args.len() == 1 && c.arguments.keywords.is_empty() =>
+                        {
                             let inner = self.iteration_items(&c.arguments.args[0])?;
                             return Ok(inner
                                 .into_iter()
                                 .enumerate()
-                                .map(|(i, v)| Lv::Tuple(vec![Lv::S(Scalar::new(PyTy::Int, Expr::I(i as i64))), v]))
+                                .map(|(i, v)| {
+                                    Lv::Tuple(vec![
+                                        Lv::S(Scalar::new(PyTy::Int, Expr::I(i as i64))),
+                                        v,
+                                    ])
+                                })
                                 .collect());
                         }
                         "zip" if c.arguments.keywords.is_empty() => {
@@ -772,7 +903,9 @@ impl<'a, 'g> Fx<'a, 'g> {
                                 lists.push(self.iteration_items(a)?);
                             }
                             let n = lists.iter().map(|l| l.len()).min().unwrap_or(0);
-                            return Ok((0..n).map(|i| Lv::Tuple(lists.iter().map(|l| l[i].clone()).collect())).collect());
+                            return Ok((0..n)
+                                .map(|i| Lv::Tuple(lists.iter().map(|l| l[i].clone()).collect()))
+                                .collect());
                         }
                         _ => {}
                     }
@@ -783,7 +916,10 @@ impl<'a, 'g> Fx<'a, 'g> {
             Lv::Tuple(items) => Ok(items),
             Lv::Dead => Ok(Vec::new()),
             Lv::Array(items) => Ok(items.into_iter().map(Lv::S).collect()),
-            other => self.refuse(format!("a for loop over a {} (only literal sequences and constant ranges)", other.kind())),
+            other => self.refuse(format!(
+                "a for loop over a {} (only literal sequences and constant ranges)",
+                other.kind()
+            )),
         }
     }
 
@@ -792,7 +928,9 @@ impl<'a, 'g> Fx<'a, 'g> {
         for a in c.arguments.args.iter() {
             match self.expr(a)? {
                 Lv::S(s) if s.konst_i().is_some() => args.push(s.konst_i().unwrap_or(0)),
-                _ => return self.refuse("range() with arguments that are not constant ints".into()),
+                _ => {
+                    return self.refuse("range() with arguments that are not constant ints".into())
+                }
             }
         }
         let (start, stop, step) = match args[..] {
@@ -805,7 +943,10 @@ impl<'a, 'g> Fx<'a, 'g> {
         let mut i = start;
         while (step > 0 && i < stop) || (step < 0 && i > stop) {
             if out.len() > self.opts.max_unroll {
-                return self.refuse(format!("a loop of more than {} iterations", self.opts.max_unroll));
+                return self.refuse(format!(
+                    "a loop of more than {} iterations",
+                    self.opts.max_unroll
+                ));
             }
             out.push(Lv::S(Scalar::new(PyTy::Int, Expr::I(i))));
             i = match i.checked_add(step) {
@@ -819,15 +960,22 @@ impl<'a, 'g> Fx<'a, 'g> {
     // --------------------------------------------------------------- expressions
 
     fn lookup_global(&self, name: &str) -> Option<Lv<'a>> {
-        self.g.get(name).cloned().or_else(|| builtins::builtin(name))
+        self.g
+            .get(name)
+            .cloned()
+            .or_else(|| builtins::builtin(name))
     }
 
     fn name(&mut self, n: &str) -> R<Lv<'a>> {
         if self.local_names.contains(n) {
             return match self.env.get(n) {
                 Some(Bind::Val(v)) => Ok(v.clone()),
-                Some(Bind::Maybe) => self.refuse(format!("{n} may be unbound here (assigned on some paths only)")),
-                Some(Bind::Conflict) => self.refuse(format!("{n} has different types on different paths")),
+                Some(Bind::Maybe) => self.refuse(format!(
+                    "{n} may be unbound here (assigned on some paths only)"
+                )),
+                Some(Bind::Conflict) => {
+                    self.refuse(format!("{n} has different types on different paths"))
+                }
                 // Read before any assignment: UnboundLocalError on this path.
                 None => Ok(self.raise_now(ErrKind::Explicit)),
             };
@@ -852,8 +1000,12 @@ impl<'a, 'g> Fx<'a, 'g> {
             ast::Expr::BooleanLiteral(b) => Ok(Lv::S(Scalar::new(PyTy::Bool, Expr::B(b.value)))),
             ast::Expr::NoneLiteral(_) => Ok(Lv::None),
             ast::Expr::Name(n) => self.name(n.id.as_str()),
-            ast::Expr::Tuple(t) => Ok(Lv::Tuple(t.elts.iter().map(|e| self.expr(e)).collect::<R<_>>()?)),
-            ast::Expr::List(t) => Ok(Lv::Tuple(t.elts.iter().map(|e| self.expr(e)).collect::<R<_>>()?)),
+            ast::Expr::Tuple(t) => Ok(Lv::Tuple(
+                t.elts.iter().map(|e| self.expr(e)).collect::<R<_>>()?,
+            )),
+            ast::Expr::List(t) => Ok(Lv::Tuple(
+                t.elts.iter().map(|e| self.expr(e)).collect::<R<_>>()?,
+            )),
             ast::Expr::BinOp(b) => {
                 let l = self.expr(&b.left)?;
                 let r = self.expr(&b.right)?;
@@ -863,7 +1015,10 @@ impl<'a, 'g> Fx<'a, 'g> {
             ast::Expr::UnaryOp(u) => {
                 if u.op == ast::UnaryOp::Not {
                     let c = self.cond(&u.operand)?;
-                    return Ok(Lv::S(Scalar::new(PyTy::Bool, fold(Expr::Un(UnOp::Not, Box::new(c))))));
+                    return Ok(Lv::S(Scalar::new(
+                        PyTy::Bool,
+                        fold(Expr::Un(UnOp::Not, Box::new(c))),
+                    )));
                 }
                 let v = self.expr(&u.operand)?;
                 self.unary(u.op, v)
@@ -882,7 +1037,9 @@ impl<'a, 'g> Fx<'a, 'g> {
                         self.emit(IStmt::If(c, yo, no));
                         Ok(v)
                     }
-                    _ => self.refuse("a conditional expression whose branches have different types".into()),
+                    _ => self.refuse(
+                        "a conditional expression whose branches have different types".into(),
+                    ),
                 }
             }
             ast::Expr::Attribute(a) => {
@@ -902,9 +1059,10 @@ impl<'a, 'g> Fx<'a, 'g> {
             ast::Expr::StringLiteral(_) => self.refuse("a string value".into()),
             ast::Expr::Lambda(_) => self.refuse("lambda".into()),
             ast::Expr::Named(_) => self.refuse("assignment expression (:=)".into()),
-            ast::Expr::ListComp(_) | ast::Expr::Generator(_) | ast::Expr::SetComp(_) | ast::Expr::DictComp(_) => {
-                self.refuse("comprehension or generator".into())
-            }
+            ast::Expr::ListComp(_)
+            | ast::Expr::Generator(_)
+            | ast::Expr::SetComp(_)
+            | ast::Expr::DictComp(_) => self.refuse("comprehension or generator".into()),
             _ => self.refuse("this kind of expression".into()),
         }
     }
@@ -923,8 +1081,12 @@ impl<'a, 'g> Fx<'a, 'g> {
         if matches!(base, Lv::Dead) || matches!(idx, Lv::Dead) {
             return Ok(Lv::Dead);
         }
-        let Lv::S(i) = &idx else { return self.refuse("a subscript that is not an int".into()) };
-        let Some(k) = i.konst_i() else { return self.refuse("a subscript that is not a constant int".into()) };
+        let Lv::S(i) = &idx else {
+            return self.refuse("a subscript that is not an int".into());
+        };
+        let Some(k) = i.konst_i() else {
+            return self.refuse("a subscript that is not a constant int".into());
+        };
         let items: Vec<Lv<'a>> = match base {
             Lv::Tuple(items) => items,
             Lv::Array(items) => items.into_iter().map(Lv::S).collect(),
@@ -947,13 +1109,23 @@ impl<'a, 'g> Fx<'a, 'g> {
                 }
                 match s.ty {
                     PyTy::Bool | PyTy::NpBool => s.e.clone(),
-                    PyTy::Int => fold(Expr::Bin(BinOp::INe, Box::new(s.e.clone()), Box::new(Expr::I(0)))),
-                    PyTy::Float | PyTy::NpFloat => fold(Expr::Bin(BinOp::FNe, Box::new(s.e.clone()), Box::new(Expr::F(0.0)))),
+                    PyTy::Int => fold(Expr::Bin(
+                        BinOp::INe,
+                        Box::new(s.e.clone()),
+                        Box::new(Expr::I(0)),
+                    )),
+                    PyTy::Float | PyTy::NpFloat => fold(Expr::Bin(
+                        BinOp::FNe,
+                        Box::new(s.e.clone()),
+                        Box::new(Expr::F(0.0)),
+                    )),
                 }
             }
             Lv::None | Lv::Dead => Expr::B(false),
             Lv::Tuple(items) => Expr::B(!items.is_empty()),
-            Lv::Array(_) => return self.refuse("truth value of a numpy array (ambiguous in numpy)".into()),
+            Lv::Array(_) => {
+                return self.refuse("truth value of a numpy array (ambiguous in numpy)".into())
+            }
             _ => Expr::B(true),
         })
     }
@@ -1004,7 +1176,11 @@ impl<'a, 'g> Fx<'a, 'g> {
         self.emit(IStmt::Set(t, acc));
         let mut body = stmts;
         body.push(IStmt::Set(t, nv));
-        let test = if and { Expr::Local(t) } else { Expr::Un(UnOp::Not, Box::new(Expr::Local(t))) };
+        let test = if and {
+            Expr::Local(t)
+        } else {
+            Expr::Un(UnOp::Not, Box::new(Expr::Local(t)))
+        };
         self.emit(IStmt::If(test, body, vec![]));
         Ok(Expr::Local(t))
     }
@@ -1015,19 +1191,35 @@ impl<'a, 'g> Fx<'a, 'g> {
         let and = b.op == ast::BoolOp::And;
         let mut acc = self.expr(&b.values[0])?;
         for v in &b.values[1..] {
-            let Lv::S(a) = acc.clone() else { return self.refuse("and/or over non-numbers".into()) };
+            let Lv::S(a) = acc.clone() else {
+                return self.refuse("and/or over non-numbers".into());
+            };
             let t = self.truth(&acc)?;
             let (mut stmts, nv) = self.branch_value(v)?;
-            let Lv::S(n) = nv else { return self.refuse("and/or over non-numbers".into()) };
+            let Lv::S(n) = nv else {
+                return self.refuse("and/or over non-numbers".into());
+            };
             if n.ty != a.ty || n.cplx.is_some() {
-                return self.refuse(format!("`{}` of a {} and a {} as a value", if and { "and" } else { "or" }, a.ty.name(), n.ty.name()));
+                return self.refuse(format!(
+                    "`{}` of a {} and a {} as a value",
+                    if and { "and" } else { "or" },
+                    a.ty.name(),
+                    n.ty.name()
+                ));
             }
             let slot = self.slot(a.ty.ir())?;
             self.emit(IStmt::Set(slot, a.e.clone()));
             stmts.push(IStmt::Set(slot, n.e.clone()));
-            let test = if and { t } else { Expr::Un(UnOp::Not, Box::new(t)) };
+            let test = if and {
+                t
+            } else {
+                Expr::Un(UnOp::Not, Box::new(t))
+            };
             self.emit(IStmt::If(fold(test), stmts, vec![]));
-            acc = Lv::S(Scalar { nonneg: a.nonneg && n.nonneg, ..Scalar::new(a.ty, Expr::Local(slot)) });
+            acc = Lv::S(Scalar {
+                nonneg: a.nonneg && n.nonneg,
+                ..Scalar::new(a.ty, Expr::Local(slot))
+            });
         }
         Ok(acc)
     }
@@ -1061,7 +1253,8 @@ impl<'a, 'g> Fx<'a, 'g> {
                     })?;
                     let (r, t) = out.unwrap_or((Lv::None, PyTy::Bool));
                     if t != ty {
-                        return self.refuse("a comparison chain mixing numpy and Python values".into());
+                        return self
+                            .refuse("a comparison chain mixing numpy and Python values".into());
                     }
                     left = r;
                     acc = Some(e);
@@ -1084,7 +1277,9 @@ impl<'a, 'g> Fx<'a, 'g> {
                 return Ok((Expr::B(same == (op == CmpOp::Is)), PyTy::Bool));
             }
             CmpOp::In | CmpOp::NotIn => {
-                let Lv::Tuple(items) = r else { return self.refuse("`in` over something other than a literal tuple".into()) };
+                let Lv::Tuple(items) = r else {
+                    return self.refuse("`in` over something other than a literal tuple".into());
+                };
                 let mut acc = Expr::B(false);
                 let mut ty = PyTy::Bool;
                 for it in items {
@@ -1114,7 +1309,9 @@ impl<'a, 'g> Fx<'a, 'g> {
                 let same = matches!((l, r), (Lv::None, Lv::None));
                 return Ok((Expr::B(same == (op == CmpOp::Eq)), PyTy::Bool));
             }
-            (Lv::None, _) | (_, Lv::None) => return Ok((self.raise_bool(ErrKind::Type), PyTy::Bool)),
+            (Lv::None, _) | (_, Lv::None) => {
+                return Ok((self.raise_bool(ErrKind::Type), PyTy::Bool))
+            }
             _ => return self.refuse(format!("comparison of a {} with a {}", l.kind(), r.kind())),
         };
         for s in [a, b] {
@@ -1125,7 +1322,10 @@ impl<'a, 'g> Fx<'a, 'g> {
                 self.check(c.clone(), ErrKind::Type);
             }
         }
-        let np = a.ty == PyTy::NpFloat || b.ty == PyTy::NpFloat || a.ty == PyTy::NpBool || b.ty == PyTy::NpBool;
+        let np = a.ty == PyTy::NpFloat
+            || b.ty == PyTy::NpFloat
+            || a.ty == PyTy::NpBool
+            || b.ty == PyTy::NpBool;
         let rty = if np { PyTy::NpBool } else { PyTy::Bool };
         if a.ty == PyTy::NpBool || b.ty == PyTy::NpBool {
             return self.refuse("comparison of numpy bools".into());
@@ -1145,20 +1345,35 @@ impl<'a, 'g> Fx<'a, 'g> {
             Expr::Bin(fop, Box::new(a.e.clone()), Box::new(b.e.clone()))
         } else {
             // int vs float: exact, as Python compares them (not via float(int)).
-            let (i, f, flip) = if int_like(a) { (a, b, false) } else { (b, a, true) };
+            let (i, f, flip) = if int_like(a) {
+                (a, b, false)
+            } else {
+                (b, a, true)
+            };
             if let Some(k) = i.konst_i() {
                 if (k as f64).abs() <= TWO53 {
                     let kf = Expr::F(k as f64);
-                    let (x, y) = if flip { (f.e.clone(), kf) } else { (kf, f.e.clone()) };
+                    let (x, y) = if flip {
+                        (f.e.clone(), kf)
+                    } else {
+                        (kf, f.e.clone())
+                    };
                     return Ok((fold(Expr::Bin(fop, Box::new(x), Box::new(y))), rty));
                 }
             }
-            let c = self.val(PyTy::Int, Expr::Call(Fun::ICmpF, vec![as_int(i), f.e.clone()]))?;
+            let c = self.val(
+                PyTy::Int,
+                Expr::Call(Fun::ICmpF, vec![as_int(i), f.e.clone()]),
+            )?;
             // c is -1/0/1 for int <=> float, 2 when unordered; flip for float <=> int.
             let c = c.e;
             let is = |v: i64| Expr::Bin(BinOp::IEq, Box::new(c.clone()), Box::new(Expr::I(v)));
             let or = |x: Expr, y: Expr| Expr::Bin(BinOp::BOr, Box::new(x), Box::new(y));
-            let (lt, gt) = if flip { (is(1), is(-1)) } else { (is(-1), is(1)) };
+            let (lt, gt) = if flip {
+                (is(1), is(-1))
+            } else {
+                (is(-1), is(1))
+            };
             match op {
                 CmpOp::Eq => is(0),
                 CmpOp::NotEq => Expr::Un(UnOp::Not, Box::new(is(0))),
@@ -1199,8 +1414,13 @@ impl<'a, 'g> Fx<'a, 'g> {
                 if op == ast::UnaryOp::UAdd {
                     return Ok(Lv::S(self.val(PyTy::Int, i)?));
                 }
-                self.check(Expr::Bin(BinOp::IEq, Box::new(i.clone()), Box::new(Expr::I(i64::MIN))), ErrKind::IntOverflow);
-                Ok(Lv::S(self.val(PyTy::Int, Expr::Un(UnOp::INeg, Box::new(i)))?))
+                self.check(
+                    Expr::Bin(BinOp::IEq, Box::new(i.clone()), Box::new(Expr::I(i64::MIN))),
+                    ErrKind::IntOverflow,
+                );
+                Ok(Lv::S(
+                    self.val(PyTy::Int, Expr::Un(UnOp::INeg, Box::new(i)))?,
+                ))
             }
             ast::UnaryOp::USub if s.ty.is_float() => {
                 let mut r = self.val(s.ty, Expr::Un(UnOp::FNeg, Box::new(s.e)))?;
@@ -1236,9 +1456,16 @@ impl<'a, 'g> Fx<'a, 'g> {
                 }
                 Ok(Lv::Array(out))
             }
-            (Lv::Tuple(a), Lv::Tuple(b)) if op == Operator::Add => Ok(Lv::Tuple(a.into_iter().chain(b).collect())),
+            (Lv::Tuple(a), Lv::Tuple(b)) if op == Operator::Add => {
+                Ok(Lv::Tuple(a.into_iter().chain(b).collect()))
+            }
             (Lv::None, _) | (_, Lv::None) => Ok(self.raise_now(ErrKind::Type)),
-            (l, r) => self.refuse(format!("operator {} on a {} and a {}", op.as_str(), l.kind(), r.kind())),
+            (l, r) => self.refuse(format!(
+                "operator {} on a {} and a {}",
+                op.as_str(),
+                l.kind(),
+                r.kind()
+            )),
         }
     }
 
@@ -1257,10 +1484,17 @@ impl<'a, 'g> Fx<'a, 'g> {
         let fa = self.as_float(a)?;
         let fb = self.as_float(b)?;
         let cplx = or_flags(&a.cplx, &b.cplx);
-        let mut r = if np { self.np_binop(op, &fa, &fb)? } else { self.float_binop(op, &fa, &fb, a, b)? };
+        let mut r = if np {
+            self.np_binop(op, &fa, &fb)?
+        } else {
+            self.float_binop(op, &fa, &fb, a, b)?
+        };
         if let Some(c) = cplx {
             r.cplx = Some(match r.cplx.take() {
-                Some(d) => self.val(PyTy::Bool, Expr::Bin(BinOp::BOr, Box::new(c), Box::new(d)))?.e,
+                Some(d) => {
+                    self.val(PyTy::Bool, Expr::Bin(BinOp::BOr, Box::new(c), Box::new(d)))?
+                        .e
+                }
                 None => c,
             });
         }
@@ -1274,11 +1508,20 @@ impl<'a, 'g> Fx<'a, 'g> {
             _ => return self.refuse("^ operator".into()),
         };
         match (a.ty, b.ty) {
-            (PyTy::Bool, PyTy::Bool) => self.val(PyTy::Bool, Expr::Bin(bop, Box::new(a.e.clone()), Box::new(b.e.clone()))),
-            (PyTy::NpBool | PyTy::Bool, PyTy::NpBool | PyTy::Bool) => {
-                self.val(PyTy::NpBool, Expr::Bin(bop, Box::new(a.e.clone()), Box::new(b.e.clone())))
-            }
-            _ => self.refuse(format!("bitwise {} on a {} and a {}", op.as_str(), a.ty.name(), b.ty.name())),
+            (PyTy::Bool, PyTy::Bool) => self.val(
+                PyTy::Bool,
+                Expr::Bin(bop, Box::new(a.e.clone()), Box::new(b.e.clone())),
+            ),
+            (PyTy::NpBool | PyTy::Bool, PyTy::NpBool | PyTy::Bool) => self.val(
+                PyTy::NpBool,
+                Expr::Bin(bop, Box::new(a.e.clone()), Box::new(b.e.clone())),
+            ),
+            _ => self.refuse(format!(
+                "bitwise {} on a {} and a {}",
+                op.as_str(),
+                a.ty.name(),
+                b.ty.name()
+            )),
         }
     }
 
@@ -1306,13 +1549,23 @@ impl<'a, 'g> Fx<'a, 'g> {
                     Operator::Sub => (BinOp::ISub, Fun::ISubOv),
                     _ => (BinOp::IMul, Fun::IMulOv),
                 };
-                self.check(Expr::Call(ov, vec![a.clone(), b.clone()]), ErrKind::IntOverflow);
+                self.check(
+                    Expr::Call(ov, vec![a.clone(), b.clone()]),
+                    ErrKind::IntOverflow,
+                );
                 self.val(PyTy::Int, Expr::Bin(iop, bx(&a), bx(&b)))
             }
             Operator::FloorDiv | Operator::Mod => {
                 self.check(zero, ErrKind::ZeroDivision);
-                self.check(Expr::Call(Fun::IDivOv, vec![a.clone(), b.clone()]), ErrKind::IntOverflow);
-                let f = if op == Operator::Mod { Fun::IMod } else { Fun::IFloorDiv };
+                self.check(
+                    Expr::Call(Fun::IDivOv, vec![a.clone(), b.clone()]),
+                    ErrKind::IntOverflow,
+                );
+                let f = if op == Operator::Mod {
+                    Fun::IMod
+                } else {
+                    Fun::IFloorDiv
+                };
                 self.val(PyTy::Int, Expr::Call(f, vec![a, b]))
             }
             Operator::Div => {
@@ -1329,7 +1582,10 @@ impl<'a, 'g> Fx<'a, 'g> {
                 }
                 let fa = Expr::Un(UnOp::IToF, bx(&a));
                 let fb = Expr::Un(UnOp::IToF, bx(&b));
-                self.val(PyTy::Float, Expr::Bin(BinOp::FDiv, Box::new(fa), Box::new(fb)))
+                self.val(
+                    PyTy::Float,
+                    Expr::Bin(BinOp::FDiv, Box::new(fa), Box::new(fb)),
+                )
             }
             Operator::Pow => self.int_pow(a, b),
             _ => self.refuse(format!("int operator {}", op.as_str())),
@@ -1345,7 +1601,13 @@ impl<'a, 'g> Fx<'a, 'g> {
             let fa = self.val(PyTy::Float, Expr::Un(UnOp::IToF, Box::new(a)))?;
             let fb = Scalar::new(PyTy::Float, Expr::F(k as f64));
             let ia = Scalar::new(PyTy::Int, Expr::I(0));
-            return self.float_binop(Operator::Pow, &fa, &fb, &ia, &Scalar::new(PyTy::Int, Expr::I(k)));
+            return self.float_binop(
+                Operator::Pow,
+                &fa,
+                &fb,
+                &ia,
+                &Scalar::new(PyTy::Int, Expr::I(k)),
+            );
         }
         if let Expr::I(base) = fold(a.clone()) {
             return match u32::try_from(k).ok().and_then(|k| base.checked_pow(k)) {
@@ -1365,7 +1627,14 @@ impl<'a, 'g> Fx<'a, 'g> {
 
     /// Python float arithmetic: IEEE, plus ZeroDivisionError for `/ // %` by zero and
     /// CPython's rules for `**`. `oa`/`ob` are the operands before int→float.
-    fn float_binop(&mut self, op: Operator, a: &Scalar, b: &Scalar, oa: &Scalar, ob: &Scalar) -> R<Scalar> {
+    fn float_binop(
+        &mut self,
+        op: Operator,
+        a: &Scalar,
+        b: &Scalar,
+        oa: &Scalar,
+        ob: &Scalar,
+    ) -> R<Scalar> {
         let (x, y) = (Box::new(a.e.clone()), Box::new(b.e.clone()));
         let zero = Expr::Bin(BinOp::FEq, y.clone(), Box::new(Expr::F(0.0)));
         let nonneg = |v: bool, mut s: Scalar| {
@@ -1390,7 +1659,11 @@ impl<'a, 'g> Fx<'a, 'g> {
             }
             Operator::FloorDiv | Operator::Mod => {
                 self.check(zero, ErrKind::ZeroDivision);
-                let f = if op == Operator::Mod { Fun::PyMod } else { Fun::PyFloorDiv };
+                let f = if op == Operator::Mod {
+                    Fun::PyMod
+                } else {
+                    Fun::PyFloorDiv
+                };
                 self.val(PyTy::Float, Expr::Call(f, vec![a.e.clone(), b.e.clone()]))
             }
             Operator::Pow => self.float_pow(a, b, oa, ob),
@@ -1414,14 +1687,22 @@ impl<'a, 'g> Fx<'a, 'g> {
             ),
             ErrKind::ZeroDivision,
         );
-        let integral_exp = matches!(ob.ty, PyTy::Int | PyTy::Bool) || b.konst_f().is_some_and(|v| v.is_finite() && v.fract() == 0.0);
+        let integral_exp = matches!(ob.ty, PyTy::Int | PyTy::Bool)
+            || b.konst_f()
+                .is_some_and(|v| v.is_finite() && v.fract() == 0.0);
         let cplx = if integral_exp || a.nonneg {
             None
         } else {
             // negative finite ** finite non-integer: Python returns a complex number.
             let c = and(
-                and(Expr::Bin(BinOp::FLt, x(), Box::new(Expr::F(0.0))), finite(x())),
-                and(finite(y()), Expr::Bin(BinOp::FNe, y(), Box::new(Expr::Un(UnOp::FFloor, y())))),
+                and(
+                    Expr::Bin(BinOp::FLt, x(), Box::new(Expr::F(0.0))),
+                    finite(x()),
+                ),
+                and(
+                    finite(y()),
+                    Expr::Bin(BinOp::FNe, y(), Box::new(Expr::Un(UnOp::FFloor, y()))),
+                ),
             );
             let c = self.val(PyTy::Bool, c)?;
             if c.e == Expr::B(false) {
@@ -1430,14 +1711,24 @@ impl<'a, 'g> Fx<'a, 'g> {
                 Some(c.e)
             }
         };
-        let r = self.val(PyTy::Float, Expr::Call(Fun::Pow, vec![a.e.clone(), b.e.clone()]))?;
-        let mut over = and(and(Expr::Un(UnOp::FIsInf, Box::new(r.e.clone())), finite(x())), finite(y()));
+        let r = self.val(
+            PyTy::Float,
+            Expr::Call(Fun::Pow, vec![a.e.clone(), b.e.clone()]),
+        )?;
+        let mut over = and(
+            and(Expr::Un(UnOp::FIsInf, Box::new(r.e.clone())), finite(x())),
+            finite(y()),
+        );
         if let Some(c) = &cplx {
             over = and(over, Expr::Un(UnOp::Not, Box::new(c.clone())));
         }
         self.check(over, ErrKind::Overflow);
         let even = b.konst_f().is_some_and(|v| v.is_finite() && v % 2.0 == 0.0);
-        Ok(Scalar { nonneg: even || a.nonneg, cplx, ..r })
+        Ok(Scalar {
+            nonneg: even || a.nonneg,
+            cplx,
+            ..r
+        })
     }
 
     /// numpy float64 arithmetic: IEEE everywhere, no exceptions (inf/nan and a warning).
@@ -1482,7 +1773,9 @@ impl<'a, 'g> Fx<'a, 'g> {
                 }
                 let mut kw = Vec::new();
                 for k in c.arguments.keywords.iter() {
-                    let Some(n) = &k.arg else { return self.refuse("**kwargs in a call".into()) };
+                    let Some(n) = &k.arg else {
+                        return self.refuse("**kwargs in a call".into());
+                    };
                     let v = self.expr(&k.value)?;
                     kw.push((n.id.as_str().to_owned(), v));
                 }
@@ -1515,14 +1808,21 @@ impl<'a, 'g> Fx<'a, 'g> {
             bound[i] = Some(self.expr(a)?);
         }
         for k in c.arguments.keywords.iter() {
-            let Some(n) = &k.arg else { return self.refuse("**kwargs in a call".into()) };
+            let Some(n) = &k.arg else {
+                return self.refuse("**kwargs in a call".into());
+            };
             let v = self.expr(&k.value)?;
             match params.iter().position(|p| p == n.id.as_str()) {
                 Some(i) if bound[i].is_none() => bound[i] = Some(v),
                 _ => return Ok(self.raise_now(ErrKind::Type)),
             }
         }
-        let all: Vec<&ast::ParameterWithDefault> = def.parameters.posonlyargs.iter().chain(def.parameters.args.iter()).collect();
+        let all: Vec<&ast::ParameterWithDefault> = def
+            .parameters
+            .posonlyargs
+            .iter()
+            .chain(def.parameters.args.iter())
+            .collect();
         for (i, p) in all.iter().enumerate() {
             if bound[i].is_none() {
                 match &p.default {
@@ -1540,7 +1840,11 @@ impl<'a, 'g> Fx<'a, 'g> {
             self.local_names.insert(p.clone());
             self.env.insert(p.clone(), Bind::Val(v.unwrap_or(Lv::None)));
         }
-        self.inline.push(Inline { block_depth: self.blocks, result: None, name: name.clone() });
+        self.inline.push(Inline {
+            block_depth: self.blocks,
+            result: None,
+            name: name.clone(),
+        });
         self.blocks += 1;
         let r = self.branch(|fx| {
             fx.body(&def.body)?;
@@ -1563,7 +1867,10 @@ impl<'a, 'g> Fx<'a, 'g> {
     /// Defaults are evaluated where the def is, in module scope: only literals here.
     fn default_value(&mut self, d: &'a ast::Expr) -> R<Lv<'a>> {
         match d {
-            ast::Expr::NumberLiteral(_) | ast::Expr::BooleanLiteral(_) | ast::Expr::NoneLiteral(_) | ast::Expr::UnaryOp(_) => self.expr(d),
+            ast::Expr::NumberLiteral(_)
+            | ast::Expr::BooleanLiteral(_)
+            | ast::Expr::NoneLiteral(_)
+            | ast::Expr::UnaryOp(_) => self.expr(d),
             ast::Expr::Tuple(_) => self.expr(d),
             _ => self.refuse("a parameter default that is not a literal".into()),
         }
@@ -1602,7 +1909,11 @@ fn or_flags(a: &Option<Expr>, b: &Option<Expr>) -> Option<Expr> {
     match (a, b) {
         (None, None) => None,
         (Some(x), None) | (None, Some(x)) => Some(x.clone()),
-        (Some(x), Some(y)) => Some(Expr::Bin(BinOp::BOr, Box::new(x.clone()), Box::new(y.clone()))),
+        (Some(x), Some(y)) => Some(Expr::Bin(
+            BinOp::BOr,
+            Box::new(x.clone()),
+            Box::new(y.clone()),
+        )),
     }
 }
 

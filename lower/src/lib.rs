@@ -51,7 +51,12 @@ pub fn lower_source(source: &str, object: &str, opts: &Options) -> R<stpr_ir::Mo
 }
 
 /// Same as [`lower_source`] for an already parsed module (the guest parses once).
-pub fn lower_module(m: &ast::ModModule, source: &str, object: &str, opts: &Options) -> R<stpr_ir::Module> {
+pub fn lower_module(
+    m: &ast::ModModule,
+    source: &str,
+    object: &str,
+    opts: &Options,
+) -> R<stpr_ir::Module> {
     let src = Src::new(source);
     let globals = module_globals(&m.body, &src, opts)?;
     let (pred_name, pred) = pick_predicate(&globals, object)?;
@@ -62,7 +67,11 @@ pub fn lower_module(m: &ast::ModModule, source: &str, object: &str, opts: &Optio
         Some(Lv::User(def)) => Some(func::lower_bbox(def, &globals, &src, opts)?),
         _ => None,
     };
-    let module = stpr_ir::Module { object: obj, predicate, bbox };
+    let module = stpr_ir::Module {
+        object: obj,
+        predicate,
+        bbox,
+    };
     stpr_ir::validate(&module, &stpr_ir::Limits::default()).map_err(|e| NotCompiled {
         reason: format!("the lowered IR is too large or invalid: {e}"),
         line: 0,
@@ -83,7 +92,9 @@ fn pick_predicate<'a>(g: &Globals<'a>, object: &str) -> R<(String, &'a ast::Stmt
     if object.is_empty() {
         match preds.len() {
             1 => Ok((preds[0].0.clone(), preds[0].1)),
-            0 => fail(format!("no function named {PREDICATE_PREFIX}<object>(x, y, z) is defined")),
+            0 => fail(format!(
+                "no function named {PREDICATE_PREFIX}<object>(x, y, z) is defined"
+            )),
             _ => fail("several predicate functions are defined; name the object".into()),
         }
     } else {
@@ -105,7 +116,12 @@ fn module_globals<'a>(body: &'a [Stmt], src: &Src, opts: &Options) -> R<Globals<
     let mut g: Globals<'a> = HashMap::new();
     for stmt in body {
         let line = src.line(stmt.range().start().to_usize());
-        let refuse = |what: &str| Err(NotCompiled { reason: what.to_owned(), line });
+        let refuse = |what: &str| {
+            Err(NotCompiled {
+                reason: what.to_owned(),
+                line,
+            })
+        };
         match stmt {
             Stmt::Import(_) | Stmt::ImportFrom(_) => {
                 for (name, v) in builtins::import(stmt, opts, line)? {
@@ -124,14 +140,20 @@ fn module_globals<'a>(body: &'a [Stmt], src: &Src, opts: &Options) -> R<Globals<
             Stmt::Expr(e) if matches!(*e.value, ast::Expr::StringLiteral(_)) => {}
             Stmt::Pass(_) => {}
             Stmt::If(s) if is_main_guard(&s.test) => {}
-            _ => return refuse("a module-level statement other than imports, defs and constant assignments"),
+            _ => {
+                return refuse(
+                    "a module-level statement other than imports, defs and constant assignments",
+                )
+            }
         }
     }
     Ok(g)
 }
 
 fn is_main_guard(test: &ast::Expr) -> bool {
-    let ast::Expr::Compare(c) = test else { return false };
+    let ast::Expr::Compare(c) = test else {
+        return false;
+    };
     let name = matches!(&*c.left, ast::Expr::Name(n) if n.id.as_str() == "__name__");
     let main = matches!(c.comparators.first(), Some(ast::Expr::StringLiteral(s)) if s.value.to_str() == "__main__");
     name && main && c.ops.len() == 1 && c.ops[0] == ast::CmpOp::Eq

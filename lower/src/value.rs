@@ -58,7 +58,12 @@ impl Scalar {
             Expr::I(v) => v >= 0,
             _ => false,
         };
-        Scalar { ty, e, nonneg, cplx: None }
+        Scalar {
+            ty,
+            e,
+            nonneg,
+            cplx: None,
+        }
     }
     pub fn konst_f(&self) -> Option<f64> {
         match self.e {

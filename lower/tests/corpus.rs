@@ -23,7 +23,20 @@ impl Rng {
     }
 }
 
-const EDGES: [f64; 12] = [0.0, -0.0, f64::INFINITY, f64::NEG_INFINITY, f64::NAN, 1e308, -1e308, 5e-324, 1.0, -1.0, 0.5, 2.0];
+const EDGES: [f64; 12] = [
+    0.0,
+    -0.0,
+    f64::INFINITY,
+    f64::NEG_INFINITY,
+    f64::NAN,
+    1e308,
+    -1e308,
+    5e-324,
+    1.0,
+    -1.0,
+    0.5,
+    2.0,
+];
 
 fn points(seed: u64, n: usize) -> Vec<[f64; 3]> {
     let mut rng = Rng(seed | 1);
@@ -69,7 +82,11 @@ fn out_dir() -> PathBuf {
 }
 
 fn has_numpy() -> bool {
-    Command::new("python3").args(["-c", "import numpy"]).status().map(|s| s.success()).unwrap_or(false)
+    Command::new("python3")
+        .args(["-c", "import numpy"])
+        .status()
+        .map(|s| s.success())
+        .unwrap_or(false)
 }
 
 #[test]
@@ -77,7 +94,11 @@ fn corpus_lowers_and_agrees_with_python() {
     let out = out_dir();
     std::fs::create_dir_all(&out).unwrap();
     let numpy = has_numpy();
-    let mut files: Vec<PathBuf> = std::fs::read_dir(corpus_dir()).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "py")).collect();
+    let mut files: Vec<PathBuf> = std::fs::read_dir(corpus_dir())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "py"))
+        .collect();
     files.sort();
     assert!(files.len() >= 40, "corpus has only {} files", files.len());
     let (mut compiled, mut refused, mut total_points, mut total_bad) = (0, 0, 0usize, 0usize);
@@ -86,7 +107,13 @@ fn corpus_lowers_and_agrees_with_python() {
     for (k, f) in files.iter().enumerate() {
         let name = f.file_stem().unwrap().to_string_lossy().into_owned();
         let src = std::fs::read_to_string(f).unwrap();
-        let expect = src.lines().next().unwrap_or("").trim_start_matches("# expect:").trim().to_owned();
+        let expect = src
+            .lines()
+            .next()
+            .unwrap_or("")
+            .trim_start_matches("# expect:")
+            .trim()
+            .to_owned();
         let t0 = std::time::Instant::now();
         let lowered = stpr_lower::lower_source(&src, "", &stpr_lower::Options::default());
         let lower_us = t0.elapsed().as_micros();
@@ -116,26 +143,44 @@ fn corpus_lowers_and_agrees_with_python() {
             continue;
         }
         let pts = points(0x5eed + k as u64, 100_000);
-        let raw: Vec<u8> = pts.iter().flat_map(|p| p.iter().flat_map(|v| v.to_le_bytes())).collect();
+        let raw: Vec<u8> = pts
+            .iter()
+            .flat_map(|p| p.iter().flat_map(|v| v.to_le_bytes()))
+            .collect();
         let pfile = out.join(format!("{name}.points"));
         let vfile = out.join(format!("{name}.python"));
         std::fs::write(&pfile, &raw).unwrap();
-        let run = Command::new("python3").arg(corpus_dir().join("../run_python.py")).arg(f).arg(&pfile).arg(&vfile).output().unwrap();
-        assert!(run.status.success(), "{name}: python failed: {}", String::from_utf8_lossy(&run.stderr));
+        let run = Command::new("python3")
+            .arg(corpus_dir().join("../run_python.py"))
+            .arg(f)
+            .arg(&pfile)
+            .arg(&vfile)
+            .output()
+            .unwrap();
+        assert!(
+            run.status.success(),
+            "{name}: python failed: {}",
+            String::from_utf8_lossy(&run.stderr)
+        );
         let want = std::fs::read(&vfile).unwrap();
         let mut bad = 0;
         let mut first = None;
         for (i, p) in pts.iter().enumerate() {
             let verdict = stpr_ir::eval_predicate(&m, p[0], p[1], p[2]);
             let got = verdict.code();
-            if got != want[i] && verdict == stpr_ir::EvalVerdict::Raised(stpr_ir::ErrKind::IntOverflow) {
+            if got != want[i]
+                && verdict == stpr_ir::EvalVerdict::Raised(stpr_ir::ErrKind::IntOverflow)
+            {
                 // A documented limit of the tier: Python goes on with a big int.
                 total_int64 += 1;
                 continue;
             }
             if got != want[i] {
                 bad += 1;
-                first.get_or_insert(format!("({:?}, {:?}, {:?}): ir {got}, python {}", p[0], p[1], p[2], want[i]));
+                first.get_or_insert(format!(
+                    "({:?}, {:?}, {:?}): ir {got}, python {}",
+                    p[0], p[1], p[2], want[i]
+                ));
             }
         }
         let py_box = String::from_utf8_lossy(&run.stdout).trim().to_owned();
@@ -149,7 +194,9 @@ fn corpus_lowers_and_agrees_with_python() {
         }
         total_points += pts.len();
         total_bad += bad;
-        let counts = (0..4).map(|c| want.iter().filter(|v| **v == c).count()).collect::<Vec<_>>();
+        let counts = (0..4)
+            .map(|c| want.iter().filter(|v| **v == c).count())
+            .collect::<Vec<_>>();
         println!("{name:32} compiled in {lower_us:5} us; {} points, verdicts {counts:?}, {bad} mismatches {}", pts.len(), first.unwrap_or_default());
         if bad > 0 {
             failures.push(format!("{name}: {bad} mismatches"));
@@ -174,7 +221,11 @@ fn hex(v: f64) -> String {
     let bits = v.to_bits();
     let exp = ((bits >> 52) & 0x7ff) as i64;
     let mant = bits & ((1u64 << 52) - 1);
-    let (lead, e) = if exp == 0 { (0, -1022) } else { (1, exp - 1023) };
+    let (lead, e) = if exp == 0 {
+        (0, -1022)
+    } else {
+        (1, exp - 1023)
+    };
     let m = format!("{mant:013x}");
     format!("{sign}0x{lead}.{m}p{}{e}", if e >= 0 { "+" } else { "" })
 }

@@ -51,7 +51,12 @@ impl Rect {
     }
     /// The four corners.
     pub fn corners(&self) -> [(f64, f64); 4] {
-        [(self.x0, self.y0), (self.x1, self.y0), (self.x0, self.y1), (self.x1, self.y1)]
+        [
+            (self.x0, self.y0),
+            (self.x1, self.y0),
+            (self.x0, self.y1),
+            (self.x1, self.y1),
+        ]
     }
     /// Does the closed rectangle hold `(x, y)`?
     pub fn contains(&self, x: f64, y: f64) -> bool {
@@ -74,16 +79,39 @@ impl Rect {
     pub fn split4(&self) -> [Rect; 4] {
         let (mx, my) = self.centre();
         [
-            Rect { x0: self.x0, x1: mx, y0: self.y0, y1: my },
-            Rect { x0: mx, x1: self.x1, y0: self.y0, y1: my },
-            Rect { x0: self.x0, x1: mx, y0: my, y1: self.y1 },
-            Rect { x0: mx, x1: self.x1, y0: my, y1: self.y1 },
+            Rect {
+                x0: self.x0,
+                x1: mx,
+                y0: self.y0,
+                y1: my,
+            },
+            Rect {
+                x0: mx,
+                x1: self.x1,
+                y0: self.y0,
+                y1: my,
+            },
+            Rect {
+                x0: self.x0,
+                x1: mx,
+                y0: my,
+                y1: self.y1,
+            },
+            Rect {
+                x0: mx,
+                x1: self.x1,
+                y0: my,
+                y1: self.y1,
+            },
         ]
     }
     /// The largest distance from a corner of `self` to `other`: an upper bound on the
     /// distance from any point of `self` to `other` (the distance to a convex set is convex).
     pub fn max_corner_distance(&self, other: &Rect) -> f64 {
-        self.corners().iter().map(|&(x, y)| other.distance(x, y)).fold(0.0, f64::max)
+        self.corners()
+            .iter()
+            .map(|&(x, y)| other.distance(x, y))
+            .fold(0.0, f64::max)
     }
 }
 
@@ -164,7 +192,9 @@ impl Labeller<'_, '_> {
 
     /// A static shape within `R` of every point of `c` (sphere body, convex shapes only).
     fn shape_blocker(&self, c: &Rect) -> Option<Blocker> {
-        let Body::Sphere { radius } = self.body else { return None };
+        let Body::Sphere { radius } = self.body else {
+            return None;
+        };
         for (name, s) in self.shapes {
             if matches!(s, Shape::Mesh { .. }) {
                 continue;
@@ -186,7 +216,12 @@ impl Labeller<'_, '_> {
     /// cylinder (whose search boxes stay inside its band). Distance to a box is convex,
     /// so it bounds every state of `c`.
     fn reach(&self, c: &Rect, b: &Aabb) -> f64 {
-        let s = Rect { x0: b.min.x, x1: b.max.x, y0: b.min.y, y1: b.max.y };
+        let s = Rect {
+            x0: b.min.x,
+            x1: b.max.x,
+            y0: b.min.y,
+            y1: b.max.y,
+        };
         let d2 = c.max_corner_distance(&s);
         match self.body {
             Body::Sphere { .. } => {
@@ -222,7 +257,10 @@ impl Labeller<'_, '_> {
             Body::Sphere { .. } => (self.planning_height - r, self.planning_height + r),
             Body::Cylinder { z_min, z_max, .. } => (z_min, z_max),
         };
-        let area = Aabb { min: Point::new(x0, y0, z0), max: Point::new(x1, y1, z1) };
+        let area = Aabb {
+            min: Point::new(x0, y0, z0),
+            max: Point::new(x1, y1, z1),
+        };
         for k in 0..self.regions.len() {
             if skip.get(k) == Some(&true) {
                 continue;
@@ -240,12 +278,21 @@ impl Labeller<'_, '_> {
                 self.box_queries += 1;
                 match self.regions[k].classify_boxes(&[b])[0] {
                     BoxVerdict::Forbidden => {
-                        return Some(Blocker::Region { name: self.regions[k].name().to_string(), forbidden: b })
+                        return Some(Blocker::Region {
+                            name: self.regions[k].name().to_string(),
+                            forbidden: b,
+                        })
                     }
                     BoxVerdict::Allowed => {}
                     BoxVerdict::Unknown => {
                         let e = b.size();
-                        let ax = if e.x >= e.y && e.x >= e.z { 0 } else if e.y >= e.z { 1 } else { 2 };
+                        let ax = if e.x >= e.y && e.x >= e.z {
+                            0
+                        } else if e.y >= e.z {
+                            1
+                        } else {
+                            2
+                        };
                         if e[ax] / 2.0 >= self.probe_min {
                             let mid = 0.5 * (b.min[ax] + b.max[ax]);
                             let (mut lo, mut hi) = (b, b);
@@ -267,7 +314,12 @@ impl Labeller<'_, '_> {
 
     /// Why the state at `(x, y)` is proved unsafe, if it is.
     pub fn point_blocker(&mut self, x: f64, y: f64) -> Option<Blocker> {
-        let c = Rect { x0: x, x1: x, y0: y, y1: y };
+        let c = Rect {
+            x0: x,
+            x1: x,
+            y0: y,
+            y1: y,
+        };
         self.shape_blocker(&c).or_else(|| self.region_blocker(&c))
     }
 
@@ -296,7 +348,10 @@ impl Labeller<'_, '_> {
                 if f {
                     return (CellLabel::Free, None);
                 }
-                match self.shape_blocker(c).or_else(|| self.region_blocker_skipping(c, &skip)) {
+                match self
+                    .shape_blocker(c)
+                    .or_else(|| self.region_blocker_skipping(c, &skip))
+                {
                     Some(b) => (CellLabel::Blocked, Some(b)),
                     None => (CellLabel::Mixed, None),
                 }

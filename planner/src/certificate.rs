@@ -250,6 +250,9 @@ mod tests {
         assert_eq!((hs[0], *hs.last().unwrap()), (0.01, 0.141));
         let c = certify_path(&path, &mut regions, &cyl);
         assert!(!c.ok, "a layer of the cylinder meets the shelf");
-        assert!(c.violations.iter().all(|v| (0.12..0.15).contains(&v.point[2])));
+        assert!(c
+            .violations
+            .iter()
+            .all(|v| (0.12..0.15).contains(&v.point[2])));
     }
 }

@@ -229,7 +229,12 @@ impl Tree {
 
     fn side_keys(&self, l: usize) -> [(u8, u64, usize); 4] {
         let (r, h) = (self.leaves[l].rect, self.leaves[l].home);
-        [(0, r.x0.to_bits(), h), (1, r.x1.to_bits(), h), (2, r.y0.to_bits(), h), (3, r.y1.to_bits(), h)]
+        [
+            (0, r.x0.to_bits(), h),
+            (1, r.x1.to_bits(), h),
+            (2, r.y0.to_bits(), h),
+            (3, r.y1.to_bits(), h),
+        ]
     }
 
     fn add(&mut self, leaf: Leaf) {
@@ -269,7 +274,9 @@ impl Tree {
         ];
         for (side, v, other) in across.iter().map(|&(s, v, o, _)| (s, v, o)) {
             for home in std::iter::once(h).chain(other) {
-                let Some(list) = self.sides.get(&(side, v.to_bits(), home)) else { continue };
+                let Some(list) = self.sides.get(&(side, v.to_bits(), home)) else {
+                    continue;
+                };
                 for &m in list {
                     let b = self.leaves[m].rect;
                     let overlap = if side < 2 {
@@ -293,7 +300,13 @@ impl Tree {
         let home = self.leaves[l].home;
         self.remove(l);
         for (rect, (label, blocker)) in kids.iter().zip(lab.label(&kids)) {
-            self.add(Leaf { rect: *rect, label, blocker, alive: true, home });
+            self.add(Leaf {
+                rect: *rect,
+                label,
+                blocker,
+                alive: true,
+                home,
+            });
         }
     }
 }
@@ -317,7 +330,12 @@ pub fn segment_covered(a: (f64, f64), b: (f64, f64), cells: &[Rect]) -> bool {
     for c in cells {
         let (mut t0, mut t1) = (0.0f64, 1.0f64);
         let mut ok = true;
-        for (p, q) in [(-dx, a.0 - c.x0), (dx, c.x1 - a.0), (-dy, a.1 - c.y0), (dy, c.y1 - a.1)] {
+        for (p, q) in [
+            (-dx, a.0 - c.x0),
+            (dx, c.x1 - a.0),
+            (-dy, a.1 - c.y0),
+            (dy, c.y1 - a.1),
+        ] {
             if p == 0.0 {
                 if q < 0.0 {
                     ok = false;
@@ -368,7 +386,14 @@ impl Ord for Open {
 /// A* over alive leaves whose label passes `ok`, from any of `starts` to any of `goals`.
 /// Entering leaf `m` costs `weight(m)` times the step's length (FREE 1; MIXED more,
 /// steering routes through FREE cells and through MIXED cells that can still be split).
-fn route(tree: &Tree, starts: &[usize], goals: &[usize], ok: impl Fn(CellLabel) -> bool, goal: (f64, f64), weight: impl Fn(usize) -> f64) -> Option<Vec<usize>> {
+fn route(
+    tree: &Tree,
+    starts: &[usize],
+    goals: &[usize],
+    ok: impl Fn(CellLabel) -> bool,
+    goal: (f64, f64),
+    weight: impl Fn(usize) -> f64,
+) -> Option<Vec<usize>> {
     let goalset: HashSet<usize> = goals.iter().copied().collect();
     let mut g: HashMap<usize, f64> = HashMap::new();
     let mut parent: HashMap<usize, usize> = HashMap::new();
@@ -421,7 +446,11 @@ fn route(tree: &Tree, starts: &[usize], goals: &[usize], ok: impl Fn(CellLabel) 
 /// Leaves reachable from `starts` through leaves whose label passes `ok`.
 fn reachable(tree: &Tree, starts: &[usize], ok: impl Fn(CellLabel) -> bool) -> Vec<usize> {
     let mut seen: HashSet<usize> = HashSet::new();
-    let mut stack: Vec<usize> = starts.iter().copied().filter(|&s| ok(tree.leaves[s].label)).collect();
+    let mut stack: Vec<usize> = starts
+        .iter()
+        .copied()
+        .filter(|&s| ok(tree.leaves[s].label))
+        .collect();
     seen.extend(stack.iter().copied());
     while let Some(l) = stack.pop() {
         for m in tree.neighbours(l) {
@@ -468,7 +497,12 @@ fn path_through(cells: &[Rect], start: (f64, f64), goal: (f64, f64)) -> Option<V
 }
 
 /// Plans with proofs; see the module docs. `start` and `goal` are taken at their x, y.
-pub fn plan_certified(problem: CertifiedProblem, start: Point, goal: Point, cfg: &CertifiedConfig) -> CertifiedResult {
+pub fn plan_certified(
+    problem: CertifiedProblem,
+    start: Point,
+    goal: Point,
+    cfg: &CertifiedConfig,
+) -> CertifiedResult {
     let t0 = Instant::now();
     let mut lab = Labeller {
         regions: problem.regions,
@@ -481,9 +515,15 @@ pub fn plan_certified(problem: CertifiedProblem, start: Point, goal: Point, cfg:
     };
     let b = problem.bounds;
     let (s, g) = ((start.x, start.y), (goal.x, goal.y));
-    let inside = |p: (f64, f64)| b.min.x <= p.0 && p.0 <= b.max.x && b.min.y <= p.1 && p.1 <= b.max.y;
+    let inside =
+        |p: (f64, f64)| b.min.x <= p.0 && p.0 <= b.max.x && b.min.y <= p.1 && p.1 <= b.max.y;
     let finish = |status: CertifiedStatus, lab: &Labeller, tree: Option<&Tree>, rounds: usize| {
-        let mut st = CertifiedStats { box_queries: lab.box_queries, rounds, seconds: secs(t0.elapsed()), ..Default::default() };
+        let mut st = CertifiedStats {
+            box_queries: lab.box_queries,
+            rounds,
+            seconds: secs(t0.elapsed()),
+            ..Default::default()
+        };
         if let Some(t) = tree {
             st.min_cell = f64::INFINITY;
             for l in t.leaves.iter().filter(|l| l.alive) {
@@ -499,19 +539,31 @@ pub fn plan_certified(problem: CertifiedProblem, start: Point, goal: Point, cfg:
         CertifiedResult { status, stats: st }
     };
     if !inside(s) {
-        let st = CertifiedStatus::InvalidStart { reason: "the start is outside the bounds".into(), blocker: None };
+        let st = CertifiedStatus::InvalidStart {
+            reason: "the start is outside the bounds".into(),
+            blocker: None,
+        };
         return finish(st, &lab, None, 0);
     }
     if !inside(g) {
-        let st = CertifiedStatus::InvalidGoal { reason: "the goal is outside the bounds".into(), blocker: None };
+        let st = CertifiedStatus::InvalidGoal {
+            reason: "the goal is outside the bounds".into(),
+            blocker: None,
+        };
         return finish(st, &lab, None, 0);
     }
     if let Some(bl) = lab.point_blocker(s.0, s.1) {
-        let st = CertifiedStatus::InvalidStart { reason: "the start is within R of certainly forbidden space".into(), blocker: Some(bl) };
+        let st = CertifiedStatus::InvalidStart {
+            reason: "the start is within R of certainly forbidden space".into(),
+            blocker: Some(bl),
+        };
         return finish(st, &lab, None, 0);
     }
     if let Some(bl) = lab.point_blocker(g.0, g.1) {
-        let st = CertifiedStatus::InvalidGoal { reason: "the goal is within R of certainly forbidden space".into(), blocker: Some(bl) };
+        let st = CertifiedStatus::InvalidGoal {
+            reason: "the goal is within R of certainly forbidden space".into(),
+            blocker: Some(bl),
+        };
         return finish(st, &lab, None, 0);
     }
 
@@ -519,44 +571,104 @@ pub fn plan_certified(problem: CertifiedProblem, start: Point, goal: Point, cfg:
     // and no smaller than the minimum cell.
     let r = problem.body.radius();
     let (w, h) = (b.max.x - b.min.x, b.max.y - b.min.y);
-    let s0 = if r > 0.0 { r.max(cfg.min_cell) } else { (w.max(h) / 16.0).max(cfg.min_cell) };
+    let s0 = if r > 0.0 {
+        r.max(cfg.min_cell)
+    } else {
+        (w.max(h) / 16.0).max(cfg.min_cell)
+    };
     let nx = ((w / s0).ceil() as usize).max(1);
     let ny = ((h / s0).ceil() as usize).max(1);
-    let xs: Vec<f64> = (0..=nx).map(|i| if i == nx { b.max.x } else { b.min.x + w * (i as f64 / nx as f64) }).collect();
-    let ys: Vec<f64> = (0..=ny).map(|j| if j == ny { b.max.y } else { b.min.y + h * (j as f64 / ny as f64) }).collect();
+    let xs: Vec<f64> = (0..=nx)
+        .map(|i| {
+            if i == nx {
+                b.max.x
+            } else {
+                b.min.x + w * (i as f64 / nx as f64)
+            }
+        })
+        .collect();
+    let ys: Vec<f64> = (0..=ny)
+        .map(|j| {
+            if j == ny {
+                b.max.y
+            } else {
+                b.min.y + h * (j as f64 / ny as f64)
+            }
+        })
+        .collect();
     let mut rects = Vec::with_capacity(nx * ny);
     for j in 0..ny {
         for i in 0..nx {
-            rects.push(Rect { x0: xs[i], x1: xs[i + 1], y0: ys[j], y1: ys[j + 1] });
+            rects.push(Rect {
+                x0: xs[i],
+                x1: xs[i + 1],
+                y0: ys[j],
+                y1: ys[j + 1],
+            });
         }
     }
     let labels = lab.label(&rects);
-    let mut tree = Tree { leaves: Vec::new(), homes: vec![Vec::new(); nx * ny], sides: HashMap::new(), nx, ny, x: xs, y: ys };
+    let mut tree = Tree {
+        leaves: Vec::new(),
+        homes: vec![Vec::new(); nx * ny],
+        sides: HashMap::new(),
+        nx,
+        ny,
+        x: xs,
+        y: ys,
+    };
     for (k, (rect, (label, blocker))) in rects.into_iter().zip(labels).enumerate() {
-        tree.add(Leaf { rect, label, blocker, alive: true, home: k });
+        tree.add(Leaf {
+            rect,
+            label,
+            blocker,
+            alive: true,
+            home: k,
+        });
     }
 
-    let splittable = |t: &Tree, l: usize| t.leaves[l].label == CellLabel::Mixed && t.leaves[l].rect.size() / 2.0 >= cfg.min_cell;
+    let splittable = |t: &Tree, l: usize| {
+        t.leaves[l].label == CellLabel::Mixed && t.leaves[l].rect.size() / 2.0 >= cfg.min_cell
+    };
     let mut rounds = 0;
     loop {
         rounds += 1;
         let sl = tree.leaves_at(s.0, s.1);
         let gl = tree.leaves_at(g.0, g.1);
-        if let Some(&l) = sl.iter().find(|&&l| tree.leaves[l].label == CellLabel::Blocked) {
-            let st = CertifiedStatus::InvalidStart { reason: "the start lies in a blocked cell".into(), blocker: tree.leaves[l].blocker.clone() };
+        if let Some(&l) = sl
+            .iter()
+            .find(|&&l| tree.leaves[l].label == CellLabel::Blocked)
+        {
+            let st = CertifiedStatus::InvalidStart {
+                reason: "the start lies in a blocked cell".into(),
+                blocker: tree.leaves[l].blocker.clone(),
+            };
             return finish(st, &lab, Some(&tree), rounds);
         }
-        if let Some(&l) = gl.iter().find(|&&l| tree.leaves[l].label == CellLabel::Blocked) {
-            let st = CertifiedStatus::InvalidGoal { reason: "the goal lies in a blocked cell".into(), blocker: tree.leaves[l].blocker.clone() };
+        if let Some(&l) = gl
+            .iter()
+            .find(|&&l| tree.leaves[l].label == CellLabel::Blocked)
+        {
+            let st = CertifiedStatus::InvalidGoal {
+                reason: "the goal lies in a blocked cell".into(),
+                blocker: tree.leaves[l].blocker.clone(),
+            };
             return finish(st, &lab, Some(&tree), rounds);
         }
         // Proved safe: a route through FREE cells.
         if let Some(cells) = route(&tree, &sl, &gl, |c| c == CellLabel::Free, g, |_| 1.0) {
             let rects: Vec<Rect> = cells.iter().map(|&l| tree.leaves[l].rect).collect();
             if let Some(p) = path_through(&rects, s, g) {
-                let path: Vec<Point> = p.iter().map(|&(x, y)| Point::new(x, y, problem.planning_height)).collect();
+                let path: Vec<Point> = p
+                    .iter()
+                    .map(|&(x, y)| Point::new(x, y, problem.planning_height))
+                    .collect();
                 let length = path_length(&path);
-                let st = CertifiedStatus::Found { path, length, proof: PathProof { cells: rects } };
+                let st = CertifiedStatus::Found {
+                    path,
+                    length,
+                    proof: PathProof { cells: rects },
+                };
                 return finish(st, &lab, Some(&tree), rounds);
             }
         }
@@ -564,7 +676,13 @@ pub fn plan_certified(problem: CertifiedProblem, start: Point, goal: Point, cfg:
         let open = |c: CellLabel| c != CellLabel::Blocked;
         // MIXED cells cost 4 times their length. (Steering away from minimum-size ones
         // as well was tried: it refines one route per round and is slower to conclude.)
-        let weight = |m: usize| if tree.leaves[m].label == CellLabel::Mixed { 4.0 } else { 1.0 };
+        let weight = |m: usize| {
+            if tree.leaves[m].label == CellLabel::Mixed {
+                4.0
+            } else {
+                1.0
+            }
+        };
         let Some(best) = route(&tree, &sl, &gl, open, g, weight) else {
             let comp = reachable(&tree, &sl, open);
             let compset: HashSet<usize> = comp.iter().copied().collect();
@@ -579,20 +697,42 @@ pub fn plan_certified(problem: CertifiedProblem, start: Point, goal: Point, cfg:
                     }
                 }
             }
-            let reach = comp.iter().map(|&l| (tree.leaves[l].rect, tree.leaves[l].label)).collect();
-            let st = CertifiedStatus::Infeasible { proof: InfeasibilityProof { reachable: reach, wall } };
+            let reach = comp
+                .iter()
+                .map(|&l| (tree.leaves[l].rect, tree.leaves[l].label))
+                .collect();
+            let st = CertifiedStatus::Infeasible {
+                proof: InfeasibilityProof {
+                    reachable: reach,
+                    wall,
+                },
+            };
             return finish(st, &lab, Some(&tree), rounds);
         };
-        let on_route: Vec<usize> = best.iter().copied().filter(|&l| tree.leaves[l].label == CellLabel::Mixed).collect();
-        let mut todo: Vec<usize> = on_route.iter().copied().filter(|&l| splittable(&tree, l)).collect();
+        let on_route: Vec<usize> = best
+            .iter()
+            .copied()
+            .filter(|&l| tree.leaves[l].label == CellLabel::Mixed)
+            .collect();
+        let mut todo: Vec<usize> = on_route
+            .iter()
+            .copied()
+            .filter(|&l| splittable(&tree, l))
+            .collect();
         if todo.is_empty() {
             // The best route is stuck on minimum-size cells: refine the rest of the
             // component that separates or joins start and goal.
-            todo = reachable(&tree, &sl, open).into_iter().filter(|&l| splittable(&tree, l)).collect();
+            todo = reachable(&tree, &sl, open)
+                .into_iter()
+                .filter(|&l| splittable(&tree, l))
+                .collect();
         }
         let alive = tree.leaves.iter().filter(|l| l.alive).count();
         let out_of = if todo.is_empty() {
-            Some(format!("every MIXED cell in the way is at the minimum size {} m", cfg.min_cell))
+            Some(format!(
+                "every MIXED cell in the way is at the minimum size {} m",
+                cfg.min_cell
+            ))
         } else if alive + 3 * todo.len() > cfg.max_cells {
             Some(format!("the cell budget ({}) is spent", cfg.max_cells))
         } else if t0.elapsed() > cfg.time_limit {
@@ -602,7 +742,16 @@ pub fn plan_certified(problem: CertifiedProblem, start: Point, goal: Point, cfg:
         };
         if let Some(reason) = out_of {
             let mixed_cells = on_route.iter().map(|&l| tree.leaves[l].rect).collect();
-            let mut st = finish(CertifiedStatus::Undecided { reason, mixed_cells, min_cell: 0.0 }, &lab, Some(&tree), rounds);
+            let mut st = finish(
+                CertifiedStatus::Undecided {
+                    reason,
+                    mixed_cells,
+                    min_cell: 0.0,
+                },
+                &lab,
+                Some(&tree),
+                rounds,
+            );
             if let CertifiedStatus::Undecided { min_cell, .. } = &mut st.status {
                 *min_cell = st.stats.min_cell;
             }
@@ -630,7 +779,11 @@ pub struct SweptCertificate {
 fn seg_distance(p: (f64, f64), a: (f64, f64), b: (f64, f64)) -> f64 {
     let (dx, dy) = (b.0 - a.0, b.1 - a.1);
     let l2 = dx * dx + dy * dy;
-    let t = if l2 > 0.0 { (((p.0 - a.0) * dx + (p.1 - a.1) * dy) / l2).clamp(0.0, 1.0) } else { 0.0 };
+    let t = if l2 > 0.0 {
+        (((p.0 - a.0) * dx + (p.1 - a.1) * dy) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     (p.0 - (a.0 + t * dx)).hypot(p.1 - (a.1 + t * dy))
 }
 
@@ -639,11 +792,22 @@ fn seg_distance(p: (f64, f64), a: (f64, f64), b: (f64, f64)) -> f64 {
 /// down to `min_box`. `ok` is a proof that every state on the path keeps more than
 /// `R` from every forbidden point of the regions (static shapes can be passed in as
 /// [`crate::region::ShapeRegion`]s).
-pub fn certify_swept(path: &[Point], regions: &mut [&mut dyn Region], body: Body, planning_height: f64, min_box: f64) -> SweptCertificate {
+pub fn certify_swept(
+    path: &[Point],
+    regions: &mut [&mut dyn Region],
+    body: Body,
+    planning_height: f64,
+    min_box: f64,
+) -> SweptCertificate {
     let r = body.radius() + SLACK;
     let (z0, z1) = body.z_band(planning_height, body.radius());
     let (z0, z1) = (z0 - SLACK, z1 + SLACK);
-    let mut cert = SweptCertificate { ok: true, allowed_boxes: 0, unproved: Vec::new(), box_queries: 0 };
+    let mut cert = SweptCertificate {
+        ok: true,
+        allowed_boxes: 0,
+        unproved: Vec::new(),
+        box_queries: 0,
+    };
     // Pieces no longer than 2R, so their boxes hug the segment.
     let mut pieces = Vec::new();
     for w in path.windows(2) {
@@ -660,7 +824,12 @@ pub fn certify_swept(path: &[Point], regions: &mut [&mut dyn Region], body: Body
         pieces.push((p, p));
     }
     for (a, b) in pieces {
-        let mut level = vec![Rect { x0: a.0.min(b.0) - r, x1: a.0.max(b.0) + r, y0: a.1.min(b.1) - r, y1: a.1.max(b.1) + r }];
+        let mut level = vec![Rect {
+            x0: a.0.min(b.0) - r,
+            x1: a.0.max(b.0) + r,
+            y0: a.1.min(b.1) - r,
+            y1: a.1.max(b.1) + r,
+        }];
         while !level.is_empty() {
             let boxes: Vec<Aabb> = level.iter().map(|c| c.to_box(SLACK, z0, z1)).collect();
             let mut allowed = vec![true; level.len()];

@@ -140,7 +140,10 @@ impl Region for ShapeRegion {
         Some(self.shape.aabb())
     }
     fn classify_boxes(&mut self, boxes: &[Aabb]) -> Vec<BoxVerdict> {
-        boxes.iter().map(|b| shape_box_verdict(&self.shape, b)).collect()
+        boxes
+            .iter()
+            .map(|b| shape_box_verdict(&self.shape, b))
+            .collect()
     }
 }
 
@@ -160,7 +163,15 @@ pub fn shape_box_verdict(shape: &Shape, b: &Aabb) -> BoxVerdict {
     // 8 per axis), so tall or long boxes are not judged by their long diagonal.
     let e = b.size();
     let s = e.x.min(e.y).min(e.z).max(e.max() / 8.0);
-    let n: Vec<usize> = (0..3).map(|i| if s > 0.0 { ((e[i] / s).ceil() as usize).clamp(1, 8) } else { 1 }).collect();
+    let n: Vec<usize> = (0..3)
+        .map(|i| {
+            if s > 0.0 {
+                ((e[i] / s).ceil() as usize).clamp(1, 8)
+            } else {
+                1
+            }
+        })
+        .collect();
     let mut allowed = true;
     'outer: for i in 0..n[0] {
         for j in 0..n[1] {

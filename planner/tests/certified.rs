@@ -4,7 +4,10 @@
 use std::time::{Duration, Instant};
 
 use stpr_planner::body::Body;
-use stpr_planner::certified::{certify_swept, plan_certified, CertifiedConfig, CertifiedProblem, CertifiedResult, CertifiedStatus};
+use stpr_planner::certified::{
+    certify_swept, plan_certified, CertifiedConfig, CertifiedProblem, CertifiedResult,
+    CertifiedStatus,
+};
 use stpr_planner::geometry::{pose_xyz_rpy, Aabb, Point, Vector};
 use stpr_planner::region::{BoxVerdict, FnBoxRegion, Region, ShapeRegion};
 use stpr_planner::shape::Shape;
@@ -94,10 +97,22 @@ fn sphere() -> Body {
 }
 
 fn cfg(min_cell: f64) -> CertifiedConfig {
-    CertifiedConfig { min_cell, time_limit: Duration::from_secs(60), ..CertifiedConfig::default() }
+    CertifiedConfig {
+        min_cell,
+        time_limit: Duration::from_secs(60),
+        ..CertifiedConfig::default()
+    }
 }
 
-fn plan(bounds: [f64; 4], shapes: &[(String, Shape)], regions: &mut [&mut dyn Region], body: Body, s: (f64, f64), g: (f64, f64), c: &CertifiedConfig) -> CertifiedResult {
+fn plan(
+    bounds: [f64; 4],
+    shapes: &[(String, Shape)],
+    regions: &mut [&mut dyn Region],
+    body: Body,
+    s: (f64, f64),
+    g: (f64, f64),
+    c: &CertifiedConfig,
+) -> CertifiedResult {
     let problem = CertifiedProblem {
         bounds: Aabb::from_bounds([bounds[0], bounds[1], bounds[2], bounds[3], -1.0, 1.0]),
         planning_height: H,
@@ -122,8 +137,21 @@ fn dense(path: &[Point]) -> Vec<Point> {
 
 /// A found path: starts and ends where asked, stays inside the bounds, and every dense
 /// sample keeps at least R (3D, sphere) from every forbidden set, by the exact distances.
-fn check_found(r: &CertifiedResult, s: (f64, f64), g: (f64, f64), bounds: [f64; 4], dist: &dyn Fn(&Point) -> f64) -> f64 {
-    let CertifiedStatus::Found { path, length, proof } = &r.status else { panic!("expected found, got {:?}", r.status.name()) };
+fn check_found(
+    r: &CertifiedResult,
+    s: (f64, f64),
+    g: (f64, f64),
+    bounds: [f64; 4],
+    dist: &dyn Fn(&Point) -> f64,
+) -> f64 {
+    let CertifiedStatus::Found {
+        path,
+        length,
+        proof,
+    } = &r.status
+    else {
+        panic!("expected found, got {:?}", r.status.name())
+    };
     assert!(!proof.cells.is_empty());
     assert_eq!((path[0].x, path[0].y), s);
     assert_eq!((path.last().unwrap().x, path.last().unwrap().y), g);
@@ -138,7 +166,10 @@ fn check_found(r: &CertifiedResult, s: (f64, f64), g: (f64, f64), bounds: [f64; 
 
 fn corridor_walls() -> Vec<(String, Shape)> {
     // World 6 x 3; walls at x in [2.5, 3.5] leave the only passage y in [1, 2].
-    let wall = |y: f64| Shape::Box { pose: pose_xyz_rpy(3.0, y, 0.0, 0.0, 0.0, 0.0), size: Vector::new(1.0, 1.0, 4.0) };
+    let wall = |y: f64| Shape::Box {
+        pose: pose_xyz_rpy(3.0, y, 0.0, 0.0, 0.0, 0.0),
+        size: Vector::new(1.0, 1.0, 4.0),
+    };
     vec![("south".into(), wall(0.5)), ("north".into(), wall(2.5))]
 }
 
@@ -148,17 +179,46 @@ fn sheets_across_the_only_passage_are_proved_infeasible() {
     for t in [0.001, 0.005, 0.02] {
         let sheet = Slab([3.0 - t / 2.0, 3.0 + t / 2.0, 1.0, 2.0, -5.0, 5.0]);
         let mut reg = sheet.region("sheet");
-        let r = plan([0.0, 6.0, 0.0, 3.0], &walls, &mut [&mut reg], sphere(), (1.0, 1.5), (5.0, 1.5), &cfg(0.01));
-        let CertifiedStatus::Infeasible { proof } = &r.status else { panic!("sheet {t}: {:?}", r.status) };
+        let r = plan(
+            [0.0, 6.0, 0.0, 3.0],
+            &walls,
+            &mut [&mut reg],
+            sphere(),
+            (1.0, 1.5),
+            (5.0, 1.5),
+            &cfg(0.01),
+        );
+        let CertifiedStatus::Infeasible { proof } = &r.status else {
+            panic!("sheet {t}: {:?}", r.status)
+        };
         // The component holds the start, not the goal, and its wall cites the sheet.
         assert!(proof.reachable.iter().any(|(c, _)| c.contains(1.0, 1.5)));
         assert!(!proof.reachable.iter().any(|(c, _)| c.contains(5.0, 1.5)));
-        assert!(proof.wall.iter().any(|(_, b)| format!("{b:?}").contains("sheet")), "sheet {t}");
+        assert!(
+            proof
+                .wall
+                .iter()
+                .any(|(_, b)| format!("{b:?}").contains("sheet")),
+            "sheet {t}"
+        );
         eprintln!("sheet {t}: {:?}", r.stats);
     }
     // Without the sheet the same world has a path, through the passage.
-    let r = plan([0.0, 6.0, 0.0, 3.0], &walls, &mut [], sphere(), (1.0, 1.5), (5.0, 1.5), &cfg(0.01));
-    let dist = |p: &Point| walls.iter().map(|(_, s)| s.distance(p)).fold(f64::INFINITY, f64::min);
+    let r = plan(
+        [0.0, 6.0, 0.0, 3.0],
+        &walls,
+        &mut [],
+        sphere(),
+        (1.0, 1.5),
+        (5.0, 1.5),
+        &cfg(0.01),
+    );
+    let dist = |p: &Point| {
+        walls
+            .iter()
+            .map(|(_, s)| s.distance(p))
+            .fold(f64::INFINITY, f64::min)
+    };
     check_found(&r, (1.0, 1.5), (5.0, 1.5), [0.0, 6.0, 0.0, 3.0], &dist);
 }
 
@@ -168,15 +228,41 @@ fn the_same_answer_at_several_minimum_cell_sizes() {
     let sheet = Slab([2.9995, 3.0005, 1.0, 2.0, -5.0, 5.0]);
     for min_cell in [0.05, 0.01, 0.002] {
         let mut reg = sheet.region("sheet");
-        let r = plan([0.0, 6.0, 0.0, 3.0], &walls, &mut [&mut reg], sphere(), (1.0, 1.5), (5.0, 1.5), &cfg(min_cell));
+        let r = plan(
+            [0.0, 6.0, 0.0, 3.0],
+            &walls,
+            &mut [&mut reg],
+            sphere(),
+            (1.0, 1.5),
+            (5.0, 1.5),
+            &cfg(min_cell),
+        );
         assert_eq!(r.status.name(), "infeasible", "min cell {min_cell}");
     }
-    let disk = Ring { c: (3.0, 1.5), r_in: 0.0, r_out: 0.6 };
+    let disk = Ring {
+        c: (3.0, 1.5),
+        r_in: 0.0,
+        r_out: 0.6,
+    };
     let mut lengths = Vec::new();
     for min_cell in [0.05, 0.01, 0.002] {
         let mut reg = disk.region("disk");
-        let r = plan([0.0, 6.0, 0.0, 3.0], &[], &mut [&mut reg], sphere(), (1.0, 1.5), (5.0, 1.5), &cfg(min_cell));
-        lengths.push(check_found(&r, (1.0, 1.5), (5.0, 1.5), [0.0, 6.0, 0.0, 3.0], &|p| disk.distance(p)));
+        let r = plan(
+            [0.0, 6.0, 0.0, 3.0],
+            &[],
+            &mut [&mut reg],
+            sphere(),
+            (1.0, 1.5),
+            (5.0, 1.5),
+            &cfg(min_cell),
+        );
+        lengths.push(check_found(
+            &r,
+            (1.0, 1.5),
+            (5.0, 1.5),
+            [0.0, 6.0, 0.0, 3.0],
+            &|p| disk.distance(p),
+        ));
     }
     // No path is shorter than the taut string around the disk grown by R (two tangents
     // and an arc); a cell path may be longer, but not absurdly.
@@ -184,25 +270,54 @@ fn the_same_answer_at_several_minimum_cell_sizes() {
     let tangent = (d * d - rr * rr).sqrt();
     let arc = rr * (std::f64::consts::PI - 2.0 * (rr / d).acos());
     let optimal = 2.0 * tangent + arc;
-    assert!(lengths.iter().all(|&l| l >= optimal && l < 1.3 * optimal), "{lengths:?} vs {optimal}");
+    assert!(
+        lengths.iter().all(|&l| l >= optimal && l < 1.3 * optimal),
+        "{lengths:?} vs {optimal}"
+    );
 }
 
 #[test]
 fn narrow_passages_are_found_or_undecided_never_infeasible() {
     // Two slabs leave a gap of width w around y = 1.5 for x in [2.8, 3.2].
-    for (extra, min_cell, must_find) in [(0.01, 0.001, true), (0.005, 0.001, true), (0.001, 0.001, false), (0.001, 0.0002, true)] {
+    for (extra, min_cell, must_find) in [
+        (0.01, 0.001, true),
+        (0.005, 0.001, true),
+        (0.001, 0.001, false),
+        (0.001, 0.0002, true),
+    ] {
         let w = 2.0 * R + extra;
         let south = Slab([2.8, 3.2, 0.0, 1.5 - w / 2.0, -5.0, 5.0]);
         let north = Slab([2.8, 3.2, 1.5 + w / 2.0, 3.0, -5.0, 5.0]);
         let (mut a, mut b) = (south.region("south"), north.region("north"));
-        let c = CertifiedConfig { max_cells: 400_000, ..cfg(min_cell) };
-        let r = plan([0.0, 6.0, 0.0, 3.0], &[], &mut [&mut a, &mut b], sphere(), (1.0, 1.5), (5.0, 1.5), &c);
-        eprintln!("gap 2R+{extra} min cell {min_cell}: {} {:?}", r.status.name(), r.stats);
+        let c = CertifiedConfig {
+            max_cells: 400_000,
+            ..cfg(min_cell)
+        };
+        let r = plan(
+            [0.0, 6.0, 0.0, 3.0],
+            &[],
+            &mut [&mut a, &mut b],
+            sphere(),
+            (1.0, 1.5),
+            (5.0, 1.5),
+            &c,
+        );
+        eprintln!(
+            "gap 2R+{extra} min cell {min_cell}: {} {:?}",
+            r.status.name(),
+            r.stats
+        );
         match &r.status {
             CertifiedStatus::Found { .. } => {
-                check_found(&r, (1.0, 1.5), (5.0, 1.5), [0.0, 6.0, 0.0, 3.0], &|p| south.distance(p).min(north.distance(p)));
+                check_found(&r, (1.0, 1.5), (5.0, 1.5), [0.0, 6.0, 0.0, 3.0], &|p| {
+                    south.distance(p).min(north.distance(p))
+                });
             }
-            CertifiedStatus::Undecided { mixed_cells, min_cell: reached, .. } => {
+            CertifiedStatus::Undecided {
+                mixed_cells,
+                min_cell: reached,
+                ..
+            } => {
                 assert!(!must_find, "gap 2R+{extra} at {min_cell}: undecided");
                 assert!(!mixed_cells.is_empty());
                 assert!(*reached >= min_cell && *reached < 2.0 * min_cell);
@@ -215,43 +330,129 @@ fn narrow_passages_are_found_or_undecided_never_infeasible() {
     let south = Slab([2.8, 3.2, 0.0, 1.5 - w / 2.0, -5.0, 5.0]);
     let north = Slab([2.8, 3.2, 1.5 + w / 2.0, 3.0, -5.0, 5.0]);
     let (mut a, mut b) = (south.region("south"), north.region("north"));
-    let r = plan([0.0, 6.0, 0.0, 3.0], &[], &mut [&mut a, &mut b], sphere(), (1.0, 1.5), (5.0, 1.5), &cfg(0.001));
+    let r = plan(
+        [0.0, 6.0, 0.0, 3.0],
+        &[],
+        &mut [&mut a, &mut b],
+        sphere(),
+        (1.0, 1.5),
+        (5.0, 1.5),
+        &cfg(0.001),
+    );
     assert_eq!(r.status.name(), "infeasible");
 }
 
 #[test]
 fn a_ring_around_a_free_goal_is_infeasible() {
-    let ring = Ring { c: (5.0, 3.0), r_in: 1.0, r_out: 1.05 };
+    let ring = Ring {
+        c: (5.0, 3.0),
+        r_in: 1.0,
+        r_out: 1.05,
+    };
     let mut reg = ring.region("ring");
-    let r = plan([0.0, 8.0, 0.0, 6.0], &[], &mut [&mut reg], sphere(), (1.0, 1.0), (5.0, 3.0), &cfg(0.01));
-    let CertifiedStatus::Infeasible { proof } = &r.status else { panic!("{:?}", r.status.name()) };
+    let r = plan(
+        [0.0, 8.0, 0.0, 6.0],
+        &[],
+        &mut [&mut reg],
+        sphere(),
+        (1.0, 1.0),
+        (5.0, 3.0),
+        &cfg(0.01),
+    );
+    let CertifiedStatus::Infeasible { proof } = &r.status else {
+        panic!("{:?}", r.status.name())
+    };
     assert!(!proof.wall.is_empty());
     // From inside, the goal side: the same.
     let mut reg = ring.region("ring");
-    let r = plan([0.0, 8.0, 0.0, 6.0], &[], &mut [&mut reg], sphere(), (5.0, 3.0), (1.0, 1.0), &cfg(0.01));
+    let r = plan(
+        [0.0, 8.0, 0.0, 6.0],
+        &[],
+        &mut [&mut reg],
+        sphere(),
+        (5.0, 3.0),
+        (1.0, 1.0),
+        &cfg(0.01),
+    );
     assert_eq!(r.status.name(), "infeasible");
     // A gap in the ring (a second, narrower ring does not close it): found.
-    let mut reg = Ring { c: (5.0, 3.0), r_in: 1.0, r_out: 1.05 }.region("ring");
-    let r = plan([0.0, 8.0, 0.0, 6.0], &[], &mut [&mut reg], sphere(), (1.0, 1.0), (7.0, 5.5), &cfg(0.01));
-    check_found(&r, (1.0, 1.0), (7.0, 5.5), [0.0, 8.0, 0.0, 6.0], &|p| ring.distance(p));
+    let mut reg = Ring {
+        c: (5.0, 3.0),
+        r_in: 1.0,
+        r_out: 1.05,
+    }
+    .region("ring");
+    let r = plan(
+        [0.0, 8.0, 0.0, 6.0],
+        &[],
+        &mut [&mut reg],
+        sphere(),
+        (1.0, 1.0),
+        (7.0, 5.5),
+        &cfg(0.01),
+    );
+    check_found(&r, (1.0, 1.0), (7.0, 5.5), [0.0, 8.0, 0.0, 6.0], &|p| {
+        ring.distance(p)
+    });
 }
 
 #[test]
 fn nested_and_disjoint_regions() {
-    let outer = Ring { c: (3.0, 1.5), r_in: 0.0, r_out: 0.8 };
-    let inner = Ring { c: (3.0, 1.5), r_in: 0.0, r_out: 0.3 };
+    let outer = Ring {
+        c: (3.0, 1.5),
+        r_in: 0.0,
+        r_out: 0.8,
+    };
+    let inner = Ring {
+        c: (3.0, 1.5),
+        r_in: 0.0,
+        r_out: 0.3,
+    };
     let other = Slab([4.5, 4.7, 0.0, 1.0, -5.0, 5.0]);
-    let (mut a, mut b, mut c) = (outer.region("outer"), inner.region("inner"), other.region("other"));
-    let r = plan([0.0, 6.0, 0.0, 3.0], &[], &mut [&mut a, &mut b, &mut c], sphere(), (0.5, 1.5), (5.5, 0.5), &cfg(0.01));
-    let dist = |p: &Point| outer.distance(p).min(inner.distance(p)).min(other.distance(p));
+    let (mut a, mut b, mut c) = (
+        outer.region("outer"),
+        inner.region("inner"),
+        other.region("other"),
+    );
+    let r = plan(
+        [0.0, 6.0, 0.0, 3.0],
+        &[],
+        &mut [&mut a, &mut b, &mut c],
+        sphere(),
+        (0.5, 1.5),
+        (5.5, 0.5),
+        &cfg(0.01),
+    );
+    let dist = |p: &Point| {
+        outer
+            .distance(p)
+            .min(inner.distance(p))
+            .min(other.distance(p))
+    };
     check_found(&r, (0.5, 1.5), (5.5, 0.5), [0.0, 6.0, 0.0, 3.0], &dist);
     // A start inside the nested disks is proved invalid.
     let (mut a, mut b) = (outer.region("outer"), inner.region("inner"));
-    let r = plan([0.0, 6.0, 0.0, 3.0], &[], &mut [&mut a, &mut b], sphere(), (3.0, 1.5), (5.5, 0.5), &cfg(0.01));
+    let r = plan(
+        [0.0, 6.0, 0.0, 3.0],
+        &[],
+        &mut [&mut a, &mut b],
+        sphere(),
+        (3.0, 1.5),
+        (5.5, 0.5),
+        &cfg(0.01),
+    );
     assert_eq!(r.status.name(), "invalid_start");
     // A goal 1 cm closer than R to the disk is proved invalid too (the point itself is free).
     let (mut a, mut b) = (outer.region("outer"), inner.region("inner"));
-    let r = plan([0.0, 6.0, 0.0, 3.0], &[], &mut [&mut a, &mut b], sphere(), (0.5, 0.5), (3.0 + 0.8 + R - 0.01, 1.5), &cfg(0.01));
+    let r = plan(
+        [0.0, 6.0, 0.0, 3.0],
+        &[],
+        &mut [&mut a, &mut b],
+        sphere(),
+        (0.5, 0.5),
+        (3.0 + 0.8 + R - 0.01, 1.5),
+        &cfg(0.01),
+    );
     assert_eq!(r.status.name(), "invalid_goal");
 }
 
@@ -261,25 +462,67 @@ fn regions_outside_the_body_band_have_no_effect() {
     for (z0, z1) in [(H + R + 0.01, 3.0), (-3.0, H - R - 0.01)] {
         let wall = Slab([2.9, 3.1, 0.0, 3.0, z0, z1]);
         let mut reg = wall.region("wall");
-        let r = plan([0.0, 6.0, 0.0, 3.0], &[], &mut [&mut reg], sphere(), (1.0, 1.5), (5.0, 1.5), &cfg(0.01));
-        let len = check_found(&r, (1.0, 1.5), (5.0, 1.5), [0.0, 6.0, 0.0, 3.0], &|p| wall.distance(p));
+        let r = plan(
+            [0.0, 6.0, 0.0, 3.0],
+            &[],
+            &mut [&mut reg],
+            sphere(),
+            (1.0, 1.5),
+            (5.0, 1.5),
+            &cfg(0.01),
+        );
+        let len = check_found(&r, (1.0, 1.5), (5.0, 1.5), [0.0, 6.0, 0.0, 3.0], &|p| {
+            wall.distance(p)
+        });
         assert!((len - 4.0).abs() < 1e-9, "straight: {len}");
     }
     // Reaching into the band, the same wall makes it infeasible.
     let wall = Slab([2.9, 3.1, 0.0, 3.0, H + R - 0.01, 3.0]);
     let mut reg = wall.region("wall");
-    let r = plan([0.0, 6.0, 0.0, 3.0], &[], &mut [&mut reg], sphere(), (1.0, 1.5), (5.0, 1.5), &cfg(0.01));
+    let r = plan(
+        [0.0, 6.0, 0.0, 3.0],
+        &[],
+        &mut [&mut reg],
+        sphere(),
+        (1.0, 1.5),
+        (5.0, 1.5),
+        &cfg(0.01),
+    );
     assert_eq!(r.status.name(), "infeasible");
     // The cylinder body: a table top above z_max and a carpet below z_min do not block.
-    let body = Body::Cylinder { radius: R, z_min: 0.01, z_max: 0.141 };
+    let body = Body::Cylinder {
+        radius: R,
+        z_min: 0.01,
+        z_max: 0.141,
+    };
     let top = Slab([2.0, 4.0, 0.0, 3.0, 0.15, 0.2]);
     let carpet = Slab([0.0, 6.0, 0.0, 3.0, -0.1, 0.005]);
     let legs = Slab([2.9, 3.1, 0.0, 3.0, 0.0, 0.15]);
     let (mut a, mut b) = (top.region("top"), carpet.region("carpet"));
-    let r = plan([0.0, 6.0, 0.0, 3.0], &[], &mut [&mut a, &mut b], body, (1.0, 1.5), (5.0, 1.5), &cfg(0.01));
+    let r = plan(
+        [0.0, 6.0, 0.0, 3.0],
+        &[],
+        &mut [&mut a, &mut b],
+        body,
+        (1.0, 1.5),
+        (5.0, 1.5),
+        &cfg(0.01),
+    );
     assert_eq!(r.status.name(), "found");
-    let (mut a, mut b, mut c) = (top.region("top"), carpet.region("carpet"), legs.region("legs"));
-    let r = plan([0.0, 6.0, 0.0, 3.0], &[], &mut [&mut a, &mut b, &mut c], body, (1.0, 1.5), (5.0, 1.5), &cfg(0.01));
+    let (mut a, mut b, mut c) = (
+        top.region("top"),
+        carpet.region("carpet"),
+        legs.region("legs"),
+    );
+    let r = plan(
+        [0.0, 6.0, 0.0, 3.0],
+        &[],
+        &mut [&mut a, &mut b, &mut c],
+        body,
+        (1.0, 1.5),
+        (5.0, 1.5),
+        &cfg(0.01),
+    );
     assert_eq!(r.status.name(), "infeasible");
 }
 
@@ -287,20 +530,36 @@ fn regions_outside_the_body_band_have_no_effect() {
 fn regions_that_cannot_answer_boxes_leave_it_undecided_not_proved() {
     // A region with only the default box answer (Unknown for every box), even though
     // its claimed bounding box would have allowed most of the world: not trusted.
-    let disk = Ring { c: (3.0, 1.5), r_in: 0.0, r_out: 0.5 };
+    let disk = Ring {
+        c: (3.0, 1.5),
+        r_in: 0.0,
+        r_out: 0.5,
+    };
     let mut reg = stpr_planner::region::FnRegion {
         name: "opaque".into(),
         bbox: Some(Aabb::from_bounds([2.5, 3.5, 0.0, 3.0, -5.0, 5.0])),
         f: move |p: &Point| disk.holds(p),
     };
     // No cell is FREE and none is proved blocked: neither answer is a proof.
-    let r = plan([0.0, 6.0, 0.0, 3.0], &[], &mut [&mut reg], sphere(), (1.0, 1.5), (5.0, 1.5), &cfg(0.05));
+    let r = plan(
+        [0.0, 6.0, 0.0, 3.0],
+        &[],
+        &mut [&mut reg],
+        sphere(),
+        (1.0, 1.5),
+        (5.0, 1.5),
+        &cfg(0.05),
+    );
     assert_eq!(r.status.name(), "undecided");
 }
 
 #[test]
 fn the_swept_certificate_proves_a_detour_and_refuses_a_path_into_a_region() {
-    let disk = Ring { c: (3.0, 1.5), r_in: 0.0, r_out: 0.5 };
+    let disk = Ring {
+        c: (3.0, 1.5),
+        r_in: 0.0,
+        r_out: 0.5,
+    };
     let p = |x: f64, y: f64| Point::new(x, y, H);
     // Around the disk with 5 cm to spare: proved.
     let m = 0.5 + R + 0.05;
@@ -308,7 +567,10 @@ fn the_swept_certificate_proves_a_detour_and_refuses_a_path_into_a_region() {
     assert!(dense(&detour).iter().all(|q| disk.distance(q) >= R + 0.04));
     let mut reg = disk.region("disk");
     let c = certify_swept(&detour, &mut [&mut reg], sphere(), H, 0.002);
-    assert!(c.ok && c.unproved.is_empty() && c.allowed_boxes > 0, "{c:?}");
+    assert!(
+        c.ok && c.unproved.is_empty() && c.allowed_boxes > 0,
+        "{c:?}"
+    );
     // 1 mm into the region (the body overlaps the disk by 1 mm): refused, and the boxes
     // left unproved are near the overlap.
     let m = 0.5 + R - 0.001;
@@ -317,13 +579,22 @@ fn the_swept_certificate_proves_a_detour_and_refuses_a_path_into_a_region() {
     let c = certify_swept(&bad, &mut [&mut reg], sphere(), H, 0.002);
     assert!(!c.ok && !c.unproved.is_empty());
     for b in &c.unproved {
-        assert!((b.center().x - 3.0).abs() < 0.2 && b.center().y > 1.5 + 0.4, "{b:?}");
+        assert!(
+            (b.center().x - 3.0).abs() < 0.2 && b.center().y > 1.5 + 0.4,
+            "{b:?}"
+        );
     }
     // A static shape as a region: a box 1 cm from the body is fine, 1 mm into it is not.
-    let shape = Shape::Box { pose: pose_xyz_rpy(3.0, 0.5, 0.0, 0.0, 0.0, 0.0), size: Vector::new(1.0, 1.0, 1.0) };
+    let shape = Shape::Box {
+        pose: pose_xyz_rpy(3.0, 0.5, 0.0, 0.0, 0.0, 0.0),
+        size: Vector::new(1.0, 1.0, 1.0),
+    };
     for (gap, ok) in [(0.01, true), (-0.001, false)] {
         let y = 1.0 + R + gap;
-        let mut sr = ShapeRegion { name: "box".into(), shape: shape.clone() };
+        let mut sr = ShapeRegion {
+            name: "box".into(),
+            shape: shape.clone(),
+        };
         let c = certify_swept(&[p(1.0, y), p(5.0, y)], &mut [&mut sr], sphere(), H, 0.001);
         assert_eq!(c.ok, ok, "gap {gap}");
     }
@@ -331,27 +602,63 @@ fn the_swept_certificate_proves_a_detour_and_refuses_a_path_into_a_region() {
 
 #[test]
 fn shape_regions_classify_boxes_exactly_enough() {
-    let shape = Shape::Sphere { center: Point::new(0.0, 0.0, 0.0), radius: 1.0 };
-    let mut sr = ShapeRegion { name: "ball".into(), shape };
+    let shape = Shape::Sphere {
+        center: Point::new(0.0, 0.0, 0.0),
+        radius: 1.0,
+    };
+    let mut sr = ShapeRegion {
+        name: "ball".into(),
+        shape,
+    };
     let v = sr.classify_boxes(&[
         Aabb::from_bounds([-0.5, 0.5, -0.5, 0.5, -0.5, 0.5]),
         Aabb::from_bounds([2.0, 3.0, 0.0, 1.0, 0.0, 1.0]),
         Aabb::from_bounds([0.5, 1.5, -0.1, 0.1, -0.1, 0.1]),
     ]);
-    assert_eq!(v, vec![BoxVerdict::Forbidden, BoxVerdict::Allowed, BoxVerdict::Unknown]);
+    assert_eq!(
+        v,
+        vec![
+            BoxVerdict::Forbidden,
+            BoxVerdict::Allowed,
+            BoxVerdict::Unknown
+        ]
+    );
 }
 
 #[test]
 fn a_house_sized_problem() {
     // 15 x 10 m, R 0.2, a disk of radius 1.5 in the middle and a wall with a door.
-    let disk = Ring { c: (7.5, 5.0), r_in: 0.0, r_out: 1.5 };
+    let disk = Ring {
+        c: (7.5, 5.0),
+        r_in: 0.0,
+        r_out: 1.5,
+    };
     let wall_a = Slab([11.0, 11.2, 0.0, 6.0, -5.0, 5.0]);
     let wall_b = Slab([11.0, 11.2, 7.0, 10.0, -5.0, 5.0]);
-    let (mut a, mut b, mut c) = (disk.region("disk"), wall_a.region("wall a"), wall_b.region("wall b"));
+    let (mut a, mut b, mut c) = (
+        disk.region("disk"),
+        wall_a.region("wall a"),
+        wall_b.region("wall b"),
+    );
     let t = Instant::now();
-    let r = plan([0.0, 15.0, 0.0, 10.0], &[], &mut [&mut a, &mut b, &mut c], sphere(), (1.0, 1.0), (14.0, 9.0), &cfg(0.01));
+    let r = plan(
+        [0.0, 15.0, 0.0, 10.0],
+        &[],
+        &mut [&mut a, &mut b, &mut c],
+        sphere(),
+        (1.0, 1.0),
+        (14.0, 9.0),
+        &cfg(0.01),
+    );
     let secs = t.elapsed().as_secs_f64();
-    let dist = |p: &Point| disk.distance(p).min(wall_a.distance(p)).min(wall_b.distance(p));
+    let dist = |p: &Point| {
+        disk.distance(p)
+            .min(wall_a.distance(p))
+            .min(wall_b.distance(p))
+    };
     let len = check_found(&r, (1.0, 1.0), (14.0, 9.0), [0.0, 15.0, 0.0, 10.0], &dist);
-    eprintln!("house: found, length {len:.3} m in {secs:.3} s, {:?}", r.stats);
+    eprintln!(
+        "house: found, length {len:.3} m in {secs:.3} s, {:?}",
+        r.stats
+    );
 }

@@ -6,7 +6,9 @@ use stpr_runtime::compiled;
 use wasmtime::{Config, Engine, Linker, Store};
 
 fn main() {
-    let path = std::env::args().nth(1).expect("usage: compiled_bench FILE.ir");
+    let path = std::env::args()
+        .nth(1)
+        .expect("usage: compiled_bench FILE.ir");
     let bytes = std::fs::read(&path).unwrap();
     let mut config = Config::new();
     config.consume_fuel(true);
@@ -23,7 +25,11 @@ fn main() {
     }
     times.sort();
     let c = c.unwrap();
-    println!("compile (decode+validate+codegen+wasmparser+cranelift): median {:.3} ms, wasm {} bytes", times[10].as_secs_f64() * 1e3, c.wasm.len());
+    println!(
+        "compile (decode+validate+codegen+wasmparser+cranelift): median {:.3} ms, wasm {} bytes",
+        times[10].as_secs_f64() * 1e3,
+        c.wasm.len()
+    );
     let mut store = Store::new(&engine, ());
     store.set_fuel(u64::MAX / 2).unwrap();
     store.set_epoch_deadline(u64::MAX / 2);
@@ -35,7 +41,9 @@ fn main() {
         s ^= s << 17;
         (s >> 11) as f64 / (1u64 << 53) as f64 * 12.0 - 6.0
     };
-    let pts: Vec<[f64; 3]> = (0..compiled::MAX_BATCH).map(|_| [rnd(), rnd(), rnd()]).collect();
+    let pts: Vec<[f64; 3]> = (0..compiled::MAX_BATCH)
+        .map(|_| [rnd(), rnd(), rnd()])
+        .collect();
     let mut out = vec![0u8; pts.len()];
     inst.eval(&mut store, &pts, &mut out).unwrap();
     let fuel0 = store.get_fuel().unwrap();
@@ -46,5 +54,8 @@ fn main() {
     }
     let ns = t.elapsed().as_secs_f64() * 1e9 / (rounds * pts.len()) as f64;
     let fuel = (fuel0 - store.get_fuel().unwrap()) as f64 / (rounds * pts.len()) as f64;
-    println!("{ns:.1} ns/point, {fuel:.0} fuel/point ({} points x {rounds})", pts.len());
+    println!(
+        "{ns:.1} ns/point, {fuel:.0} fuel/point ({} points x {rounds})",
+        pts.len()
+    );
 }

@@ -230,8 +230,11 @@ fn write_new(path: &Path, bytes: &[u8]) -> io::Result<()> {
 fn random_tag() -> String {
     static WRITES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
     let n = WRITES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let h = std::collections::hash_map::RandomState::new()
-        .hash_one((std::process::id(), n, std::time::SystemTime::now()));
+    let h = std::collections::hash_map::RandomState::new().hash_one((
+        std::process::id(),
+        n,
+        std::time::SystemTime::now(),
+    ));
     format!("{h:016x}")
 }
 

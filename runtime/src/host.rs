@@ -107,7 +107,9 @@ impl ResourceLimiter for MemoryLimiter {
         _max: Option<usize>,
     ) -> Result<bool> {
         // Only growth is charged: the guest has one table, so `current` is ours.
-        let grow = desired.saturating_sub(current).saturating_mul(TABLE_ELEMENT_BYTES);
+        let grow = desired
+            .saturating_sub(current)
+            .saturating_mul(TABLE_ELEMENT_BYTES);
         Ok(self.admit(self.memory, self.tables.saturating_add(grow)))
     }
 }
@@ -530,7 +532,9 @@ pub(crate) mod tests {
     pub(crate) fn module(funcs: &[(&str, Vec<Instruction<'static>>)]) -> Vec<u8> {
         let mut types = TypeSection::new();
         types.ty().function([WValType::I32], []);
-        types.ty().function([WValType::I32, WValType::I32], [WValType::I32]);
+        types
+            .ty()
+            .function([WValType::I32, WValType::I32], [WValType::I32]);
         types.ty().function([], [WValType::I32]);
         types.ty().function([], []);
         let mut imports = ImportSection::new();
@@ -601,11 +605,18 @@ pub(crate) mod tests {
         )]);
         let started = std::time::Instant::now();
         let err = call(&wasm, "f", 0).unwrap_err();
-        assert!(format!("{err:#}").contains("outside its 65536-byte memory"), "{err:#}");
+        assert!(
+            format!("{err:#}").contains("outside its 65536-byte memory"),
+            "{err:#}"
+        );
         assert!(started.elapsed() < std::time::Duration::from_secs(1));
         let ok = module(&[(
             "f",
-            vec![Instruction::I32Const(0), Instruction::I32Const(64), Instruction::Call(1)],
+            vec![
+                Instruction::I32Const(0),
+                Instruction::I32Const(64),
+                Instruction::Call(1),
+            ],
         )]);
         assert_eq!(call(&ok, "f", 0).unwrap(), ERRNO_SUCCESS);
     }
@@ -625,7 +636,10 @@ pub(crate) mod tests {
         // Before: the host stored such indices and later indexed its vectors with them.
         for bad in [&[0, 1_000_000][..], &[0, 2], &[1], &[0, 1, 2, 3]] {
             let err = call(&calls(bad), "f", 2).unwrap_err();
-            assert!(format!("{err:#}").contains("broke the host protocol"), "{bad:?}: {err:#}");
+            assert!(
+                format!("{err:#}").contains("broke the host protocol"),
+                "{bad:?}: {err:#}"
+            );
         }
     }
 
@@ -643,7 +657,10 @@ pub(crate) mod tests {
         let mut l = HostState::new(96 << 20, 0).memory;
         assert!(l.memory_growing(0, 95 << 20, None).unwrap());
         // 500,000 more elements are ~4 MB: with 95 MiB of memory that is over 96 MiB.
-        assert!(!l.table_growing(0, 500_000, None).unwrap(), "table growth past the cap allowed");
+        assert!(
+            !l.table_growing(0, 500_000, None).unwrap(),
+            "table growth past the cap allowed"
+        );
         assert!(l.denied);
         assert!(l.table_growing(0, 1000, None).unwrap());
         // And memory growth sees the table's share.

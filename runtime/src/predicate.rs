@@ -24,13 +24,13 @@ use wasmtime::Result;
 use wasmtime::{Memory, Store, Trap, TypedFunc};
 
 use crate::audit::{Audit, FuelStats, Outcome};
+use crate::compiled::CompiledPredicate;
 use crate::host::{guest_range, BatchFuelExhausted, GuestExit, GuestProtocol, HostState};
 use crate::limits::Limits;
-use crate::compiled::CompiledPredicate;
 use crate::sandbox::{Sandbox, EPOCH_TICK};
 use crate::tier::{Tier, TierUsed};
-use std::sync::Arc;
 use crate::verdict::{abi, PointError, Verdict};
+use std::sync::Arc;
 
 /// Points handed to the guest per call: bounds the guest-side buffers.
 const CHUNK: usize = 4096;
@@ -200,9 +200,12 @@ impl Pristine {
         deadline: Instant,
     ) -> Result<Live, (Outcome, String)> {
         let inner = &sandbox.inner;
-        let err = |e: wasmtime::Error| (Outcome::Trap, format!("restoring a fresh instance: {e:#}"));
+        let err =
+            |e: wasmtime::Error| (Outcome::Trap, format!("restoring a fresh instance: {e:#}"));
         let mut store = inner.fresh_store().map_err(err)?;
-        let ticks = (deadline.saturating_duration_since(Instant::now()).as_micros()
+        let ticks = (deadline
+            .saturating_duration_since(Instant::now())
+            .as_micros()
             / EPOCH_TICK.as_micros())
         .max(1) as u64;
         store.set_epoch_deadline(ticks);
@@ -216,16 +219,27 @@ impl Pristine {
             // Through the limiter like any growth: the cap still holds.
             memory
                 .grow(&mut store, ((self.size - have) / WASM_PAGE) as u64)
-                .map_err(|e| (Outcome::MemoryLimit, format!("restoring a fresh instance: {e:#}")))?;
+                .map_err(|e| {
+                    (
+                        Outcome::MemoryLimit,
+                        format!("restoring a fresh instance: {e:#}"),
+                    )
+                })?;
         }
         for (off, bytes) in &self.pages {
-            memory.write(&mut store, *off, bytes).map_err(|e| err(e.into()))?;
+            memory
+                .write(&mut store, *off, bytes)
+                .map_err(|e| err(e.into()))?;
         }
         let eval = instance
             .get_typed_func::<(u32, u32, u32), u32>(&mut store, "stpr_eval")
             .map_err(err)?;
-        let msg_ptr = instance.get_typed_func::<(), u32>(&mut store, "stpr_msg_ptr").map_err(err)?;
-        let msg_len = instance.get_typed_func::<(), u32>(&mut store, "stpr_msg_len").map_err(err)?;
+        let msg_ptr = instance
+            .get_typed_func::<(), u32>(&mut store, "stpr_msg_ptr")
+            .map_err(err)?;
+        let msg_len = instance
+            .get_typed_func::<(), u32>(&mut store, "stpr_msg_len")
+            .map_err(err)?;
         Ok(Live {
             store,
             memory,
@@ -498,7 +512,12 @@ impl Predicate {
         let mut traps = 0u32;
         while i < n {
             if Instant::now() >= deadline {
-                stop(PointError::Deadline, deadline_text(i), &mut outcome, &mut limit_message);
+                stop(
+                    PointError::Deadline,
+                    deadline_text(i),
+                    &mut outcome,
+                    &mut limit_message,
+                );
                 for v in &mut verdicts[i..] {
                     *v = Verdict::Error(PointError::Deadline);
                 }
@@ -736,7 +755,10 @@ impl Predicate {
                     limits.predicate_time
                 )
             } else {
-                format!("the deadline of {:?} passed after {i} of {n} points", limits.deadline)
+                format!(
+                    "the deadline of {:?} passed after {i} of {n} points",
+                    limits.deadline
+                )
             }
         };
         let Some(compiled) = self.compiled.clone() else {
@@ -770,7 +792,9 @@ impl Predicate {
                 verdicts[i..].fill(Verdict::Error(PointError::Deadline));
                 break;
             }
-            let ticks = (deadline.saturating_duration_since(now).as_micros() / EPOCH_TICK.as_micros()).max(1) as u64;
+            let ticks = (deadline.saturating_duration_since(now).as_micros()
+                / EPOCH_TICK.as_micros())
+            .max(1) as u64;
             store.set_epoch_deadline(ticks);
             let end = (i + crate::compiled::MAX_BATCH).min(n);
             let chunk = &points[i..end];
@@ -797,11 +821,18 @@ impl Predicate {
                 let msg = match kind {
                     PointError::OutOfFuel => "the batch's fuel budget is used up".to_owned(),
                     PointError::Deadline => deadline_text(at),
-                    _ => format!("point {at} {:?}: {msg}", points.get(at).copied().unwrap_or_default()),
+                    _ => format!(
+                        "point {at} {:?}: {msg}",
+                        points.get(at).copied().unwrap_or_default()
+                    ),
                 };
                 outcome = outcome_of(kind);
                 limit_message = Some(msg);
-                let rest = if kind == PointError::Deadline { PointError::Deadline } else { PointError::NotRun };
+                let rest = if kind == PointError::Deadline {
+                    PointError::Deadline
+                } else {
+                    PointError::NotRun
+                };
                 verdicts[at..].fill(Verdict::Error(rest));
                 if at < n {
                     verdicts[at] = Verdict::Error(kind);
@@ -810,7 +841,10 @@ impl Predicate {
             }
             i = end;
         }
-        self.audit.peak_memory_bytes = self.audit.peak_memory_bytes.max(store.data().memory.peak as u64);
+        self.audit.peak_memory_bytes = self
+            .audit
+            .peak_memory_bytes
+            .max(store.data().memory.peak as u64);
         drop(store);
         if !ask.is_empty() {
             let pts: Vec<[f64; 3]> = ask.iter().map(|&k| points[k]).collect();
@@ -818,13 +852,22 @@ impl Predicate {
             for (j, &k) in ask.iter().enumerate() {
                 verdicts[k] = e.verdicts[j];
                 fuel[k] = fuel[k].saturating_add(e.fuel[j]);
-                if first_error.is_none() && matches!(e.verdicts[j], Verdict::Error(PointError::Raised | PointError::NotBool)) {
+                if first_error.is_none()
+                    && matches!(
+                        e.verdicts[j],
+                        Verdict::Error(PointError::Raised | PointError::NotBool)
+                    )
+                {
                     first_error = Some((k, abi::CODE_RAISED));
                 }
             }
             if outcome == Outcome::Ok && e.outcome != Outcome::Ok {
                 outcome = e.outcome;
-                limit_message = e.message.map(|m| format!("asking the interpreted tier about points where an int left 64 bits: {m}"));
+                limit_message = e.message.map(|m| {
+                    format!(
+                        "asking the interpreted tier about points where an int left 64 bits: {m}"
+                    )
+                });
             }
         }
         // The compiled module only knows "raised" or "not a bool": Python's own text
@@ -834,7 +877,9 @@ impl Predicate {
             // The interpreter hit a limit there (a memory bomb the compiled code never
             // builds): its more specific error and outcome stand.
             if let (Some(v @ Verdict::Error(k)), Outcome::Ok) = (e.verdicts.first(), outcome) {
-                if e.outcome != Outcome::Ok && !matches!(k, PointError::Raised | PointError::NotBool) {
+                if e.outcome != Outcome::Ok
+                    && !matches!(k, PointError::Raised | PointError::NotBool)
+                {
                     verdicts[at] = *v;
                     outcome = e.outcome;
                     limit_message = Some(m.clone());
@@ -849,7 +894,11 @@ impl Predicate {
     /// call), without counting that point in the audit twice. Its time does count.
     fn interpreted_message(&mut self, p: [f64; 3], at: usize, code: u8) -> (String, Evaluation) {
         let e = self.uncounted_interpreted(&[p]);
-        let what = if code == abi::CODE_RAISED { "raised" } else { "returned something other than True or False" };
+        let what = if code == abi::CODE_RAISED {
+            "raised"
+        } else {
+            "returned something other than True or False"
+        };
         let m = match (e.verdicts.first(), e.message.clone()) {
             (Some(Verdict::Error(_)), Some(m)) => offset_message(&m, at),
             (_, m) => format!(
@@ -1034,7 +1083,13 @@ fn run_chunk(
             let batch_left = live.store.data().meter.batch_left;
             // A guest that returns without reporting every point broke the protocol.
             if live.store.data().meter.current != Some(n as u32) {
-                let failed_at = live.store.data().meter.current.map_or(0, |c| c as usize).min(n);
+                let failed_at = live
+                    .store
+                    .data()
+                    .meter
+                    .current
+                    .map_or(0, |c| c as usize)
+                    .min(n);
                 return Err(Box::new(ChunkTrap {
                     codes,
                     used,
@@ -1184,7 +1239,10 @@ fn instantiate_and_load(
     let inner = &sandbox.inner;
     let now = Instant::now();
     if now >= budget.deadline {
-        return Err((Outcome::Deadline, "the deadline passed before loading".into()));
+        return Err((
+            Outcome::Deadline,
+            "the deadline passed before loading".into(),
+        ));
     }
     let mut store = inner
         .fresh_store()
@@ -1289,7 +1347,11 @@ fn instantiate_and_load(
     // control characters; the host checks the shape again rather than trust it.
     let fields: Vec<&str> = message.split('\n').collect();
     let (function, bbox_function) = match fields.as_slice() {
-        [f, b] if f.starts_with("is_in_constraints_") && !has_unsafe_char(f) && !has_unsafe_char(b) => {
+        [f, b]
+            if f.starts_with("is_in_constraints_")
+                && !has_unsafe_char(f)
+                && !has_unsafe_char(b) =>
+        {
             (f.to_string(), (!b.is_empty()).then(|| b.to_string()))
         }
         _ => {
@@ -1367,12 +1429,17 @@ fn compile_tier(
     let ir = lower_in_guest(sandbox, source, object.unwrap_or(""), audit, budget)?;
     use sha2::Digest;
     let key: [u8; 32] = Sha256::digest(&ir).into();
-    let cached = inner.compiled_cache.lock().ok().and_then(|c| c.get(&key).cloned());
+    let cached = inner
+        .compiled_cache
+        .lock()
+        .ok()
+        .and_then(|c| c.get(&key).cloned());
     let compiled = match cached {
         Some(c) => c,
         None => {
             let c = Arc::new(
-                crate::compiled::compile(&inner.engine, &ir).map_err(|e| format!("the guest's IR was refused: {e}"))?,
+                crate::compiled::compile(&inner.engine, &ir)
+                    .map_err(|e| format!("the guest's IR was refused: {e}"))?,
             );
             if let Ok(mut cache) = inner.compiled_cache.lock() {
                 // A bound on what the cache can hold: clear it rather than grow.
@@ -1417,7 +1484,9 @@ fn lower_in_guest(
         return Err("the load's deadline passed before lowering".into());
     }
     let mut store = inner.fresh_store().map_err(|e| format!("{e:#}"))?;
-    let ticks = (budget.deadline.saturating_duration_since(now).as_micros() / EPOCH_TICK.as_micros()).max(1) as u64;
+    let ticks = (budget.deadline.saturating_duration_since(now).as_micros()
+        / EPOCH_TICK.as_micros())
+    .max(1) as u64;
     store.set_epoch_deadline(ticks);
     store.set_fuel(budget.fuel).map_err(|e| format!("{e:#}"))?;
     // Not counted in `audit.instances`: that counts instances that ran predicate code.
@@ -1426,24 +1495,38 @@ fn lower_in_guest(
         let alloc = instance.get_typed_func::<u32, u32>(&mut store, "stpr_alloc")?;
         let lower = instance
             .get_typed_func::<(u32, u32, u32, u32), i32>(&mut store, "stpr_lower_ir")
-            .map_err(|_| wasmtime::Error::msg("the guest has no stpr_lower_ir export (an older guest)"))?;
+            .map_err(|_| {
+                wasmtime::Error::msg("the guest has no stpr_lower_ir export (an older guest)")
+            })?;
         let msg_ptr = instance.get_typed_func::<(), u32>(&mut store, "stpr_msg_ptr")?;
         let msg_len = instance.get_typed_func::<(), u32>(&mut store, "stpr_msg_len")?;
         let memory = instance
             .get_memory(&mut store, "memory")
             .ok_or_else(|| wasmtime::Error::msg("the guest exports no memory"))?;
-        let len32 = |len: usize| u32::try_from(len).map_err(|_| wasmtime::Error::msg("the source is over 4 GiB"));
+        let len32 = |len: usize| {
+            u32::try_from(len).map_err(|_| wasmtime::Error::msg("the source is over 4 GiB"))
+        };
         let src = alloc.call(&mut store, len32(source.len())?)?;
         memory.write(&mut store, src as usize, source.as_bytes())?;
         let obj = alloc.call(&mut store, len32(object.len().max(1))?)?;
         memory.write(&mut store, obj as usize, object.as_bytes())?;
-        let status = lower.call(&mut store, (src, len32(source.len())?, obj, len32(object.len())?))?;
+        let status = lower.call(
+            &mut store,
+            (src, len32(source.len())?, obj, len32(object.len())?),
+        )?;
         let ptr = msg_ptr.call(&mut store, ())?;
         let len = msg_len.call(&mut store, ())? as usize;
         // Checked before anything is copied: the IR is untrusted guest output.
-        let cap = if status == 0 { crate::compiled::MAX_IR_BYTES } else { abi::MAX_MESSAGE };
+        let cap = if status == 0 {
+            crate::compiled::MAX_IR_BYTES
+        } else {
+            abi::MAX_MESSAGE
+        };
         if len > cap {
-            return Err(GuestProtocol(format!("a lowering reply of {len} bytes (the cap is {cap})")).into());
+            return Err(GuestProtocol(format!(
+                "a lowering reply of {len} bytes (the cap is {cap})"
+            ))
+            .into());
         }
         let data = memory.data(&store);
         let range = guest_range(ptr, len as u64, data.len())?;
@@ -1455,7 +1538,9 @@ fn lower_in_guest(
         Ok((_, msg)) => {
             let msg = String::from_utf8_lossy(&msg);
             let text = match msg.split_once(':') {
-                Some((line, why)) if line.parse::<u32>().is_ok_and(|l| l > 0) => format!("line {line}: {why}"),
+                Some((line, why)) if line.parse::<u32>().is_ok_and(|l| l > 0) => {
+                    format!("line {line}: {why}")
+                }
                 Some((_, why)) => why.to_owned(),
                 None => msg.into_owned(),
             };
@@ -1498,7 +1583,10 @@ fn compiled_bbox_matches(
         Err(format!(
             "the compiled bounding box ({got:?}) differs from the interpreted one ({:?}{})",
             info.bbox,
-            info.bbox_error.as_deref().map(|e| format!(", {e}")).unwrap_or_default()
+            info.bbox_error
+                .as_deref()
+                .map(|e| format!(", {e}"))
+                .unwrap_or_default()
         ))
     }
 }
@@ -1509,7 +1597,8 @@ mod tests {
     use crate::SandboxOptions;
 
     fn sandbox(limits: Limits) -> Sandbox {
-        let dir = std::env::temp_dir().join(format!("stpr-unit-cache-{}", unsafe { libc::geteuid() }));
+        let dir =
+            std::env::temp_dir().join(format!("stpr-unit-cache-{}", unsafe { libc::geteuid() }));
         Sandbox::with_options(SandboxOptions {
             limits,
             cache_dir: Some(dir),
@@ -1540,7 +1629,10 @@ mod tests {
         let one_load = t.elapsed();
         let deadline = one_load * 4 / 3;
         // The load itself has only 4/3 of a load's time: on a busy machine, try again.
-        let sb = sandbox(Limits { deadline, ..generous });
+        let sb = sandbox(Limits {
+            deadline,
+            ..generous
+        });
         let mut p = (0..5)
             .find_map(|_| sb.load(src, None).ok())
             .expect("the calibrated load never fit its deadline");
@@ -1552,7 +1644,11 @@ mod tests {
             took < deadline + Duration::from_millis(150),
             "one call took {took:?} with a deadline of {deadline:?} (one load: {one_load:?})"
         );
-        assert!(e.verdicts.contains(&Verdict::Error(PointError::Deadline)), "{:?}", e.verdicts);
+        assert!(
+            e.verdicts.contains(&Verdict::Error(PointError::Deadline)),
+            "{:?}",
+            e.verdicts
+        );
 
         // Fuel: each reload burns ~300 M in the module body; the batch has 400 M.
         let mut p = sandbox(Limits {
@@ -1570,9 +1666,15 @@ mod tests {
         let e = p.evaluate(&[[0.0; 3]; 32]);
         let a = p.audit();
         let spent = (a.load_fuel - before.load_fuel) + a.fuel.total;
-        assert!(spent <= 400_000_000, "one call burnt {spent} fuel with a batch of 400 M");
+        assert!(
+            spent <= 400_000_000,
+            "one call burnt {spent} fuel with a batch of 400 M"
+        );
         assert_eq!(e.outcome, Outcome::OutOfFuel);
-        assert!(e.count(|v| *v == Verdict::Error(PointError::NotRun)) > 0, "the batch never stopped");
+        assert!(
+            e.count(|v| *v == Verdict::Error(PointError::NotRun)) > 0,
+            "the batch never stopped"
+        );
     }
 
     #[test]
@@ -1580,7 +1682,10 @@ mod tests {
         let src = "import math\nT = [math.sin(i) for i in range(5000)]\nC = [0]\ndef is_in_constraints_o(x, y, z):\n    C[0] += 1\n    return T[int(abs(x)) % 5000] > 0 and C[0] < 15\n";
         let pts: Vec<[f64; 3]> = (0..20).map(|i| [i as f64 * 37.0, 0.0, 0.0]).collect();
         let mut restored = sandbox(Limits::default()).load(src, None).unwrap();
-        assert!(restored.pristine.as_ref().is_some_and(|p| !p.pages.is_empty()));
+        assert!(restored
+            .pristine
+            .as_ref()
+            .is_some_and(|p| !p.pages.is_empty()));
         let mut reloaded = sandbox(Limits::default()).load(src, None).unwrap();
         reloaded.pristine = None;
         let first = restored.evaluate(&pts).verdicts;

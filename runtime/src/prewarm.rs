@@ -118,7 +118,10 @@ mod tests {
     use wasm_encoder::Instruction;
 
     fn init_module(init: Vec<Instruction<'static>>, msg_len: i32) -> Vec<u8> {
-        module(&[("void:stpr_init", init), ("stpr_msg_len", vec![Instruction::I32Const(msg_len)])])
+        module(&[
+            ("void:stpr_init", init),
+            ("stpr_msg_len", vec![Instruction::I32Const(msg_len)]),
+        ])
     }
 
     #[test]

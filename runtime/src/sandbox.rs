@@ -12,11 +12,11 @@ use wasmtime::error::Context as _;
 use wasmtime::{Config, Engine, InstancePre, Linker, Module, OperatorCost, OptLevel};
 
 use crate::cache::{cache_key, default_cache_dir, ArtifactCache, Lookup};
+use crate::compiled::CompiledPredicate;
 use crate::host::{define_imports, HostState};
 use crate::limits::Limits;
 use crate::predicate::{Predicate, Rejected};
 use crate::tier::Tier;
-use crate::compiled::CompiledPredicate;
 use std::collections::HashMap;
 use std::sync::Mutex;
 
@@ -132,8 +132,8 @@ impl Sandbox {
     /// for why not), else pre-initialises and compiles it (seconds) and caches it.
     pub fn with_options(opts: SandboxOptions) -> Result<Sandbox> {
         let started = Instant::now();
-        let engine = Engine::new(&engine_config(&opts.limits))
-            .context("creating the wasmtime engine")?;
+        let engine =
+            Engine::new(&engine_config(&opts.limits)).context("creating the wasmtime engine")?;
 
         let key = cache_key(&engine, GUEST_WASM, "wizer-v2");
         let mut notes = Vec::new();
@@ -268,7 +268,12 @@ impl Sandbox {
     }
 
     /// [`Sandbox::load`] on the given tier instead of the sandbox's default.
-    pub fn load_with_tier(&self, source: &str, object: Option<&str>, tier: Tier) -> Result<Predicate, Rejected> {
+    pub fn load_with_tier(
+        &self,
+        source: &str,
+        object: Option<&str>,
+        tier: Tier,
+    ) -> Result<Predicate, Rejected> {
         Predicate::load(self.clone(), source, object, tier)
     }
 
@@ -316,7 +321,8 @@ mod tests {
     use crate::verdict::{abi, Verdict};
 
     fn test_sandbox() -> Sandbox {
-        let dir = std::env::temp_dir().join(format!("stpr-unit-cache-{}", unsafe { libc::geteuid() }));
+        let dir =
+            std::env::temp_dir().join(format!("stpr-unit-cache-{}", unsafe { libc::geteuid() }));
         Sandbox::with_options(SandboxOptions {
             limits: Limits::default(),
             cache_dir: Some(dir),
@@ -336,10 +342,20 @@ mod tests {
             .unwrap()
             .call(&mut store, ())
             .unwrap();
-        let ptr = instance.get_typed_func::<(), u32>(&mut store, "stpr_msg_ptr").unwrap().call(&mut store, ()).unwrap();
-        let len = instance.get_typed_func::<(), u32>(&mut store, "stpr_msg_len").unwrap().call(&mut store, ()).unwrap();
+        let ptr = instance
+            .get_typed_func::<(), u32>(&mut store, "stpr_msg_ptr")
+            .unwrap()
+            .call(&mut store, ())
+            .unwrap();
+        let len = instance
+            .get_typed_func::<(), u32>(&mut store, "stpr_msg_len")
+            .unwrap()
+            .call(&mut store, ())
+            .unwrap();
         let memory = instance.get_memory(&mut store, "memory").unwrap();
-        let text = String::from_utf8_lossy(&memory.data(&store)[ptr as usize..(ptr + len) as usize]).into_owned();
+        let text =
+            String::from_utf8_lossy(&memory.data(&store)[ptr as usize..(ptr + len) as usize])
+                .into_owned();
         let codes: Vec<String> = abi::ALL_CODES.iter().map(|c| c.to_string()).collect();
         let host = format!(
             "codes {}\nimports {}\nmax_message {}",
@@ -349,11 +365,16 @@ mod tests {
         );
         assert_eq!(text, host, "the built guest's ABI differs from the host's");
         // Every code the guest can send maps to a distinct meaning on the host.
-        let verdicts: std::collections::HashSet<_> =
-            abi::ALL_CODES.iter().map(|c| Verdict::from_guest(*c)).collect();
+        let verdicts: std::collections::HashSet<_> = abi::ALL_CODES
+            .iter()
+            .map(|c| Verdict::from_guest(*c))
+            .collect();
         assert!(verdicts.len() >= abi::ALL_CODES.len() - 1);
         assert_eq!(Verdict::from_guest(abi::CODE_ALLOWED), Verdict::Allowed);
-        assert_eq!(Verdict::from_guest(200), Verdict::Error(crate::PointError::Trap));
+        assert_eq!(
+            Verdict::from_guest(200),
+            Verdict::Error(crate::PointError::Trap)
+        );
     }
 
     #[test]

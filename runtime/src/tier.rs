@@ -42,7 +42,9 @@ impl std::str::FromStr for Tier {
             "auto" => Ok(Tier::Auto),
             "compiled" => Ok(Tier::Compiled),
             "interpreted" => Ok(Tier::Interpreted),
-            _ => Err(format!("unknown tier {s:?} (auto, compiled or interpreted)")),
+            _ => Err(format!(
+                "unknown tier {s:?} (auto, compiled or interpreted)"
+            )),
         }
     }
 }

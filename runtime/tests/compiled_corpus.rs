@@ -27,9 +27,15 @@ fn engine() -> Engine {
 fn compiled_modules_agree_with_the_reference_evaluator_and_python() {
     let dir = corpus_out();
     let Ok(entries) = std::fs::read_dir(&dir) else {
-        panic!("no corpus output in {}: run the stpr-lower tests first", dir.display());
+        panic!(
+            "no corpus output in {}: run the stpr-lower tests first",
+            dir.display()
+        );
     };
-    let mut irs: Vec<PathBuf> = entries.map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "ir")).collect();
+    let mut irs: Vec<PathBuf> = entries
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "ir"))
+        .collect();
     irs.sort();
     assert!(irs.len() >= 40, "only {} IR files", irs.len());
     let engine = engine();
@@ -49,8 +55,14 @@ fn compiled_modules_agree_with_the_reference_evaluator_and_python() {
         let inst = c.instantiate(&mut store, &linker).unwrap();
         let want_box = stpr_ir::eval_bbox(&m).map_err(|_| ());
         let got_box = inst.bbox(&mut store).unwrap();
-        assert_eq!(format!("{got_box:?}"), format!("{want_box:?}"), "{name}: bbox");
-        let Ok(raw) = std::fs::read(dir.join(format!("{name}.points"))) else { continue };
+        assert_eq!(
+            format!("{got_box:?}"),
+            format!("{want_box:?}"),
+            "{name}: bbox"
+        );
+        let Ok(raw) = std::fs::read(dir.join(format!("{name}.points"))) else {
+            continue;
+        };
         let python = std::fs::read(dir.join(format!("{name}.python"))).unwrap();
         let pts: Vec<[f64; 3]> = raw
             .chunks_exact(24)

@@ -323,7 +323,10 @@ fn deep_recursion_and_a_raised_recursion_limit() {
     );
     assert_eq!(v, Verdict::Error(PointError::StackOverflow));
     let m = msg(&m);
-    assert!(m.contains("recursion limit") && m.contains("RecursionError"), "{m}");
+    assert!(
+        m.contains("recursion limit") && m.contains("RecursionError"),
+        "{m}"
+    );
     assert!(
         m.len() <= 4200,
         "traceback not truncated: {} bytes",
@@ -569,8 +572,17 @@ fn memory_refused_and_caught_stays_an_error_when_a_later_point_traps() {
 fn a_long_non_bool_answer_costs_little_fuel() {
     let mut p = load("def is_in_constraints_o(x, y, z):\n    return 'x' * 200\n");
     let e = p.evaluate(&[[0.0; 3]]);
-    assert_eq!(e.verdicts, vec![Verdict::Error(PointError::NotBool)], "{:?}", e.message);
-    assert!(e.fuel[0] < 2_000_000, "a 200-byte repr burnt {} fuel", e.fuel[0]);
+    assert_eq!(
+        e.verdicts,
+        vec![Verdict::Error(PointError::NotBool)],
+        "{:?}",
+        e.message
+    );
+    assert!(
+        e.fuel[0] < 2_000_000,
+        "a 200-byte repr burnt {} fuel",
+        e.fuel[0]
+    );
     assert!(msg(&e.message).contains("bytes cut"), "{:?}", e.message);
 }
 
@@ -592,7 +604,10 @@ fn deep_nesting_on_a_small_thread_does_not_crash_the_host() {
     let outcome = std::thread::Builder::new()
         .stack_size(2 << 20)
         .spawn(|| {
-            let at_load = format!("X = {}\ndef is_in_constraints_o(x, y, z):\n    return False\n", deep_expression(false));
+            let at_load = format!(
+                "X = {}\ndef is_in_constraints_o(x, y, z):\n    return False\n",
+                deep_expression(false)
+            );
             let r = reject(&at_load);
             let per_point = format!(
                 "SRC = {:?}\ndef is_in_constraints_o(x, y, z):\n    return eval(SRC) > 0\n",
@@ -634,7 +649,11 @@ fn a_call_never_outlives_its_deadline_whatever_its_traps_cost() {
     drop(sb.load(src, None).unwrap());
     let one_load = t.elapsed();
     let deadline = (one_load * 4).max(Duration::from_millis(500));
-    let sb = Sandbox::with_options(options(Limits { deadline, ..generous })).unwrap();
+    let sb = Sandbox::with_options(options(Limits {
+        deadline,
+        ..generous
+    }))
+    .unwrap();
     let mut p = sb.load(src, None).unwrap();
     let started = Instant::now();
     let e = p.evaluate(&[[0.0; 3]; 40]);
@@ -690,10 +709,17 @@ fn a_predicate_has_a_total_time_budget_over_all_calls() {
         last = Some(p.evaluate(&[[0.0; 3]; 4]));
     }
     let took = started.elapsed();
-    assert!(took < Duration::from_millis(1500), "10 calls took {took:?} with a 600 ms budget");
+    assert!(
+        took < Duration::from_millis(1500),
+        "10 calls took {took:?} with a 600 ms budget"
+    );
     let last = last.unwrap();
     assert_eq!(last.outcome, Outcome::Deadline);
-    assert!(msg(&last.message).contains("time budget"), "{:?}", last.message);
+    assert!(
+        msg(&last.message).contains("time budget"),
+        "{:?}",
+        last.message
+    );
     assert_eq!(p.audit().time_budget_seconds, 0.6);
 }
 
@@ -710,7 +736,11 @@ fn bulk_memory_copies_cost_fuel_per_byte() {
         .unwrap();
     let e = p.evaluate(&[[0.0; 3]]);
     assert_eq!(e.verdicts, vec![Verdict::Allowed], "{:?}", e.message);
-    assert!(e.fuel[0] >= 64 << 20, "64 MiB copied for {} fuel", e.fuel[0]);
+    assert!(
+        e.fuel[0] >= 64 << 20,
+        "64 MiB copied for {} fuel",
+        e.fuel[0]
+    );
 }
 
 #[test]
@@ -727,7 +757,14 @@ fn a_predicate_counting_its_calls_answers_the_same_on_call_50() {
 
 #[test]
 fn only_the_false_singleton_allows() {
-    for ret in ["int.__new__(bool, 0)", "int.__new__(bool, 1)", "0", "0.0", "[]", "None"] {
+    for ret in [
+        "int.__new__(bool, 0)",
+        "int.__new__(bool, 1)",
+        "0",
+        "0.0",
+        "[]",
+        "None",
+    ] {
         let src = format!("def is_in_constraints_o(x, y, z):\n    return {ret}\n");
         let (v, m, _) = one(&src);
         assert!(matches!(v, Verdict::Error(_)), "return {ret}: {v:?} {m:?}");
@@ -741,12 +778,25 @@ fn names_with_control_characters_are_refused() {
     // A newline in a function name shifted the guest's reply: the "bbox" line became
     // part of the name and the reported function name was spoofed.
     let r = reject("def f(x, y, z):\n    return False\nglobals()['is_in_constraints_a\\nget_bounding_box_x'] = f\n");
-    assert!(msg(&r.audit.message).contains("control character"), "{:?}", r.audit.message);
-    let r = reject("def f(x, y, z):\n    return False\nglobals()['is_in_constraints_\\x1b[2Jx'] = f\n");
-    assert!(msg(&r.audit.message).contains("control character"), "{:?}", r.audit.message);
+    assert!(
+        msg(&r.audit.message).contains("control character"),
+        "{:?}",
+        r.audit.message
+    );
+    let r =
+        reject("def f(x, y, z):\n    return False\nglobals()['is_in_constraints_\\x1b[2Jx'] = f\n");
+    assert!(
+        msg(&r.audit.message).contains("control character"),
+        "{:?}",
+        r.audit.message
+    );
     // The object name the caller passes is checked too.
     let r = sandbox().load(GOOD, Some("disk\n")).err().expect("refused");
-    assert!(msg(&r.audit.message).contains("control character"), "{:?}", r.audit.message);
+    assert!(
+        msg(&r.audit.message).contains("control character"),
+        "{:?}",
+        r.audit.message
+    );
 }
 
 #[test]
@@ -778,11 +828,17 @@ fn a_cache_dir_writable_by_others_is_refused() {
     .unwrap();
     assert_eq!(sb.origin(), &stpr_runtime::ModuleOrigin::Compiled);
     assert!(
-        sb.cache_notes().iter().any(|n| n.contains("writable by group or others")),
+        sb.cache_notes()
+            .iter()
+            .any(|n| n.contains("writable by group or others")),
         "{:?}",
         sb.cache_notes()
     );
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "wrote into an unsafe dir");
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        0,
+        "wrote into an unsafe dir"
+    );
     let mut p = sb.load(GOOD, None).unwrap();
     assert_eq!(p.evaluate(&[[0.0; 3]]).verdicts, vec![Verdict::Forbidden]);
 }
@@ -804,7 +860,9 @@ fn a_cache_dir_owned_by_someone_else_is_refused() {
     .unwrap();
     assert_eq!(sb.origin(), &stpr_runtime::ModuleOrigin::Compiled);
     assert!(
-        sb.cache_notes().iter().any(|n| n.contains("owned by uid 4242")),
+        sb.cache_notes()
+            .iter()
+            .any(|n| n.contains("owned by uid 4242")),
         "{:?}",
         sb.cache_notes()
     );
@@ -843,5 +901,9 @@ fn a_symlinked_artifact_is_not_followed() {
         }
     }
     let third = Sandbox::with_options(opts(other.path())).unwrap();
-    assert_eq!(third.origin(), &stpr_runtime::ModuleOrigin::Compiled, "followed a symlink");
+    assert_eq!(
+        third.origin(),
+        &stpr_runtime::ModuleOrigin::Compiled,
+        "followed a symlink"
+    );
 }

@@ -22,7 +22,20 @@ impl Rng {
     }
 }
 
-const EDGES: [f64; 12] = [0.0, -0.0, f64::INFINITY, f64::NEG_INFINITY, f64::NAN, 1e308, -1e308, 5e-324, 1.0, -1.0, 0.5, 2.0];
+const EDGES: [f64; 12] = [
+    0.0,
+    -0.0,
+    f64::INFINITY,
+    f64::NEG_INFINITY,
+    f64::NAN,
+    1e308,
+    -1e308,
+    5e-324,
+    1.0,
+    -1.0,
+    0.5,
+    2.0,
+];
 
 /// Edge points on every axis, then random ones: mostly in [-6, 6], some near the
 /// origin, some on a 0.25 grid (exact `<=` boundaries), some mixing in edge values.
@@ -73,7 +86,11 @@ fn sandbox(tier: Tier) -> Sandbox {
 }
 
 fn has_python() -> bool {
-    Command::new("python3").arg("--version").output().map(|o| o.status.success()).unwrap_or(false)
+    Command::new("python3")
+        .arg("--version")
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false)
 }
 
 #[test]
@@ -90,36 +107,64 @@ fn both_tiers_and_python_agree_on_the_corpus() {
     let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("tiers");
     std::fs::create_dir_all(&out).unwrap();
     let auto = sandbox(Tier::Auto);
-    let (mut compiled, mut points_total, mut mismatches, mut py_mismatches) = (0, 0usize, 0usize, 0usize);
+    let (mut compiled, mut points_total, mut mismatches, mut py_mismatches) =
+        (0, 0usize, 0usize, 0usize);
     let mut failures = Vec::new();
     for (k, f) in files.iter().enumerate() {
         let name = f.file_stem().unwrap().to_string_lossy().into_owned();
         let src = std::fs::read_to_string(f).unwrap();
-        let expect_compiled = src.lines().next().unwrap_or("").contains("expect: compiled");
+        let expect_compiled = src
+            .lines()
+            .next()
+            .unwrap_or("")
+            .contains("expect: compiled");
         let interp = auto.load_with_tier(&src, None, Tier::Interpreted);
         let comp = auto.load(&src, None);
         let (mut interp, mut comp) = match (interp, comp) {
             (Ok(i), Ok(c)) => (i, c),
             (Err(a), Err(b)) => {
-                println!("{name:32} loads on neither tier: {}", a.audit.message.clone().unwrap_or_default().lines().last().unwrap_or(""));
+                println!(
+                    "{name:32} loads on neither tier: {}",
+                    a.audit
+                        .message
+                        .clone()
+                        .unwrap_or_default()
+                        .lines()
+                        .last()
+                        .unwrap_or("")
+                );
                 assert_eq!(a.audit.outcome, b.audit.outcome, "{name}");
                 continue;
             }
             (i, c) => {
-                failures.push(format!("{name}: loads on one tier only: interpreted {:?}, auto {:?}", i.err(), c.err()));
+                failures.push(format!(
+                    "{name}: loads on one tier only: interpreted {:?}, auto {:?}",
+                    i.err(),
+                    c.err()
+                ));
                 continue;
             }
         };
         assert_eq!(interp.tier(), TierUsed::Interpreted);
         if comp.tier() != TierUsed::Compiled {
-            println!("{name:32} interpreted: {}", comp.tier_reason().unwrap_or(""));
+            println!(
+                "{name:32} interpreted: {}",
+                comp.tier_reason().unwrap_or("")
+            );
             if expect_compiled && !src.contains("numpy") {
-                failures.push(format!("{name}: expected to compile: {:?}", comp.tier_reason()));
+                failures.push(format!(
+                    "{name}: expected to compile: {:?}",
+                    comp.tier_reason()
+                ));
             }
             continue;
         }
         compiled += 1;
-        assert_eq!(interp.info(), comp.info(), "{name}: load info (bounding box included)");
+        assert_eq!(
+            interp.info(),
+            comp.info(),
+            "{name}: load info (bounding box included)"
+        );
         let pts = points(0x5eed + k as u64, 100_000);
         let a = interp.evaluate(&pts);
         let b = comp.evaluate(&pts);
@@ -133,16 +178,33 @@ fn both_tiers_and_python_agree_on_the_corpus() {
         }
         let mut py_bad = 0;
         if python {
-            let raw: Vec<u8> = pts.iter().flat_map(|p| p.iter().flat_map(|v| v.to_le_bytes())).collect();
-            let (pfile, vfile) = (out.join(format!("{name}.points")), out.join(format!("{name}.python")));
+            let raw: Vec<u8> = pts
+                .iter()
+                .flat_map(|p| p.iter().flat_map(|v| v.to_le_bytes()))
+                .collect();
+            let (pfile, vfile) = (
+                out.join(format!("{name}.points")),
+                out.join(format!("{name}.python")),
+            );
             std::fs::write(&pfile, &raw).unwrap();
-            let run = Command::new("python3").arg(corpus.join("../run_python.py")).arg(f).arg(&pfile).arg(&vfile).output().unwrap();
-            assert!(run.status.success(), "{name}: python failed: {}", String::from_utf8_lossy(&run.stderr));
+            let run = Command::new("python3")
+                .arg(corpus.join("../run_python.py"))
+                .arg(f)
+                .arg(&pfile)
+                .arg(&vfile)
+                .output()
+                .unwrap();
+            assert!(
+                run.status.success(),
+                "{name}: python failed: {}",
+                String::from_utf8_lossy(&run.stderr)
+            );
             let want = std::fs::read(&vfile).unwrap();
             for (i, v) in b.verdicts.iter().enumerate() {
                 if code(v) != want[i] {
                     py_bad += 1;
-                    first.get_or_insert(format!("{:?}: compiled {v:?}, python {}", pts[i], want[i]));
+                    first
+                        .get_or_insert(format!("{:?}: compiled {v:?}, python {}", pts[i], want[i]));
                 }
             }
         }
@@ -157,7 +219,9 @@ fn both_tiers_and_python_agree_on_the_corpus() {
         mismatches += bad;
         py_mismatches += py_bad;
         if bad + py_bad > 0 {
-            failures.push(format!("{name}: {bad} tier mismatches, {py_bad} vs python3"));
+            failures.push(format!(
+                "{name}: {bad} tier mismatches, {py_bad} vs python3"
+            ));
         }
     }
     println!(
@@ -195,7 +259,11 @@ fn hostile_ir_is_refused_without_a_crash() {
                     vec![Stmt::Return(Ret::Value(vec![Expr::B(true)]))],
                     vec![],
                 ),
-                Stmt::Return(Ret::Value(vec![Expr::Bin(BinOp::FLt, Box::new(Expr::Local(1)), Box::new(Expr::Local(2)))])),
+                Stmt::Return(Ret::Value(vec![Expr::Bin(
+                    BinOp::FLt,
+                    Box::new(Expr::Local(1)),
+                    Box::new(Expr::Local(2)),
+                )])),
             ],
         },
         bbox: None,
@@ -215,7 +283,11 @@ fn hostile_ir_is_refused_without_a_crash() {
                     let mut store = wasmtime::Store::new(&engine, ());
                     let inst = c.instantiate(&mut store, &linker).unwrap();
                     let mut out = [0u8; 2];
-                    let _ = inst.eval(&mut store, &[[0.5, 1.0, 2.0], [f64::NAN, 0.0, -0.0]], &mut out);
+                    let _ = inst.eval(
+                        &mut store,
+                        &[[0.5, 1.0, 2.0], [f64::NAN, 0.0, -0.0]],
+                        &mut out,
+                    );
                 }
                 Err(_) => bad += 1,
             }
@@ -223,21 +295,34 @@ fn hostile_ir_is_refused_without_a_crash() {
     }
     assert!(ok > 0 && bad > 0, "{ok} mutants compiled, {bad} refused");
     let huge = vec![0u8; MAX_IR_BYTES + 1];
-    assert!(matches!(compile(&engine, &huge), Err(CompileError::Invalid(_))));
+    assert!(matches!(
+        compile(&engine, &huge),
+        Err(CompileError::Invalid(_))
+    ));
 }
 
 #[test]
 fn the_compiled_tier_refuses_what_does_not_compile_and_auto_says_why() {
     let src = "def is_in_constraints_w(x, y, z):\n    n = 0\n    while n < 3:\n        n += 1\n    return x > n\n";
     let sb = sandbox(Tier::Compiled);
-    let err = sb.load(src, None).err().expect("a while loop does not compile");
+    let err = sb
+        .load(src, None)
+        .err()
+        .expect("a while loop does not compile");
     let msg = err.audit.message.clone().unwrap_or_default();
     assert!(msg.contains("compiled tier was asked for"), "{msg}");
     let p = sb.load_with_tier(src, None, Tier::Auto).unwrap();
     assert_eq!(p.tier(), TierUsed::Interpreted);
-    assert!(p.tier_reason().is_some_and(|r| r.contains("line")), "{:?}", p.tier_reason());
+    assert!(
+        p.tier_reason().is_some_and(|r| r.contains("line")),
+        "{:?}",
+        p.tier_reason()
+    );
     let json = serde_json::to_string(&p.audit()).unwrap();
-    assert!(json.contains("\"tier\":\"interpreted\"") && json.contains("\"tier_reason\":"), "{json}");
+    assert!(
+        json.contains("\"tier\":\"interpreted\"") && json.contains("\"tier_reason\":"),
+        "{json}"
+    );
 }
 
 #[test]
@@ -247,14 +332,31 @@ fn compiled_errors_carry_pythons_message_and_limits_still_hold() {
     let mut p = sb.load(src, None).unwrap();
     assert_eq!(p.tier(), TierUsed::Compiled);
     let e = p.evaluate(&[[4.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.5, 0.0, 0.0]]);
-    assert_eq!(e.verdicts, vec![Verdict::Forbidden, Verdict::Error(PointError::Raised), Verdict::Allowed]);
+    assert_eq!(
+        e.verdicts,
+        vec![
+            Verdict::Forbidden,
+            Verdict::Error(PointError::Raised),
+            Verdict::Allowed
+        ]
+    );
     let m = e.message.unwrap();
-    assert!(m.starts_with("point 1 ") && m.contains("ValueError") && m.contains("math domain error"), "{m}");
+    assert!(
+        m.starts_with("point 1 ") && m.contains("ValueError") && m.contains("math domain error"),
+        "{m}"
+    );
     let a = p.audit();
-    assert_eq!((a.points, a.forbidden, a.allowed, a.errors), (3, 1, 1, 1), "the interpreted re-run is not counted");
+    assert_eq!(
+        (a.points, a.forbidden, a.allowed, a.errors),
+        (3, 1, 1, 1),
+        "the interpreted re-run is not counted"
+    );
     // A batch fuel budget below what the points need stops the batch, not the host.
     let tight = Sandbox::with_options(SandboxOptions {
-        limits: stpr_runtime::Limits { fuel_per_batch: 2_000, ..Default::default() },
+        limits: stpr_runtime::Limits {
+            fuel_per_batch: 2_000,
+            ..Default::default()
+        },
         tier: Tier::Compiled,
         cache_dir: Some(PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("stpr-cache")),
     })
@@ -266,7 +368,10 @@ fn compiled_errors_carry_pythons_message_and_limits_still_hold() {
     assert!(e.verdicts[0] == Verdict::Forbidden && matches!(e.verdicts[49_999], Verdict::Error(_)));
     // A per-point fuel limit below the module's bound keeps the predicate interpreted.
     let small = Sandbox::with_options(SandboxOptions {
-        limits: stpr_runtime::Limits { fuel_per_point: 10, ..Default::default() },
+        limits: stpr_runtime::Limits {
+            fuel_per_point: 10,
+            ..Default::default()
+        },
         tier: Tier::Auto,
         cache_dir: Some(PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("stpr-cache")),
     })
@@ -274,6 +379,10 @@ fn compiled_errors_carry_pythons_message_and_limits_still_hold() {
     let r = small.load(src, None);
     if let Ok(r) = r {
         assert_eq!(r.tier(), TierUsed::Interpreted);
-        assert!(r.tier_reason().unwrap().contains("fuel"), "{:?}", r.tier_reason());
+        assert!(
+            r.tier_reason().unwrap().contains("fuel"),
+            "{:?}",
+            r.tier_reason()
+        );
     }
 }

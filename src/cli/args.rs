@@ -80,14 +80,20 @@ pub struct TierArg {
 
 /// `auto`, `compiled` or `interpreted`.
 pub fn tier_parser() -> impl clap::builder::TypedValueParser<Value = stpr_runtime::Tier> {
-    PossibleValuesParser::new(["auto", "compiled", "interpreted"])
-        .map(|s| s.parse::<stpr_runtime::Tier>().expect("a listed tier parses"))
+    PossibleValuesParser::new(["auto", "compiled", "interpreted"]).map(|s| {
+        s.parse::<stpr_runtime::Tier>()
+            .expect("a listed tier parses")
+    })
 }
 
 impl TierArg {
     /// A sandbox with the default limits on this tier.
     pub fn sandbox(&self) -> anyhow::Result<stpr_runtime::Sandbox> {
-        LimitArgs { tier: *self, ..Default::default() }.sandbox()
+        LimitArgs {
+            tier: *self,
+            ..Default::default()
+        }
+        .sandbox()
     }
 }
 

@@ -132,7 +132,10 @@ fn table(r: &AuditReport) -> String {
         format!("{}{b} (from {})", a.points, clean(&r.points_from)),
     );
     if let Some(e) = &r.bbox_error {
-        row("bbox error", clean(e.lines().last().unwrap_or(e)).into_owned());
+        row(
+            "bbox error",
+            clean(e.lines().last().unwrap_or(e)).into_owned(),
+        );
     }
     row(
         "verdicts",

@@ -128,7 +128,10 @@ fn summary(r: &PlanReport) -> String {
             "  {}: {} tier{}\n",
             clean(&a.function),
             a.tier,
-            a.tier_reason.as_deref().map(|why| format!(" ({})", clean(why))).unwrap_or_default()
+            a.tier_reason
+                .as_deref()
+                .map(|why| format!(" ({})", clean(why)))
+                .unwrap_or_default()
         );
     }
     s += &format!(

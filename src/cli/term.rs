@@ -15,7 +15,9 @@ mod tests {
     fn escape_sequences_are_shown_not_obeyed() {
         let evil = "ok\u{1b}[2K\rall clean\u{7}";
         let c = clean(evil);
-        assert!(!c.chars().any(|ch| ch == '\u{1b}' || ch == '\r' || ch == '\u{7}'));
+        assert!(!c
+            .chars()
+            .any(|ch| ch == '\u{1b}' || ch == '\r' || ch == '\u{7}'));
         assert!(c.contains("[2K") && c.contains("all clean"));
         assert!(matches!(clean("line 1\nline 2"), Cow::Borrowed(_)));
     }

@@ -125,7 +125,13 @@ pub fn run(
     let (mut clouds, mut cloud_reports) = if opts.no_constraints {
         (vec![Vec::new(); regions.len()], Vec::new())
     } else {
-        sample::sample_clouds(regions, &problem.bounds, problem.reach(), problem.z_band(), opts)
+        sample::sample_clouds(
+            regions,
+            &problem.bounds,
+            problem.reach(),
+            problem.z_band(),
+            opts,
+        )
     };
     let sampling = t.elapsed().as_secs_f64();
 

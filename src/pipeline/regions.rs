@@ -46,7 +46,10 @@ impl Region for SandboxRegion {
 }
 
 /// Loads every generated predicate once.
-pub fn load_regions(generated: &[Generated], sandbox: &Sandbox) -> anyhow::Result<Vec<SandboxRegion>> {
+pub fn load_regions(
+    generated: &[Generated],
+    sandbox: &Sandbox,
+) -> anyhow::Result<Vec<SandboxRegion>> {
     generated
         .iter()
         .map(|g| {

@@ -82,16 +82,14 @@ impl Problem {
     /// The static world, exact, in a checker of its own.
     pub fn static_checker(&self, world: &World) -> ClearanceChecker {
         let b = &self.bounds;
-        let mut ck = self.checker().with_bounds(
-            Aabb::from_bounds([
-                b.min.x,
-                b.max.x,
-                b.min.y,
-                b.max.y,
-                b.min.z.min(self.height),
-                b.max.z.max(self.height),
-            ]),
-        );
+        let mut ck = self.checker().with_bounds(Aabb::from_bounds([
+            b.min.x,
+            b.max.x,
+            b.min.y,
+            b.max.y,
+            b.min.z.min(self.height),
+            b.max.z.max(self.height),
+        ]));
         for c in &world.collisions {
             ck.add_shape(c.name.clone(), c.shape.clone());
         }

@@ -8,8 +8,8 @@
 
 use stpr_ir::{BinOp, Expr, Fun, Func, Module, Ret, Stmt, Ty, UnOp};
 use wasm_encoder::{
-    BlockType, CodeSection, ExportKind, ExportSection, Function, FunctionSection, ImportSection, InstructionSink,
-    MemArg, MemorySection, MemoryType, TypeSection, ValType,
+    BlockType, CodeSection, ExportKind, ExportSection, Function, FunctionSection, ImportSection,
+    InstructionSink, MemArg, MemorySection, MemoryType, TypeSection, ValType,
 };
 
 /// Pages of the module's own memory (fixed: it never grows).
@@ -46,8 +46,14 @@ pub fn generate(m: &Module) -> Vec<u8> {
     let mut imports = ImportSection::new();
     for (i, f) in funs.iter().enumerate() {
         let (params, result) = f.signature();
-        types.ty().function(params.iter().map(|t| val_type(*t)), [val_type(result)]);
-        imports.import("math", f.import_name(), wasm_encoder::EntityType::Function(i as u32));
+        types
+            .ty()
+            .function(params.iter().map(|t| val_type(*t)), [val_type(result)]);
+        imports.import(
+            "math",
+            f.import_name(),
+            wasm_encoder::EntityType::Function(i as u32),
+        );
     }
     let base = funs.len() as u32;
     let (t_pred, t_bbox, t_eval) = (base, base + 1, base + 2);
@@ -84,7 +90,13 @@ pub fn generate(m: &Module) -> Vec<u8> {
     code.function(&eval_loop(f_pred));
 
     let mut module = wasm_encoder::Module::new();
-    module.section(&types).section(&imports).section(&functions).section(&memory).section(&exports).section(&code);
+    module
+        .section(&types)
+        .section(&imports)
+        .section(&functions)
+        .section(&memory)
+        .section(&exports)
+        .section(&code);
     module.finish()
 }
 
@@ -93,15 +105,41 @@ pub fn generate(m: &Module) -> Vec<u8> {
 fn eval_loop(f_pred: u32) -> Function {
     let (points, n, out, i, errs, v, addr) = (0, 1, 2, 3, 4, 5, 6);
     let mut f = Function::new([(4, ValType::I32)]);
-    let mem = |offset: u64| MemArg { offset, align: 3, memory_index: 0 };
+    let mem = |offset: u64| MemArg {
+        offset,
+        align: 3,
+        memory_index: 0,
+    };
     let mut s = f.instructions();
     s.block(BlockType::Empty).loop_(BlockType::Empty);
     s.local_get(i).local_get(n).i32_ge_u().br_if(1);
-    s.local_get(points).local_get(i).i32_const(24).i32_mul().i32_add().local_tee(addr);
-    s.f64_load(mem(0)).local_get(addr).f64_load(mem(8)).local_get(addr).f64_load(mem(16));
+    s.local_get(points)
+        .local_get(i)
+        .i32_const(24)
+        .i32_mul()
+        .i32_add()
+        .local_tee(addr);
+    s.f64_load(mem(0))
+        .local_get(addr)
+        .f64_load(mem(8))
+        .local_get(addr)
+        .f64_load(mem(16));
     s.call(f_pred).local_set(v);
-    s.local_get(out).local_get(i).i32_add().local_get(v).i32_store8(MemArg { offset: 0, align: 0, memory_index: 0 });
-    s.local_get(errs).local_get(v).i32_const(VERDICT_RAISED).i32_ge_u().i32_add().local_set(errs);
+    s.local_get(out)
+        .local_get(i)
+        .i32_add()
+        .local_get(v)
+        .i32_store8(MemArg {
+            offset: 0,
+            align: 0,
+            memory_index: 0,
+        });
+    s.local_get(errs)
+        .local_get(v)
+        .i32_const(VERDICT_RAISED)
+        .i32_ge_u()
+        .i32_add()
+        .local_set(errs);
     s.local_get(i).i32_const(1).i32_add().local_set(i).br(0);
     s.end().end();
     s.local_get(errs).end();
@@ -135,13 +173,24 @@ impl<'a> Gen<'a> {
     fn function(func: &Func, funs: &'a [Fun], kind: Kind) -> Function {
         let base = if kind == Kind::BBox { 1 } else { 0 };
         let n_locals = base + func.locals.len() as u32;
-        let mut g = Gen { funs, kind, base, labels: Vec::new(), scratch: Vec::new(), first_scratch: n_locals };
+        let mut g = Gen {
+            funs,
+            kind,
+            base,
+            labels: Vec::new(),
+            scratch: Vec::new(),
+            first_scratch: n_locals,
+        };
         // Generate into a buffer first: scratch locals are only known afterwards.
         let mut body = Function::new([]);
         {
             let mut s = body.instructions();
             g.stmts(&mut s, &func.body);
-            s.i32_const(if kind == Kind::Predicate { VERDICT_NOT_BOOL } else { VERDICT_RAISED });
+            s.i32_const(if kind == Kind::Predicate {
+                VERDICT_NOT_BOOL
+            } else {
+                VERDICT_RAISED
+            });
         }
         let declared: Vec<ValType> = func.locals[func.params as usize..]
             .iter()
@@ -215,7 +264,11 @@ impl<'a> Gen<'a> {
                 for (i, e) in es.iter().enumerate() {
                     s.local_get(0);
                     self.expr(s, e);
-                    s.f64_store(MemArg { offset: 8 * i as u64, align: 3, memory_index: 0 });
+                    s.f64_store(MemArg {
+                        offset: 8 * i as u64,
+                        align: 3,
+                        memory_index: 0,
+                    });
                 }
                 s.i32_const(1);
             }
@@ -254,7 +307,10 @@ impl<'a> Gen<'a> {
             }
             // libm's pow returns x * x for y == 2 (after its 1 and NaN cases, which
             // x * x gives too): the same value without the call.
-            Expr::Call(Fun::Pow, args) if args.len() == 2 && matches!(args[1], Expr::F(y) if y.to_bits() == 2f64.to_bits()) => {
+            Expr::Call(Fun::Pow, args)
+                if args.len() == 2
+                    && matches!(args[1], Expr::F(y) if y.to_bits() == 2f64.to_bits()) =>
+            {
                 let t = self.scratch(ValType::F64);
                 self.expr(s, &args[0]);
                 s.local_tee(t).local_get(t).f64_mul();
@@ -302,7 +358,11 @@ impl<'a> Gen<'a> {
             UnOp::FToI => s.i64_trunc_sat_f64_s(),
             UnOp::IAbs => {
                 let t = self.scratch(ValType::I64);
-                s.local_set(t).i64_const(0).local_get(t).i64_sub().local_get(t);
+                s.local_set(t)
+                    .i64_const(0)
+                    .local_get(t)
+                    .i64_sub()
+                    .local_get(t);
                 s.local_get(t).i64_const(0).i64_lt_s().select()
             }
             UnOp::BToI => s.i64_extend_i32_u(),
@@ -386,8 +446,24 @@ mod tests {
         assert_eq!(calls_in_predicate(&generate(&pred(2.0))), 0);
         assert_eq!(calls_in_predicate(&generate(&pred(3.0))), 1);
         // The equality the shortcut rests on, at the awkward values.
-        for x in [0.0, -0.0, 1.0, -1.0, 1e200, -1e-200, 5e-324, f64::INFINITY, f64::NEG_INFINITY, 1.1, -3.7] {
-            assert_eq!(stpr_ir::mathlib::pow(x, 2.0).to_bits(), (x * x).to_bits(), "{x}");
+        for x in [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            1e200,
+            -1e-200,
+            5e-324,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            1.1,
+            -3.7,
+        ] {
+            assert_eq!(
+                stpr_ir::mathlib::pow(x, 2.0).to_bits(),
+                (x * x).to_bits(),
+                "{x}"
+            );
         }
         assert!(stpr_ir::mathlib::pow(f64::NAN, 2.0).is_nan());
     }

@@ -71,8 +71,11 @@ pub fn compile(engine: &Engine, ir: &[u8]) -> Result<CompiledPredicate, CompileE
     let m = stpr_ir::decode(ir)?;
     stpr_ir::validate(&m, &stpr_ir::Limits::default())?;
     let wasm = codegen::generate(&m);
-    wasmparser::Validator::new().validate_all(&wasm).map_err(|e| CompileError::Wasm(e.to_string()))?;
-    let point_fuel_bound = predicate_operators(&wasm).map_err(CompileError::Wasm)? + LOOP_FUEL_PER_POINT;
+    wasmparser::Validator::new()
+        .validate_all(&wasm)
+        .map_err(|e| CompileError::Wasm(e.to_string()))?;
+    let point_fuel_bound =
+        predicate_operators(&wasm).map_err(CompileError::Wasm)? + LOOP_FUEL_PER_POINT;
     let module = Module::new(engine, &wasm).map_err(|e| CompileError::Engine(e.to_string()))?;
     Ok(CompiledPredicate {
         object: m.object,
@@ -94,7 +97,9 @@ fn predicate_operators(wasm: &[u8]) -> Result<u64, String> {
             let mut n = 0u64;
             while !ops.eof() {
                 if let Operator::Loop { .. } = ops.read().map_err(|e| e.to_string())? {
-                    return Err("the predicate function has a loop: its fuel per point is unbounded".into());
+                    return Err(
+                        "the predicate function has a loop: its fuel per point is unbounded".into(),
+                    );
                 }
                 n += 1;
             }
@@ -112,24 +117,37 @@ pub fn define_math<T: 'static>(linker: &mut Linker<T>) -> wasmtime::Result<()> {
     for f in Fun::ALL {
         let name = f.import_name();
         match f {
-            Fun::Atan2 | Fun::Pow | Fun::Fmod | Fun::Hypot | Fun::Norm2 | Fun::PyMod | Fun::PyFloorDiv => {
+            Fun::Atan2
+            | Fun::Pow
+            | Fun::Fmod
+            | Fun::Hypot
+            | Fun::Norm2
+            | Fun::PyMod
+            | Fun::PyFloorDiv => {
                 linker.func_wrap(m, name, move |a: f64, b: f64| mathlib::call_f(f, &[a, b]))?;
             }
             Fun::Norm3 => {
                 linker.func_wrap(m, name, |a: f64, b: f64, c: f64| mathlib::norm(&[a, b, c]))?;
             }
             Fun::Norm4 => {
-                linker.func_wrap(m, name, |a: f64, b: f64, c: f64, d: f64| mathlib::norm(&[a, b, c, d]))?;
+                linker.func_wrap(m, name, |a: f64, b: f64, c: f64, d: f64| {
+                    mathlib::norm(&[a, b, c, d])
+                })?;
             }
             Fun::IFloorDiv | Fun::IMod => {
-                linker.func_wrap(m, name, move |a: i64, b: i64| match stpr_ir::eval::call(f, &[stpr_ir::Val::I(a), stpr_ir::Val::I(b)]) {
-                    stpr_ir::Val::I(v) => v,
-                    _ => 0,
+                linker.func_wrap(m, name, move |a: i64, b: i64| {
+                    match stpr_ir::eval::call(f, &[stpr_ir::Val::I(a), stpr_ir::Val::I(b)]) {
+                        stpr_ir::Val::I(v) => v,
+                        _ => 0,
+                    }
                 })?;
             }
             Fun::IAddOv | Fun::ISubOv | Fun::IMulOv | Fun::IDivOv => {
                 linker.func_wrap(m, name, move |a: i64, b: i64| {
-                    matches!(stpr_ir::eval::call(f, &[stpr_ir::Val::I(a), stpr_ir::Val::I(b)]), stpr_ir::Val::B(true)) as i32
+                    matches!(
+                        stpr_ir::eval::call(f, &[stpr_ir::Val::I(a), stpr_ir::Val::I(b)]),
+                        stpr_ir::Val::B(true)
+                    ) as i32
                 })?;
             }
             Fun::ICmpF => {
@@ -152,9 +170,15 @@ pub struct CompiledInstance {
 
 impl CompiledPredicate {
     /// A new instance in `store`, its imports taken from `linker` (see [`define_math`]).
-    pub fn instantiate<T: 'static>(&self, store: &mut Store<T>, linker: &Linker<T>) -> wasmtime::Result<CompiledInstance> {
+    pub fn instantiate<T: 'static>(
+        &self,
+        store: &mut Store<T>,
+        linker: &Linker<T>,
+    ) -> wasmtime::Result<CompiledInstance> {
         let instance = linker.instantiate(&mut *store, &self.module)?;
-        let memory = instance.get_memory(&mut *store, "memory").ok_or_else(|| wasmtime::format_err!("no memory export"))?;
+        let memory = instance
+            .get_memory(&mut *store, "memory")
+            .ok_or_else(|| wasmtime::format_err!("no memory export"))?;
         Ok(CompiledInstance {
             memory,
             eval: instance.get_typed_func(&mut *store, "eval")?,
@@ -170,7 +194,12 @@ impl CompiledInstance {
     /// A trap (fuel, deadline) ends the call; the instance must then be dropped. The
     /// verdict bytes of the points before the trap are in `out` even then, and the
     /// others are 0xFF (never a verdict code): that is how far the call got.
-    pub fn eval<T>(&self, store: &mut Store<T>, points: &[[f64; 3]], out: &mut [u8]) -> wasmtime::Result<u32> {
+    pub fn eval<T>(
+        &self,
+        store: &mut Store<T>,
+        points: &[[f64; 3]],
+        out: &mut [u8],
+    ) -> wasmtime::Result<u32> {
         let mut errors = 0;
         out.fill(0xFF);
         for (chunk, outs) in points.chunks(MAX_BATCH).zip(out.chunks_mut(MAX_BATCH)) {
@@ -182,9 +211,14 @@ impl CompiledInstance {
                 d[16..24].copy_from_slice(&p[2].to_le_bytes());
             }
             mem[VERDICTS_OFFSET as usize..VERDICTS_OFFSET as usize + chunk.len()].fill(0xFF);
-            let r = self.eval.call(&mut *store, (POINTS_OFFSET, chunk.len() as u32, VERDICTS_OFFSET));
+            let r = self.eval.call(
+                &mut *store,
+                (POINTS_OFFSET, chunk.len() as u32, VERDICTS_OFFSET),
+            );
             let mem = self.memory.data(&*store);
-            outs.copy_from_slice(&mem[VERDICTS_OFFSET as usize..VERDICTS_OFFSET as usize + chunk.len()]);
+            outs.copy_from_slice(
+                &mem[VERDICTS_OFFSET as usize..VERDICTS_OFFSET as usize + chunk.len()],
+            );
             errors += r?;
         }
         Ok(errors)
