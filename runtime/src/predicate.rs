@@ -486,23 +486,9 @@ impl Predicate {
                 }
             };
 
-        // The call's deadline: its own, cut to what is left of the predicate's budget.
-        let left = limits.predicate_time.saturating_sub(self.spent);
-        let budget_binds = left <= limits.deadline;
-        let deadline = started + limits.deadline.min(left);
-        let deadline_text = |i: usize| {
-            if budget_binds {
-                format!(
-                    "the predicate's time budget of {:?} (all calls together) is used up after {i} of {n} points",
-                    limits.predicate_time
-                )
-            } else {
-                format!(
-                    "the deadline of {:?} passed after {i} of {n} points",
-                    limits.deadline
-                )
-            }
-        };
+        let call = CallDeadline::new(&limits, self.spent, started);
+        let deadline = call.at;
+        let deadline_text = |i: usize| call.text(i, n);
         // A fresh instance for every call: the load's own is fresh until points ran.
         if self.live.as_ref().is_some_and(|l| l.used) {
             self.retire_live();
@@ -745,22 +731,9 @@ impl Predicate {
         let mut outcome = Outcome::Ok;
         let mut limit_message: Option<String> = None;
         let mut first_error: Option<(usize, u8)> = None;
-        let left = limits.predicate_time.saturating_sub(self.spent);
-        let budget_binds = left <= limits.deadline;
-        let deadline = started + limits.deadline.min(left);
-        let deadline_text = |i: usize| {
-            if budget_binds {
-                format!(
-                    "the predicate's time budget of {:?} (all calls together) is used up after {i} of {n} points",
-                    limits.predicate_time
-                )
-            } else {
-                format!(
-                    "the deadline of {:?} passed after {i} of {n} points",
-                    limits.deadline
-                )
-            }
-        };
+        let call = CallDeadline::new(&limits, self.spent, started);
+        let deadline = call.at;
+        let deadline_text = |i: usize| call.text(i, n);
         let Some(compiled) = self.compiled.clone() else {
             return self.evaluate_interpreted(points);
         };
@@ -976,6 +949,42 @@ fn mark_memory_denied(
                 "point {at} {p:?}: asked for more than the {} MiB memory limit",
                 limits.memory_bytes >> 20
             ));
+        }
+    }
+}
+
+/// When one call must end: its own deadline, cut to what is left of the predicate's
+/// time budget over all its calls, and the words for whichever of the two binds.
+struct CallDeadline {
+    at: Instant,
+    budget_binds: bool,
+    deadline: Duration,
+    budget: Duration,
+}
+
+impl CallDeadline {
+    fn new(limits: &Limits, spent: Duration, started: Instant) -> CallDeadline {
+        let left = limits.predicate_time.saturating_sub(spent);
+        CallDeadline {
+            at: started + limits.deadline.min(left),
+            budget_binds: left <= limits.deadline,
+            deadline: limits.deadline,
+            budget: limits.predicate_time,
+        }
+    }
+
+    /// Why the call stopped after `i` of its `n` points.
+    fn text(&self, i: usize, n: usize) -> String {
+        if self.budget_binds {
+            format!(
+                "the predicate's time budget of {:?} (all calls together) is used up after {i} of {n} points",
+                self.budget
+            )
+        } else {
+            format!(
+                "the deadline of {:?} passed after {i} of {n} points",
+                self.deadline
+            )
         }
     }
 }
