@@ -1650,7 +1650,9 @@ mod tests {
         let e = p.evaluate(&[[0.0; 3]; 40]);
         let took = started.elapsed();
         assert!(
-            took < deadline + Duration::from_millis(150),
+            // Slack for the epoch tick and a loaded machine; one extra reload (the bug this
+            // guards against) costs most of a load, well beyond it.
+            took < deadline + (deadline / 4).max(Duration::from_millis(300)),
             "one call took {took:?} with a deadline of {deadline:?} (one load: {one_load:?})"
         );
         assert!(

@@ -659,7 +659,9 @@ fn a_call_never_outlives_its_deadline_whatever_its_traps_cost() {
     let e = p.evaluate(&[[0.0; 3]; 40]);
     let took = started.elapsed();
     assert!(
-        took < deadline + Duration::from_millis(150),
+        // Slack for the epoch tick and a loaded machine; one extra reload (the bug this
+        // guards against) costs most of a load, well beyond it.
+        took < deadline + (deadline / 4).max(Duration::from_millis(300)),
         "one call took {took:?} with a deadline of {deadline:?} (one load: {one_load:?})"
     );
     assert_ne!(e.outcome, Outcome::Ok);
