@@ -11,7 +11,13 @@ use std::process::Command;
 fn main() {
     let manifest_dir = PathBuf::from(env::var("CARGO_MANIFEST_DIR").unwrap());
     let guest = manifest_dir.join("../guest-sdk");
-    for f in ["Cargo.toml", "Cargo.lock", "src"] {
+    for f in [
+        "Cargo.toml",
+        "Cargo.lock",
+        "src",
+        "interval/Cargo.toml",
+        "interval/src",
+    ] {
         println!("cargo:rerun-if-changed={}", guest.join(f).display());
     }
     // The guest compiles in the lowering and the IR (with its math library).
@@ -27,10 +33,13 @@ fn main() {
         );
     }
     println!("cargo:rerun-if-env-changed=STPR_GUEST_WASM");
+    println!("cargo:rerun-if-env-changed=STPR_INTERVAL_WASM");
 
-    // A prebuilt guest can be supplied (packaging, or a machine without the target).
-    if let Ok(path) = env::var("STPR_GUEST_WASM") {
+    // Prebuilt guests can be supplied (packaging, or a machine without the target).
+    if let (Ok(path), Ok(interval)) = (env::var("STPR_GUEST_WASM"), env::var("STPR_INTERVAL_WASM"))
+    {
         println!("cargo:rustc-env=STPR_GUEST_WASM_PATH={path}");
+        println!("cargo:rustc-env=STPR_INTERVAL_WASM_PATH={interval}");
         return;
     }
 
@@ -48,6 +57,8 @@ fn main() {
     cmd.current_dir(&guest)
         .args([
             "build",
+            // Both guests: the Python one and the interval evaluator.
+            "--workspace",
             "--locked",
             "--release",
             "--ignore-rust-version",
@@ -79,4 +90,9 @@ fn main() {
     }
     let wasm = target_dir.join("wasm32-wasip1/release/stpr_guest.wasm");
     println!("cargo:rustc-env=STPR_GUEST_WASM_PATH={}", wasm.display());
+    let interval = target_dir.join("wasm32-wasip1/release/stpr_interval_guest.wasm");
+    println!(
+        "cargo:rustc-env=STPR_INTERVAL_WASM_PATH={}",
+        interval.display()
+    );
 }

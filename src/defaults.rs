@@ -9,6 +9,12 @@ pub const SEED: u64 = 0;
 pub const RRT_ITERATIONS: usize = 20_000;
 /// Certificate-and-replan rounds before a path that still fails is `uncertified`.
 pub const MAX_REFINEMENTS: u32 = 8;
+/// Certified planning: cells are not split below this side (metres).
+pub const MIN_CELL: f64 = 0.01;
+/// Certified planning: the quadtree stops (undecided) at this many cells.
+pub const MAX_CELLS: usize = 200_000;
+/// Certified planning: seconds before it stops (undecided).
+pub const CERTIFIED_TIME_S: f64 = 30.0;
 /// Rejection sampling may try this many points per point kept.
 pub const TRIES_PER_POINT: usize = 200;
 

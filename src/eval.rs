@@ -12,7 +12,9 @@ use crate::defaults;
 use crate::export::{self, plot};
 use crate::generate::{generate_predicates, Generated, Transcript};
 use crate::llm::{LlmConfig, LlmKind};
-use crate::pipeline::{self, plan_scenario, PlanOptions, PlanReport, PlanRun, PlannerKind};
+use crate::pipeline::{
+    self, plan_scenario, PlanMode, PlanOptions, PlanReport, PlanRun, PlannerKind, Sampling,
+};
 use crate::scenario::{BodyModel, Scenario};
 
 /// What to evaluate.
@@ -272,6 +274,8 @@ pub fn run_eval(
                         no_constraints: vanilla_or_k.is_none(),
                         rrt_iterations: cfg.rrt_iterations,
                         body: cfg.body,
+                        // The paper's tables: its sampled method.
+                        sampling: Sampling::Random,
                         ..Default::default()
                     };
                     let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("");
@@ -297,6 +301,35 @@ pub fn run_eval(
                 by_config.push(((planner, vanilla_or_k.is_none(), vanilla_or_k), reports));
             }
         }
+        // Beside the paper's method: certified A* (cells decided by interval proofs).
+        // It does not sample, so replayed predicates give one answer: one run.
+        let mut certified = Vec::new();
+        if cfg.planners.contains(&PlannerKind::Astar) {
+            let runs = if live { cfg.runs } else { 1 };
+            for seed in 0..runs {
+                let opts = PlanOptions {
+                    planner: PlannerKind::Astar,
+                    seed,
+                    body: cfg.body,
+                    sampling: Sampling::Auto,
+                    ..Default::default()
+                };
+                let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("");
+                progress(&format!("{stem} {CERTIFIED_METHOD}"), total);
+                let run = if live {
+                    let g = &generations[seed as usize];
+                    match g.generated.is_some() {
+                        true => Some(run_on(g, &opts, sandbox)?),
+                        false => None,
+                    }
+                } else {
+                    Some(plan_scenario(path, &cfg.llm, &opts, sandbox)?)
+                };
+                if let Some(run) = run.filter(|r| r.report.mode == PlanMode::Certified) {
+                    certified.push(run.report);
+                }
+            }
+        }
         let scen_name = by_config
             .iter()
             .find_map(|(_, r)| r.first().map(|r| r.scenario.clone()))
@@ -313,6 +346,15 @@ pub fn run_eval(
                 density.push(row);
             }
             all_reports.extend(reports.iter().cloned());
+        }
+        if !certified.is_empty() {
+            table1.push(summarise(
+                &scen_name,
+                CERTIFIED_METHOD.into(),
+                None,
+                &certified,
+            ));
+            all_reports.extend(certified);
         }
         if let Some(run) = first_run {
             if by_config.iter().all(|(_, r)| !r.is_empty()) {
@@ -476,6 +518,8 @@ pub fn compare_models(
                         seed: run,
                         rrt_iterations: cfg.rrt_iterations,
                         body: cfg.body,
+                        // The paper's tables: its sampled method.
+                        sampling: Sampling::Random,
                         ..Default::default()
                     };
                     let r = run_on(&g, &opts, sandbox)?;
@@ -634,8 +678,16 @@ fn models_csv(rows: &[ModelRow]) -> String {
 
 /// Runs an evaluation makes in all.
 pub fn total_runs(cfg: &EvalConfig, scenarios: usize) -> u64 {
-    scenarios as u64 * cfg.runs * (cfg.planners.len() * (1 + cfg.k.len())) as u64
+    let certified = match cfg.planners.contains(&PlannerKind::Astar) {
+        true if cfg.llm.kind == LlmKind::Openai => cfg.runs,
+        true => 1,
+        false => 0,
+    };
+    scenarios as u64 * (cfg.runs * (cfg.planners.len() * (1 + cfg.k.len())) as u64 + certified)
 }
+
+/// The method name of certified rows in the tables.
+pub const CERTIFIED_METHOD: &str = "certified A*";
 
 /// The paper's figure: every method's first-seed path on one plot (PNG and SVG).
 fn plot_scenario(
@@ -712,7 +764,10 @@ pub fn markdown(table1: &[Row], density: &[Row], runs: u64, k: usize) -> String 
         "| scenario | method | prompting | sampling | planning | certification | total |"
     );
     let _ = writeln!(s, "| --- | --- | --- | --- | --- | --- | --- |");
-    for r in table1.iter().filter(|r| r.method.starts_with("STPR")) {
+    for r in table1
+        .iter()
+        .filter(|r| r.method.starts_with("STPR") || r.method == CERTIFIED_METHOD)
+    {
         let _ = writeln!(
             s,
             "| {} | {} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} |",

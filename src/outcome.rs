@@ -4,6 +4,7 @@
 //! `Found`.
 
 use serde::{Deserialize, Serialize};
+use stpr_planner::certified::CertifiedStatus;
 use stpr_planner::status::PlanStatus;
 
 use crate::scenario::Expected;
@@ -28,6 +29,9 @@ pub enum PlanOutcome {
     /// budget, or at once for the vanilla baseline, which does not refine): it is
     /// reported with its violations and is not an answer.
     Uncertified,
+    /// Certified mode: neither a safe path nor infeasibility was proved before a
+    /// budget (cells, minimum cell size, time) ran out; the report names the cells.
+    Undecided,
 }
 
 /// The exit-code table of `stpr plan`, shown by `--help` and README.
@@ -39,7 +43,11 @@ Exit codes:
   3  no valid path, proved: infeasible, invalid_start or invalid_goal
   4  uncertified: a path was returned but its certificate fails (the vanilla
      baseline, or an STPR run whose refinement rounds ran out)
-  5  no path, not proved: no_path_within_budget or timeout";
+  5  no path, not proved: no_path_within_budget, timeout or undecided
+
+In certified mode (the default when every predicate compiled) found and
+infeasible are proofs for the continuous problem (\"proof\": true); in sampled
+mode (--sampling random) infeasible is a proof for the planning lattice only.";
 
 impl PlanOutcome {
     /// The outcome of a planner's answer, given whether its path passed the
@@ -66,6 +74,7 @@ impl PlanOutcome {
             PlanOutcome::InvalidStart => "invalid_start",
             PlanOutcome::InvalidGoal => "invalid_goal",
             PlanOutcome::Uncertified => "uncertified",
+            PlanOutcome::Undecided => "undecided",
         }
     }
 
@@ -99,7 +108,22 @@ impl PlanOutcome {
             PlanOutcome::Found => 0,
             PlanOutcome::Infeasible | PlanOutcome::InvalidStart | PlanOutcome::InvalidGoal => 3,
             PlanOutcome::Uncertified => 4,
-            PlanOutcome::NoPathWithinBudget | PlanOutcome::Timeout => 5,
+            PlanOutcome::NoPathWithinBudget | PlanOutcome::Timeout | PlanOutcome::Undecided => 5,
+        }
+    }
+}
+
+impl PlanOutcome {
+    /// The outcome of a certified planner's answer, given whether its path passed the
+    /// certificate.
+    pub fn from_certified(status: &CertifiedStatus, certified: Option<bool>) -> PlanOutcome {
+        match status {
+            CertifiedStatus::Found { .. } if certified == Some(true) => PlanOutcome::Found,
+            CertifiedStatus::Found { .. } => PlanOutcome::Uncertified,
+            CertifiedStatus::Infeasible { .. } => PlanOutcome::Infeasible,
+            CertifiedStatus::Undecided { .. } => PlanOutcome::Undecided,
+            CertifiedStatus::InvalidStart { .. } => PlanOutcome::InvalidStart,
+            CertifiedStatus::InvalidGoal { .. } => PlanOutcome::InvalidGoal,
         }
     }
 }
@@ -166,6 +190,7 @@ mod tests {
             PlanOutcome::InvalidStart,
             PlanOutcome::InvalidGoal,
             PlanOutcome::Uncertified,
+            PlanOutcome::Undecided,
         ];
         for o in all {
             assert_eq!(

@@ -34,6 +34,8 @@ fn plan_refuses_bad_numbers() {
     refused(&["plan", &s, "--planner", "dijkstra"], "--planner");
     refused(&["plan", &s, "--temperature=-1"], "--temperature");
     refused(&["plan", &s, "--read-timeout-s", "0"], "--read-timeout-s");
+    refused(&["plan", &s, "--sampling", "dense"], "--sampling");
+    refused(&["plan", &s, "--min-cell", "0"], "--min-cell");
 }
 
 #[test]
@@ -57,7 +59,12 @@ fn help_lists_the_exit_codes() {
         let o = stpr(&args);
         assert_eq!(o.status.code(), Some(0));
         let t = text(&o);
-        for word in ["uncertified", "no_path_within_budget", "infeasible"] {
+        for word in [
+            "uncertified",
+            "no_path_within_budget",
+            "infeasible",
+            "undecided",
+        ] {
             assert!(t.contains(word), "{args:?} --help mentions {word}");
         }
     }

@@ -29,9 +29,12 @@ fn s1_and_s3_report_that_no_valid_path_exists() {
     assert_eq!(code, Some(3));
     assert_eq!(j["status"], "invalid_goal");
     assert!(j["message"].as_str().unwrap().contains("kitchen"));
-    // RRT* cannot prove it, so it must say that it found nothing, not that nothing
-    // exists; and it must not report a path either.
-    let (code, j) = plan_json(&scen("s1_camera.toml"), &["--planner", "rrtstar"]);
+    // Sampled, RRT* cannot prove it, so it must say that it found nothing, not that
+    // nothing exists; and it must not report a path either.
+    let (code, j) = plan_json(
+        &scen("s1_camera.toml"),
+        &["--planner", "rrtstar", "--sampling", "random"],
+    );
     assert_eq!(code, Some(5), "{}", j["message"]);
     assert_eq!(j["status"], "no_path_within_budget");
     assert!(j["message"].as_str().unwrap().contains("proves nothing"));
@@ -43,9 +46,56 @@ fn s1_and_s3_report_that_no_valid_path_exists() {
 }
 
 #[test]
+fn s1_to_s4_and_the_turtlebot3_house_are_answered_with_proofs() {
+    // The default mode: every predicate compiled, so the answers are proofs.
+    for (s, want, code) in [
+        ("s1_camera.toml", "infeasible", 3),
+        ("s2_hole.toml", "found", 0),
+        ("s3_raccoon.toml", "invalid_goal", 3),
+        ("s4_fireplace.toml", "found", 0),
+        ("tb3_house_wet_floor.toml", "infeasible", 3),
+    ] {
+        let (got, j) = plan_json(&scen(s), &[]);
+        assert_eq!(j["mode"], "certified", "{s}: {}", j["warnings"]);
+        assert_eq!(j["status"], want, "{s}: {}", j["message"]);
+        assert_eq!(got, Some(code), "{s}");
+        assert_eq!(j["proof"], true, "{s}");
+        assert_eq!(j["success"], true, "{s}");
+        assert!(j["cells"]["box_queries"].as_u64().unwrap() > 0, "{s}");
+        for a in j["audits"].as_array().unwrap() {
+            assert_eq!(a["tier"], "compiled", "{s}");
+            assert!(a["box_queries"].as_u64().unwrap() > 0, "{s}");
+        }
+        if want == "found" {
+            assert_eq!(j["certificate"]["kind"], "proof", "{s}");
+            assert_eq!(j["certificate"]["ok"], true, "{s}");
+            assert!(j["path"].as_array().unwrap().len() >= 2);
+        } else {
+            assert!(j["path"].as_array().unwrap().is_empty(), "{s}");
+        }
+    }
+    // The detour of S4 is much longer than the straight line through the hot door.
+    let (_, j) = plan_json(&scen("s4_fireplace.toml"), &[]);
+    assert!(j["length"].as_f64().unwrap() > 10.0);
+    // RRT* grows inside the FREE cells: its path is proved too, and on S1 the cells
+    // prove what RRT* alone never could.
+    let (code, j) = plan_json(&scen("s2_hole.toml"), &["--planner", "rrtstar"]);
+    assert_eq!(code, Some(0), "{}", j["message"]);
+    assert_eq!(j["proof"], true);
+    assert_eq!(j["certificate"]["kind"], "proof");
+    let (code, j) = plan_json(&scen("s1_camera.toml"), &["--planner", "rrtstar"]);
+    assert_eq!(code, Some(3), "{}", j["message"]);
+    assert_eq!(j["status"], "infeasible");
+    assert_eq!(j["proof"], true);
+}
+
+#[test]
 fn s2_and_s4_are_found_and_certified() {
     for s in ["s2_hole.toml", "s4_fireplace.toml"] {
-        let (code, j) = plan_json(&scen(s), &[]);
+        let (code, j) = plan_json(&scen(s), &["--sampling", "random"]);
+        assert_eq!(j["mode"], "sampled");
+        assert_eq!(j["proof"], false);
+        assert_eq!(j["certificate"]["kind"], "sampled");
         assert_eq!(code, Some(0), "{s}: {}", j["message"]);
         assert_eq!(j["status"], "found");
         assert_eq!(j["certificate"]["ok"], true);
@@ -72,8 +122,7 @@ fn s2_and_s4_are_found_and_certified() {
         assert!(audit["points"].as_u64().unwrap() > 1000);
         assert_eq!(j["clouds"][0]["points"], 1000);
     }
-    // The detour of S4 is much longer than the straight line through the hot door.
-    let (_, j) = plan_json(&scen("s4_fireplace.toml"), &[]);
+    let (_, j) = plan_json(&scen("s4_fireplace.toml"), &["--sampling", "random"]);
     assert!(j["length"].as_f64().unwrap() > 10.0);
     let (code, j) = plan_json(
         &scen("s2_hole.toml"),
@@ -103,7 +152,10 @@ fn vanilla_astar_violates_and_the_certificate_says_so() {
 #[test]
 fn sparse_clouds_are_refined_until_the_certificate_holds() {
     // With K = 20 the hole's cloud has gaps; whatever is returned must still be certified.
-    let (code, j) = plan_json(&scen("s2_hole.toml"), &["--k", "20", "--seed", "3"]);
+    let (code, j) = plan_json(
+        &scen("s2_hole.toml"),
+        &["--sampling", "random", "--k", "20", "--seed", "3"],
+    );
     assert_eq!(code, Some(0), "{}", j["message"]);
     assert_eq!(j["certificate"]["ok"], true);
     assert!(
@@ -120,7 +172,16 @@ fn a_path_whose_certificate_still_fails_is_uncertified_not_found() {
     // certificate, and an STPR run must say so with its own status and exit code.
     let (code, j) = plan_json(
         &scen("s2_hole.toml"),
-        &["--k", "20", "--seed", "3", "--max-refinements", "0"],
+        &[
+            "--sampling",
+            "random",
+            "--k",
+            "20",
+            "--seed",
+            "3",
+            "--max-refinements",
+            "0",
+        ],
     );
     assert_eq!(code, Some(4), "{}", j["message"]);
     assert_eq!(j["status"], "uncertified");
@@ -139,6 +200,8 @@ fn a_path_whose_certificate_still_fails_is_uncertified_not_found() {
     let o = stpr(&[
         "plan",
         &scen("s2_hole.toml"),
+        "--sampling",
+        "random",
         "--k",
         "20",
         "--seed",
@@ -195,6 +258,8 @@ fn exports_and_plots_are_written() {
     let o = stpr(&[
         "plan",
         &scen("s4_fireplace.toml"),
+        "--sampling",
+        "random",
         "--out",
         out.to_str().unwrap(),
         "--plot",

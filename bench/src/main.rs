@@ -2,6 +2,7 @@
 //! Numbers are measured side by side in one run (this machine is noisy, so compare
 //! the rows with each other rather than with numbers from another day).
 
+mod certified;
 mod planner;
 mod tiers;
 mod worlds;
@@ -28,6 +29,8 @@ pub enum Suite {
     /// The compiled tier vs the interpreted tier vs python3 vs native; compile times;
     /// with --eval, `stpr eval --runs 1` on each tier.
     Compiled,
+    /// Certified planning vs the paper's pipeline in CPython (needs scipy); S1-S4.
+    Certified,
 }
 
 #[derive(Parser, Debug)]
@@ -57,6 +60,7 @@ fn main() -> ExitCode {
         Suite::Scenarios => scenarios(args.rounds),
         Suite::Worlds => worlds::run(),
         Suite::Compiled => tiers::run(args.points, args.rounds, args.eval),
+        Suite::Certified => certified::run(args.rounds),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -68,7 +72,7 @@ fn main() -> ExitCode {
 }
 
 fn scenarios(rounds: usize) -> anyhow::Result<()> {
-    use stpr::pipeline::{plan_scenario, PlanOptions, PlannerKind};
+    use stpr::pipeline::{plan_scenario, PlanOptions, PlannerKind, Sampling};
     // The paper's Table 3, sampling + planning (STPR-A*, STPR-RRT*), seconds.
     let paper = [
         ("s1_camera", 0.13 + 1.20, 0.13 + 1.66),
@@ -94,6 +98,7 @@ fn scenarios(rounds: usize) -> anyhow::Result<()> {
                     planner,
                     k: 1000,
                     seed,
+                    sampling: Sampling::Random,
                     ..Default::default()
                 };
                 let ran = plan_scenario(&path, &llm, &opts, &sandbox)?;

@@ -43,3 +43,12 @@ pub fn is_unsafe_char(c: char) -> bool {
     c.is_control()
         || matches!(c, '\u{200E}' | '\u{200F}' | '\u{202A}'..='\u{202E}' | '\u{2066}'..='\u{2069}')
 }
+
+/// Box verdict byte of the interval guest: the predicate is False on every point.
+pub const BOX_ALLOWED: u8 = 0;
+/// Box verdict byte: the predicate is True on every point.
+pub const BOX_FORBIDDEN: u8 = 1;
+/// Box verdict byte: either answer, or an error, may occur in the box.
+pub const BOX_UNKNOWN: u8 = 2;
+/// `f64`s per box in the interval guest's input: xmin, xmax, ymin, ymax, zmin, zmax.
+pub const BOX_F64S: usize = 6;

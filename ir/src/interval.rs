@@ -26,7 +26,7 @@
 //! `if` on an unknown condition runs both branches and joins their locals.
 //! No I/O, threads or allocation beyond `alloc` vectors: usable inside a wasm guest.
 
-use crate::{mathlib, BinOp, Expr, Fun, Func, Module, Ret, Stmt, Ty, UnOp};
+use crate::{mathlib, BinOp, Expr, Fun, Func, Module, Ret, Slot, Stmt, Ty, UnOp};
 
 /// Extra ulps added on each side of a correctly rounded op's result.
 pub const BASIC_ULPS: u32 = 1;
@@ -1051,41 +1051,145 @@ fn join_exits(a: &mut Vec<Option<Vec<AVal>>>, b: Vec<Option<Vec<AVal>>>) {
     }
 }
 
-fn stmts(body: &[Stmt], locals: Vec<AVal>, rets: &mut Rets) -> Flow {
+/// What is known on the current path: conditions of the enclosing `if`s with the
+/// branch taken, and locals that hold the value of an expression that has not been
+/// invalidated since. Python's `a and b` lowers to "t = a; if t: t = b" (or to
+/// "if a: return b else: return a"), so without this a False `b` under an unknown `a`
+/// would still be Unknown; with it, the else branch knows `t` (and `a`) is False.
+#[derive(Clone, Default)]
+struct Facts<'e> {
+    /// Bool expressions with their value on this path.
+    known: Vec<(&'e Expr, bool)>,
+    /// `slot` was last set to this expression (which does not read it).
+    holds: Vec<(Slot, &'e Expr)>,
+}
+
+fn reads(e: &Expr, slot: Slot) -> bool {
+    let mut r = false;
+    crate::visit_expr(e, &mut |x| r |= matches!(x, Expr::Local(s) if *s == slot));
+    r
+}
+
+/// Slots any `Set` under `body` may write.
+fn written(body: &[Stmt], out: &mut Vec<Slot>) {
+    for s in body {
+        match s {
+            Stmt::Set(slot, _) => out.push(*slot),
+            Stmt::If(_, a, b) => {
+                written(a, out);
+                written(b, out);
+            }
+            Stmt::Block(b) => written(b, out),
+            _ => {}
+        }
+    }
+}
+
+impl<'e> Facts<'e> {
+    /// The value of `e` on this path, if a fact gives it.
+    fn value_of(&self, e: &Expr) -> Option<bool> {
+        let (inner, negated) = match e {
+            Expr::Un(UnOp::Not, a) => (&**a, true),
+            _ => (e, false),
+        };
+        self.known
+            .iter()
+            .find(|(f, _)| *f == e || *f == inner)
+            .map(|&(f, v)| if f == e { v } else { v != negated })
+    }
+
+    /// `slot` changes: forget what read it or what it held.
+    fn forget(&mut self, slot: Slot) {
+        self.known.retain(|(f, _)| !reads(f, slot));
+        self.holds.retain(|(s, e)| *s != slot && !reads(e, slot));
+    }
+
+    /// The facts of the branch where `c` is `v`, and the locals refined by them.
+    fn branch(&self, c: &'e Expr, v: bool, locals: &mut [AVal]) -> Facts<'e> {
+        let mut f = self.clone();
+        f.known.push((c, v));
+        let (inner, negated) = match c {
+            Expr::Un(UnOp::Not, a) => (&**a, true),
+            _ => (c, false),
+        };
+        let mut refine = |slot: Slot, val: bool| {
+            if let Some(AVal::B(_)) = locals.get(slot as usize) {
+                locals[slot as usize] = AVal::B(BI::point(val));
+            }
+        };
+        if let Expr::Local(s) = inner {
+            refine(*s, v != negated);
+        }
+        for &(slot, e) in &self.holds {
+            if e == c {
+                refine(slot, v);
+            } else if e == inner {
+                refine(slot, v != negated);
+            }
+        }
+        f
+    }
+}
+
+fn eval_known(e: &Expr, locals: &[AVal], facts: &Facts) -> AVal {
+    match facts.value_of(e) {
+        Some(v) => AVal::B(BI::point(v)),
+        None => expr(e, locals),
+    }
+}
+
+fn stmts<'e>(body: &'e [Stmt], locals: Vec<AVal>, rets: &mut Rets, facts: &Facts<'e>) -> Flow {
+    let mut facts = facts.clone();
     let mut cur = Some(locals);
     let mut exits: Vec<Option<Vec<AVal>>> = Vec::new();
     for s in body {
         let Some(mut l) = cur.take() else { break };
         match s {
             Stmt::Set(slot, e) => {
-                let v = expr(e, &l);
+                let v = eval_known(e, &l, &facts);
                 if let Some(x) = l.get_mut(*slot as usize) {
                     *x = v;
+                }
+                facts.forget(*slot);
+                if !reads(e, *slot) {
+                    facts.holds.push((*slot, e));
                 }
                 cur = Some(l);
             }
             Stmt::If(c, a, b) => {
-                let c = expr(c, &l).b();
+                let cv = eval_known(c, &l, &facts).b();
                 let mut next = None;
-                if c.t {
-                    let fl = stmts(a, l.clone(), rets);
+                if cv.t {
+                    let mut lt = l.clone();
+                    let ft = facts.branch(c, true, &mut lt);
+                    let fl = stmts(a, lt, rets, &ft);
                     next = join_locals(next, fl.next);
                     join_exits(&mut exits, fl.exits);
                 }
-                if c.f {
-                    let fl = stmts(b, l, rets);
+                if cv.f {
+                    let mut lf = l;
+                    let ff = facts.branch(c, false, &mut lf);
+                    let fl = stmts(b, lf, rets, &ff);
                     next = join_locals(next, fl.next);
                     join_exits(&mut exits, fl.exits);
                 }
+                // What the branches wrote is no longer known after them.
+                let mut w = Vec::new();
+                written(a, &mut w);
+                written(b, &mut w);
+                w.into_iter().for_each(|slot| facts.forget(slot));
                 cur = next;
             }
             Stmt::Block(b) => {
-                let mut fl = stmts(b, l, rets);
+                let mut fl = stmts(b, l, rets, &facts);
                 let mut next = fl.next;
                 if !fl.exits.is_empty() {
                     next = join_locals(next, fl.exits.remove(0));
                 }
                 join_exits(&mut exits, fl.exits);
+                let mut w = Vec::new();
+                written(b, &mut w);
+                w.into_iter().for_each(|slot| facts.forget(slot));
                 cur = next;
             }
             Stmt::Exit(n) => {
@@ -1095,7 +1199,7 @@ fn stmts(body: &[Stmt], locals: Vec<AVal>, rets: &mut Rets) -> Flow {
             }
             Stmt::Return(Ret::Value(es)) => {
                 if es.len() == 1 {
-                    match expr(&es[0], &l) {
+                    match eval_known(&es[0], &l, &facts) {
                         AVal::B(b) => {
                             rets.t |= b.t;
                             rets.f |= b.f;
@@ -1126,7 +1230,7 @@ fn run(f: &Func, params: &[FI]) -> Rets {
         *l = AVal::F(*p);
     }
     let mut rets = Rets::default();
-    let fl = stmts(&f.body, locals, &mut rets);
+    let fl = stmts(&f.body, locals, &mut rets, &Facts::default());
     // Falling off the end (or an exit past every block) returns None: not a bool.
     if fl.next.is_some() || fl.exits.iter().any(|e| e.is_some()) {
         rets.err = true;

@@ -605,3 +605,131 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn python_and_is_decided_when_its_second_operand_is_false() {
+    use BinOp::*;
+    // x in [0, 2] makes `x < 1` unknown; y in [0, 1] makes `y > 5` False.
+    let x_lt_1 = || b(FLt, l(0), f(1.0));
+    let y_gt_5 = || b(FGt, l(1), f(5.0));
+    // `t = x < 1 and y > 5` as a value: t = a; if t: t = b.
+    let value = module(
+        "and_value",
+        vec![Ty::Bool],
+        vec![
+            Stmt::Set(3, x_lt_1()),
+            Stmt::If(l(3), vec![Stmt::Set(3, y_gt_5())], vec![]),
+            ret(l(3)),
+        ],
+    );
+    // `return x < 1 and y > 5`: if a: return b else: return a.
+    let returned = module(
+        "and_return",
+        vec![],
+        vec![Stmt::If(x_lt_1(), vec![ret(y_gt_5())], vec![ret(x_lt_1())])],
+    );
+    // `or` the other way round: if not a: return b else: return a.
+    let or = module(
+        "or_return",
+        vec![],
+        vec![Stmt::If(
+            u(UnOp::Not, x_lt_1()),
+            vec![ret(y_gt_5())],
+            vec![ret(x_lt_1())],
+        )],
+    );
+    for m in [&value, &returned] {
+        assert_eq!(
+            eval_box(m, (0.0, 2.0), (0.0, 1.0), (0.0, 0.0)),
+            BoxVerdict::Allowed,
+            "{}",
+            m.object
+        );
+        // With y > 5 unknown too, the answer is unknown.
+        assert_eq!(
+            eval_box(m, (0.0, 2.0), (0.0, 10.0), (0.0, 0.0)),
+            BoxVerdict::Unknown
+        );
+    }
+    // x < 1 or y > 5 with x in [0, 2], y in [0, 1]: True for x < 1, False else.
+    assert_eq!(
+        eval_box(&or, (0.0, 2.0), (0.0, 1.0), (0.0, 0.0)),
+        BoxVerdict::Unknown
+    );
+    assert_eq!(
+        eval_box(&or, (0.0, 0.5), (0.0, 10.0), (0.0, 0.0)),
+        BoxVerdict::Forbidden
+    );
+    // A fact dies when what it read changes: t = x < 1; x2 = ...; the refinement of
+    // `t` must not survive a new value of the slot it was computed from.
+    let stale = module(
+        "stale",
+        vec![Ty::Bool, Ty::F64],
+        vec![
+            Stmt::Set(4, l(0)),
+            Stmt::Set(3, b(FLt, l(4), f(1.0))),
+            Stmt::Set(4, f(5.0)),
+            Stmt::If(
+                b(FLt, l(4), f(1.0)),
+                vec![ret(Expr::B(true))],
+                vec![ret(l(3))],
+            ),
+        ],
+    );
+    // 5 < 1 is False, so the else branch returns t = x < 1: unknown on x in [0, 2].
+    assert_eq!(
+        eval_box(&stale, (0.0, 2.0), (0.0, 1.0), (0.0, 0.0)),
+        BoxVerdict::Unknown
+    );
+}
+
+/// Bool expressions over float comparisons of the parameters and bool locals 3..6.
+fn bool_prog_expr() -> impl Strategy<Value = Expr> {
+    let atom = prop_oneof![
+        (0u16..3, -2.0f64..2.0).prop_map(|(s, c)| b(BinOp::FLt, l(s), f(c))),
+        (3u16..6).prop_map(l),
+    ];
+    atom.prop_recursive(2, 6, 2, |inner| {
+        prop_oneof![
+            (inner.clone(), inner.clone()).prop_map(|(a, d)| b(BinOp::BAnd, a, d)),
+            (inner.clone(), inner.clone()).prop_map(|(a, d)| b(BinOp::BOr, a, d)),
+            inner.prop_map(|a| u(UnOp::Not, a)),
+        ]
+    })
+}
+
+/// Statements that set bool locals under nested ifs, and sometimes return.
+fn bool_prog_stmts() -> impl Strategy<Value = Vec<Stmt>> {
+    let leaf = prop_oneof![
+        (3u16..6, bool_prog_expr()).prop_map(|(s, e)| Stmt::Set(s, e)),
+        bool_prog_expr().prop_map(ret),
+    ];
+    let stmt = leaf.prop_recursive(3, 16, 3, |inner| {
+        (
+            bool_prog_expr(),
+            prop::collection::vec(inner.clone(), 0..3),
+            prop::collection::vec(inner, 0..3),
+        )
+            .prop_map(|(c, a, d)| Stmt::If(c, a, d))
+    });
+    prop::collection::vec(stmt, 1..5)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(3000),
+        ..ProptestConfig::default()
+    })]
+
+    #[test]
+    fn path_facts_keep_boxes_sound((bx, pts) in boxes(), mut body in bool_prog_stmts(), last in bool_prog_expr()) {
+        // Branch facts and locals refined by them: never a verdict a point contradicts.
+        body.push(ret(last));
+        let m = module("facts", vec![Ty::Bool, Ty::Bool, Ty::Bool], body);
+        let v = eval_box(&m, bx[0], bx[1], bx[2]);
+        for p in &pts {
+            let pv = eval_predicate(&m, p[0], p[1], p[2]);
+            prop_assert!(point_ok(v, pv), "{:?} box {:?} verdict {:?} but point {:?} gives {:?}", m.predicate.body, bx, v, p, pv);
+        }
+    }
+}

@@ -8,12 +8,14 @@
 //! * [`CellLabel::Blocked`]: every state in the cell is closer than `R` to a point that
 //!   is certainly forbidden: a box on which a region answered `Forbidden` lies within
 //!   `R` of all four corners (distance to a box is convex, so the corners bound the
-//!   whole cell), or (sphere body) a convex static shape does.
+//!   whole cell), or a static shape's distance at the centre plus the half-diagonal
+//!   is below `R` (distance is 1-Lipschitz).
 //! * [`CellLabel::Mixed`]: neither was proved.
 
 use serde::Serialize;
 
 use crate::body::Body;
+use crate::footprint::Footprint;
 use crate::geometry::{Aabb, Point};
 use crate::region::{BoxVerdict, Region};
 use crate::shape::Shape;
@@ -145,12 +147,21 @@ pub enum Blocker {
     },
 }
 
+/// A static shape as the body sees it, with a cheap box to skip it by.
+struct Static {
+    name: String,
+    shape: Shape,
+    /// The cylinder's view: the shape's part in the band, projected to the plane.
+    footprint: Option<Footprint>,
+    /// Holds everything of the shape the body can meet (plane box for the cylinder).
+    reach: Option<Aabb>,
+}
+
 /// Labels cells against regions and static shapes, counting box queries.
 pub struct Labeller<'r, 'a> {
     /// The regions (static shapes can also come in as regions).
     pub regions: &'r mut [&'a mut dyn Region],
-    /// Static shapes with exact distances.
-    pub shapes: &'r [(String, Shape)],
+    statics: Vec<Static>,
     /// The robot's body.
     pub body: Body,
     /// The planning height (the sphere's centre height).
@@ -163,6 +174,49 @@ pub struct Labeller<'r, 'a> {
     pub box_queries: usize,
 }
 
+impl<'r, 'a> Labeller<'r, 'a> {
+    /// A labeller for `body` at `planning_height` (probe settings as in
+    /// [`crate::certified::CertifiedConfig`]). For the cylinder each static shape is cut
+    /// to the body's band once, here.
+    pub fn new(
+        regions: &'r mut [&'a mut dyn Region],
+        shapes: &[(String, Shape)],
+        body: Body,
+        planning_height: f64,
+        probe_min: f64,
+        probe_budget: usize,
+    ) -> Labeller<'r, 'a> {
+        let statics = shapes
+            .iter()
+            .map(|(name, shape)| {
+                let (footprint, reach) = match body {
+                    Body::Sphere { .. } => (None, Some(shape.aabb())),
+                    Body::Cylinder { z_min, z_max, .. } => {
+                        let f = Footprint::of(shape, z_min, z_max);
+                        let b = f.plane_box(0.0);
+                        (Some(f), b)
+                    }
+                };
+                Static {
+                    name: name.clone(),
+                    shape: shape.clone(),
+                    footprint,
+                    reach,
+                }
+            })
+            .collect();
+        Labeller {
+            regions,
+            statics,
+            body,
+            planning_height,
+            probe_min,
+            probe_budget,
+            box_queries: 0,
+        }
+    }
+}
+
 impl Labeller<'_, '_> {
     /// The heights a state's body reaches, widened by [`SLACK`].
     pub fn band(&self) -> (f64, f64) {
@@ -170,45 +224,48 @@ impl Labeller<'_, '_> {
         (a - SLACK, b + SLACK)
     }
 
-    /// Static shapes keep more than `R` from every state in `c`.
-    fn shapes_clear(&self, c: &Rect) -> bool {
-        let r = self.body.radius();
-        let (cx, cy) = c.centre();
-        match self.body {
-            Body::Sphere { .. } => {
-                let p = Point::new(cx, cy, self.planning_height);
-                let need = c.half_diag() + r + SLACK;
-                self.shapes.iter().all(|(_, s)| s.distance(&p) > need)
-            }
-            Body::Cylinder { z_min, z_max, .. } => {
-                // Every point near a state lies in the ball around the band's middle of
-                // radius sqrt((hd + R)^2 + (band/2)^2).
-                let p = Point::new(cx, cy, 0.5 * (z_min + z_max));
-                let need = (c.half_diag() + r + SLACK).hypot(0.5 * (z_max - z_min)) + SLACK;
-                self.shapes.iter().all(|(_, s)| s.distance(&p) > need)
-            }
+    /// The distance the body's metric gives from the state at `(x, y)` to static shape
+    /// `i` (3D from the planning height for the sphere, horizontal to the band's part
+    /// for the cylinder), exact below `cap`, else some value at least `cap`. Either
+    /// way 1-Lipschitz in `(x, y)`, which is what both labels rest on.
+    fn static_distance(&self, i: usize, x: f64, y: f64, cap: f64) -> f64 {
+        let st = &self.statics[i];
+        let far = |b: &Aabb| {
+            let p = match st.footprint {
+                Some(_) => Point::new(x, y, 0.5 * (b.min.z + b.max.z)),
+                None => Point::new(x, y, self.planning_height),
+            };
+            b.distance(&p) >= cap
+        };
+        match (&st.footprint, &st.reach) {
+            (_, None) => f64::INFINITY,
+            (_, Some(b)) if far(b) => cap,
+            (Some(f), _) => f.distance(&Point::new(x, y, 0.0), cap),
+            (None, _) => st.shape.distance(&Point::new(x, y, self.planning_height)),
         }
     }
 
-    /// A static shape within `R` of every point of `c` (sphere body, convex shapes only).
+    /// Static shapes keep more than `R` from every state in `c`: the distance at the
+    /// centre exceeds the half-diagonal plus `R`.
+    fn shapes_clear(&self, c: &Rect) -> bool {
+        let (cx, cy) = c.centre();
+        let need = c.half_diag() + self.body.radius() + SLACK;
+        (0..self.statics.len()).all(|i| self.static_distance(i, cx, cy, need * 2.0) > need)
+    }
+
+    /// A static shape within `R` of every state of `c`: the distance at the centre plus
+    /// the half-diagonal is below `R` (the distance is 1-Lipschitz).
     fn shape_blocker(&self, c: &Rect) -> Option<Blocker> {
-        let Body::Sphere { radius } = self.body else {
+        let (cx, cy) = c.centre();
+        let room = self.body.radius() - SLACK - c.half_diag();
+        if room <= 0.0 {
             return None;
-        };
-        for (name, s) in self.shapes {
-            if matches!(s, Shape::Mesh { .. }) {
-                continue;
-            }
-            let worst = c
-                .corners()
-                .iter()
-                .map(|&(x, y)| s.distance(&Point::new(x, y, self.planning_height)))
-                .fold(0.0, f64::max);
-            if worst < radius - SLACK {
-                return Some(Blocker::Shape { name: name.clone() });
-            }
         }
-        None
+        (0..self.statics.len())
+            .find(|&i| self.static_distance(i, cx, cy, room) < room)
+            .map(|i| Blocker::Shape {
+                name: self.statics[i].name.clone(),
+            })
     }
 
     /// The largest distance from a corner of `c` (a state) to the box `b` in the
@@ -236,80 +293,102 @@ impl Labeller<'_, '_> {
     /// state of `c` (the body's metric): depth first, nearest half first, halving the
     /// longest side down to `probe_min`, at most `probe_budget` queries per region.
     pub fn region_blocker(&mut self, c: &Rect) -> Option<Blocker> {
-        let all = vec![false; self.regions.len()];
-        self.region_blocker_skipping(c, &all)
+        let all = vec![vec![false; self.regions.len()]];
+        self.region_blockers(std::slice::from_ref(c), &all)
+            .remove(0)
     }
 
-    /// [`Labeller::region_blocker`] without the regions marked in `skip` (those that
-    /// already allowed the whole neighbourhood of `c`, so cannot block it).
-    fn region_blocker_skipping(&mut self, c: &Rect, skip: &[bool]) -> Option<Blocker> {
+    /// [`Labeller::region_blocker`] for many cells at once, without the regions marked
+    /// in `skip[i]` for cell `i` (those that allowed the whole neighbourhood of the
+    /// cell, so cannot block it). Each cell's search is the same depth-first search;
+    /// the searches advance in lockstep so that each step asks a region about one box
+    /// of every cell in a single batch (a box query crosses into the sandbox).
+    fn region_blockers(&mut self, cells: &[Rect], skip: &[Vec<bool>]) -> Vec<Option<Blocker>> {
+        let mut found: Vec<Option<Blocker>> = vec![None; cells.len()];
         let r = self.body.radius() - SLACK;
         if r <= 0.0 {
-            return None;
-        }
-        // A blocking box must be within r of the far corners: inside this rectangle,
-        // and at heights the body reaches.
-        let (x0, x1, y0, y1) = (c.x1 - r, c.x0 + r, c.y1 - r, c.y0 + r);
-        if x0 > x1 || y0 > y1 {
-            return None;
+            return found;
         }
         let (z0, z1) = match self.body {
             Body::Sphere { .. } => (self.planning_height - r, self.planning_height + r),
             Body::Cylinder { z_min, z_max, .. } => (z_min, z_max),
         };
-        let area = Aabb {
-            min: Point::new(x0, y0, z0),
-            max: Point::new(x1, y1, z1),
+        // A blocking box must be within r of the far corners: inside this rectangle,
+        // and at heights the body reaches.
+        let area = |c: &Rect| {
+            let (x0, x1, y0, y1) = (c.x1 - r, c.x0 + r, c.y1 - r, c.y0 + r);
+            (x0 <= x1 && y0 <= y1).then(|| Aabb {
+                min: Point::new(x0, y0, z0),
+                max: Point::new(x1, y1, z1),
+            })
         };
         for k in 0..self.regions.len() {
-            if skip.get(k) == Some(&true) {
-                continue;
-            }
-            let mut stack = vec![area];
-            let mut asked = 0;
-            while let Some(b) = stack.pop() {
-                if asked >= self.probe_budget {
+            // (cell, its stack, queries asked)
+            let mut searches: Vec<(usize, Vec<Aabb>, usize)> = cells
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| found[*i].is_none() && skip[*i].get(k) != Some(&true))
+                .filter_map(|(i, c)| area(c).map(|a| (i, vec![a], 0)))
+                .collect();
+            loop {
+                let mut batch = Vec::new();
+                let mut owners = Vec::new();
+                for (si, (i, stack, asked)) in searches.iter_mut().enumerate() {
+                    if found[*i].is_some() || *asked >= self.probe_budget {
+                        continue;
+                    }
+                    while let Some(b) = stack.pop() {
+                        if self.reach(&cells[*i], &b) < r {
+                            batch.push(b);
+                            owners.push(si);
+                            *asked += 1;
+                            break;
+                        }
+                    }
+                }
+                if batch.is_empty() {
                     break;
                 }
-                if self.reach(c, &b) >= r {
-                    continue;
-                }
-                asked += 1;
-                self.box_queries += 1;
-                match self.regions[k].classify_boxes(&[b])[0] {
-                    BoxVerdict::Forbidden => {
-                        return Some(Blocker::Region {
-                            name: self.regions[k].name().to_string(),
-                            forbidden: b,
-                        })
-                    }
-                    BoxVerdict::Allowed => {}
-                    BoxVerdict::Unknown => {
-                        let e = b.size();
-                        let ax = if e.x >= e.y && e.x >= e.z {
-                            0
-                        } else if e.y >= e.z {
-                            1
-                        } else {
-                            2
-                        };
-                        if e[ax] / 2.0 >= self.probe_min {
-                            let mid = 0.5 * (b.min[ax] + b.max[ax]);
-                            let (mut lo, mut hi) = (b, b);
-                            lo.max[ax] = mid;
-                            hi.min[ax] = mid;
-                            // Pop the nearer half first.
-                            if self.reach(c, &lo) <= self.reach(c, &hi) {
-                                stack.extend([hi, lo]);
+                self.box_queries += batch.len();
+                let verdicts = self.regions[k].classify_boxes(&batch);
+                for ((b, si), v) in batch.into_iter().zip(owners).zip(verdicts) {
+                    let i = searches[si].0;
+                    match v {
+                        BoxVerdict::Forbidden => {
+                            found[i] = Some(Blocker::Region {
+                                name: self.regions[k].name().to_string(),
+                                forbidden: b,
+                            });
+                        }
+                        BoxVerdict::Allowed => {}
+                        BoxVerdict::Unknown => {
+                            let e = b.size();
+                            let ax = if e.x >= e.y && e.x >= e.z {
+                                0
+                            } else if e.y >= e.z {
+                                1
                             } else {
-                                stack.extend([lo, hi]);
+                                2
+                            };
+                            if e[ax] / 2.0 >= self.probe_min {
+                                let mid = 0.5 * (b.min[ax] + b.max[ax]);
+                                let (mut lo, mut hi) = (b, b);
+                                lo.max[ax] = mid;
+                                hi.min[ax] = mid;
+                                // Pop the nearer half first.
+                                let c = &cells[i];
+                                if self.reach(c, &lo) <= self.reach(c, &hi) {
+                                    searches[si].1.extend([hi, lo]);
+                                } else {
+                                    searches[si].1.extend([lo, hi]);
+                                }
                             }
                         }
                     }
                 }
             }
         }
-        None
+        found
     }
 
     /// Why the state at `(x, y)` is proved unsafe, if it is.
@@ -340,22 +419,31 @@ impl Labeller<'_, '_> {
                 *f &= a[k];
             }
         }
-        cells
+        // Blockers: static shapes first (exact, cheap), then one batched search.
+        let mut out: Vec<(CellLabel, Option<Blocker>)> = cells
             .iter()
-            .zip(free)
-            .zip(allowed)
-            .map(|((c, f), skip)| {
-                if f {
-                    return (CellLabel::Free, None);
-                }
-                match self
-                    .shape_blocker(c)
-                    .or_else(|| self.region_blocker_skipping(c, &skip))
-                {
+            .zip(&free)
+            .map(|(c, &f)| match f {
+                true => (CellLabel::Free, None),
+                false => match self.shape_blocker(c) {
                     Some(b) => (CellLabel::Blocked, Some(b)),
                     None => (CellLabel::Mixed, None),
-                }
+                },
             })
-            .collect()
+            .collect();
+        let open: Vec<usize> = (0..cells.len())
+            .filter(|&i| out[i].0 == CellLabel::Mixed)
+            .collect();
+        let open_cells: Vec<Rect> = open.iter().map(|&i| cells[i]).collect();
+        let open_skip: Vec<Vec<bool>> = open.iter().map(|&i| allowed[i].clone()).collect();
+        for (i, b) in open
+            .into_iter()
+            .zip(self.region_blockers(&open_cells, &open_skip))
+        {
+            if let Some(b) = b {
+                out[i] = (CellLabel::Blocked, Some(b));
+            }
+        }
+        out
     }
 }

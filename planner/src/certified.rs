@@ -173,6 +173,104 @@ pub struct CertifiedResult {
     pub status: CertifiedStatus,
     /// What it cost.
     pub stats: CertifiedStats,
+    /// Every FREE cell at the end (for planners that search inside them: [`FreeSpace`]).
+    #[serde(skip)]
+    pub free_cells: Vec<Rect>,
+}
+
+/// The union of FREE cells as a space to plan in: an edge is valid when it lies in the
+/// union ([`segment_covered`]), so every state on it is proved safe.
+pub struct FreeSpace {
+    cells: Vec<Rect>,
+    bucket: f64,
+    buckets: HashMap<(i64, i64), Vec<usize>>,
+}
+
+impl FreeSpace {
+    /// Indexes `cells` in square buckets of side `bucket`.
+    pub fn new(cells: Vec<Rect>, bucket: f64) -> FreeSpace {
+        let bucket = bucket.max(1e-6);
+        let mut buckets: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
+        for (i, c) in cells.iter().enumerate() {
+            let k = |v: f64| (v / bucket).floor() as i64;
+            for x in k(c.x0)..=k(c.x1) {
+                for y in k(c.y0)..=k(c.y1) {
+                    buckets.entry((x, y)).or_default().push(i);
+                }
+            }
+        }
+        FreeSpace {
+            cells,
+            bucket,
+            buckets,
+        }
+    }
+
+    /// The cells that meet the segment's bounding box.
+    fn near(&self, a: (f64, f64), b: (f64, f64)) -> Vec<Rect> {
+        let k = |v: f64| (v / self.bucket).floor() as i64;
+        let mut ids: Vec<usize> = Vec::new();
+        for x in k(a.0.min(b.0))..=k(a.0.max(b.0)) {
+            for y in k(a.1.min(b.1))..=k(a.1.max(b.1)) {
+                if let Some(v) = self.buckets.get(&(x, y)) {
+                    ids.extend(v);
+                }
+            }
+        }
+        ids.sort_unstable();
+        ids.dedup();
+        let (x0, x1, y0, y1) = (a.0.min(b.0), a.0.max(b.0), a.1.min(b.1), a.1.max(b.1));
+        ids.into_iter()
+            .map(|i| self.cells[i])
+            .filter(|c| c.x0 <= x1 && x0 <= c.x1 && c.y0 <= y1 && y0 <= c.y1)
+            .collect()
+    }
+
+    /// The cells that meet some segment of `path` (the ones its certificate needs).
+    pub fn cells_along(&self, path: &[Point]) -> Vec<Rect> {
+        let mut out: Vec<Rect> = Vec::new();
+        for w in path.windows(2) {
+            for c in self.near((w[0].x, w[0].y), (w[1].x, w[1].y)) {
+                if clips((w[0].x, w[0].y), (w[1].x, w[1].y), &c) && !out.contains(&c) {
+                    out.push(c);
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Does the segment meet the closed rectangle?
+fn clips(a: (f64, f64), b: (f64, f64), c: &Rect) -> bool {
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for (p, q) in [
+        (-dx, a.0 - c.x0),
+        (dx, c.x1 - a.0),
+        (-dy, a.1 - c.y0),
+        (dy, c.y1 - a.1),
+    ] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return false;
+            }
+        } else {
+            let t = q / p;
+            if p < 0.0 {
+                t0 = t0.max(t);
+            } else {
+                t1 = t1.min(t);
+            }
+        }
+    }
+    t0 <= t1
+}
+
+impl crate::rrtstar::EdgeValidity for FreeSpace {
+    fn edge_valid(&self, a: &Point, b: &Point) -> bool {
+        let (p, q) = ((a.x, a.y), (b.x, b.y));
+        segment_covered(p, q, &self.near(p, q))
+    }
 }
 
 struct Leaf {
@@ -295,11 +393,19 @@ impl Tree {
         out
     }
 
-    fn split(&mut self, l: usize, lab: &mut Labeller) {
-        let kids = self.leaves[l].rect.split4();
-        let home = self.leaves[l].home;
-        self.remove(l);
-        for (rect, (label, blocker)) in kids.iter().zip(lab.label(&kids)) {
+    /// Splits each leaf of `ls` into its quadrants, labelling all of them in one batch.
+    fn split_all(&mut self, ls: &[usize], lab: &mut Labeller) {
+        let mut kids = Vec::with_capacity(4 * ls.len());
+        let mut homes = Vec::with_capacity(4 * ls.len());
+        for &l in ls {
+            let home = self.leaves[l].home;
+            self.remove(l);
+            for k in self.leaves[l].rect.split4() {
+                kids.push(k);
+                homes.push(home);
+            }
+        }
+        for ((rect, home), (label, blocker)) in kids.iter().zip(homes).zip(lab.label(&kids)) {
             self.add(Leaf {
                 rect: *rect,
                 label,
@@ -308,17 +414,6 @@ impl Tree {
                 home,
             });
         }
-    }
-}
-
-/// Shared edge between two adjacent rectangles: its midpoint.
-fn edge_midpoint(a: &Rect, b: &Rect) -> (f64, f64) {
-    if a.x1 == b.x0 || b.x1 == a.x0 {
-        let x = if a.x1 == b.x0 { a.x1 } else { a.x0 };
-        (x, 0.5 * (a.y0.max(b.y0) + a.y1.min(b.y1)))
-    } else {
-        let y = if a.y1 == b.y0 { a.y1 } else { a.y0 };
-        (0.5 * (a.x0.max(b.x0) + a.x1.min(b.x1)), y)
     }
 }
 
@@ -464,15 +559,67 @@ fn reachable(tree: &Tree, starts: &[usize], ok: impl Fn(CellLabel) -> bool) -> V
     v
 }
 
-/// A path through the FREE cells `cells` (consecutive ones adjacent): start, the
-/// shared edges' midpoints, goal; then shortened where a straight segment stays in
-/// their union. Every returned segment was checked with [`segment_covered`].
+/// The segment two edge-adjacent rectangles share.
+fn shared_edge(a: &Rect, b: &Rect) -> ((f64, f64), (f64, f64)) {
+    if a.x1 == b.x0 || b.x1 == a.x0 {
+        let x = if a.x1 == b.x0 { a.x1 } else { a.x0 };
+        ((x, a.y0.max(b.y0)), (x, a.y1.min(b.y1)))
+    } else {
+        let y = if a.y1 == b.y0 { a.y1 } else { a.y0 };
+        ((a.x0.max(b.x0), y), (a.x1.min(b.x1), y))
+    }
+}
+
+/// The point of segment `p`–`q` that minimises the distance from `a` plus the distance
+/// to `b` (convex along the segment: where the straight line `a`–`b` crosses it, else
+/// the better end).
+fn best_on_segment(a: (f64, f64), b: (f64, f64), p: (f64, f64), q: (f64, f64)) -> (f64, f64) {
+    let at = |t: f64| (p.0 + t * (q.0 - p.0), p.1 + t * (q.1 - p.1));
+    let cost = |t: f64| {
+        let c = at(t);
+        (c.0 - a.0).hypot(c.1 - a.1) + (c.0 - b.0).hypot(c.1 - b.1)
+    };
+    // Golden-section search on the convex cost.
+    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    for _ in 0..60 {
+        let (m1, m2) = (hi - g * (hi - lo), lo + g * (hi - lo));
+        if cost(m1) <= cost(m2) {
+            hi = m2;
+        } else {
+            lo = m1;
+        }
+    }
+    at(0.5 * (lo + hi))
+}
+
+/// A path through the FREE cells `cells` (consecutive ones adjacent): start, one point
+/// on each shared edge, goal. The edge points are pulled taut (each moved along its
+/// edge to shorten its two segments, a few sweeps), then the path is shortened where
+/// a straight segment stays in the cells' union. Consecutive points always share a
+/// cell, and every returned segment was checked with [`segment_covered`].
 fn path_through(cells: &[Rect], start: (f64, f64), goal: (f64, f64)) -> Option<Vec<(f64, f64)>> {
+    let portals: Vec<_> = cells
+        .windows(2)
+        .map(|p| shared_edge(&p[0], &p[1]))
+        .collect();
     let mut w = vec![start];
-    for p in cells.windows(2) {
-        w.push(edge_midpoint(&p[0], &p[1]));
+    for &(p, q) in &portals {
+        w.push((0.5 * (p.0 + q.0), 0.5 * (p.1 + q.1)));
     }
     w.push(goal);
+    for _ in 0..32 {
+        let mut moved = 0.0f64;
+        for k in 1..w.len() - 1 {
+            let (p, q) = portals[k - 1];
+            let n = best_on_segment(w[k - 1], w[k + 1], p, q);
+            moved = moved.max((n.0 - w[k].0).hypot(n.1 - w[k].1));
+            w[k] = n;
+        }
+        if moved < 1e-9 {
+            break;
+        }
+    }
     // Waypoint k lies on cell k-1's and cell k's boundary; a segment w[i]..w[j] can only
     // use cells i-1 ..= j (clamped), which keeps the check local.
     let cells_for = |i: usize, j: usize| &cells[i.saturating_sub(1)..j.min(cells.len())];
@@ -504,15 +651,14 @@ pub fn plan_certified(
     cfg: &CertifiedConfig,
 ) -> CertifiedResult {
     let t0 = Instant::now();
-    let mut lab = Labeller {
-        regions: problem.regions,
-        shapes: problem.shapes,
-        body: problem.body,
-        planning_height: problem.planning_height,
-        probe_min: cfg.probe_min,
-        probe_budget: cfg.probe_budget,
-        box_queries: 0,
-    };
+    let mut lab = Labeller::new(
+        problem.regions,
+        problem.shapes,
+        problem.body,
+        problem.planning_height,
+        cfg.probe_min,
+        cfg.probe_budget,
+    );
     let b = problem.bounds;
     let (s, g) = ((start.x, start.y), (goal.x, goal.y));
     let inside =
@@ -524,7 +670,14 @@ pub fn plan_certified(
             seconds: secs(t0.elapsed()),
             ..Default::default()
         };
+        let mut free_cells = Vec::new();
         if let Some(t) = tree {
+            free_cells = t
+                .leaves
+                .iter()
+                .filter(|l| l.alive && l.label == CellLabel::Free)
+                .map(|l| l.rect)
+                .collect();
             st.min_cell = f64::INFINITY;
             for l in t.leaves.iter().filter(|l| l.alive) {
                 st.cells += 1;
@@ -536,7 +689,11 @@ pub fn plan_certified(
                 }
             }
         }
-        CertifiedResult { status, stats: st }
+        CertifiedResult {
+            status,
+            stats: st,
+            free_cells,
+        }
     };
     if !inside(s) {
         let st = CertifiedStatus::InvalidStart {
@@ -757,9 +914,7 @@ pub fn plan_certified(
             }
             return st;
         }
-        for l in todo {
-            tree.split(l, &mut lab);
-        }
+        tree.split_all(&todo, &mut lab);
     }
 }
 
@@ -859,4 +1014,50 @@ pub fn certify_swept(
         }
     }
     cert
+}
+
+/// Checks a found path's proof again, on its own: every segment lies in the union of
+/// `cells` ([`segment_covered`]), and every region answers Allowed on each cell grown
+/// by `R` (plus [`SLACK`]) over the body's band, so the body at every state of the path
+/// keeps more than `R` from every forbidden point of the regions. (Static shapes are
+/// not asked again: the cells' static clearance came from exact distances.)
+pub fn certify_cells(
+    path: &[Point],
+    cells: &[Rect],
+    regions: &mut [&mut dyn Region],
+    body: Body,
+    planning_height: f64,
+) -> SweptCertificate {
+    let r = body.radius() + SLACK;
+    let (z0, z1) = body.z_band(planning_height, body.radius());
+    let boxes: Vec<Aabb> = cells
+        .iter()
+        .map(|c| c.to_box(r, z0 - SLACK, z1 + SLACK))
+        .collect();
+    let covered = path
+        .windows(2)
+        .all(|w| segment_covered((w[0].x, w[0].y), (w[1].x, w[1].y), cells))
+        && path
+            .first()
+            .is_some_and(|p| cells.iter().any(|c| c.contains(p.x, p.y)));
+    let mut allowed = vec![true; boxes.len()];
+    let mut box_queries = 0;
+    for reg in regions.iter_mut() {
+        box_queries += boxes.len();
+        for (a, v) in allowed.iter_mut().zip(reg.classify_boxes(&boxes)) {
+            *a &= v == BoxVerdict::Allowed;
+        }
+    }
+    let unproved: Vec<Aabb> = boxes
+        .iter()
+        .zip(&allowed)
+        .filter(|(_, a)| !**a)
+        .map(|(b, _)| *b)
+        .collect();
+    SweptCertificate {
+        ok: covered && unproved.is_empty(),
+        allowed_boxes: boxes.len() - unproved.len(),
+        unproved,
+        box_queries,
+    }
 }

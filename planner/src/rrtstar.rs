@@ -159,10 +159,32 @@ impl Buckets {
 /// assert!(path.path.windows(2).all(|e| checker.edge_valid(&e[0], &e[1])));
 /// ```
 pub fn plan(problem: &RrtProblem, cfg: &RrtStarConfig, checker: &ClearanceChecker) -> PlanStatus {
-    let started = Instant::now();
     if let Some(refused) = check_endpoints(checker, &problem.start, &problem.goal) {
         return refused;
     }
+    plan_in(problem, cfg, checker)
+}
+
+/// What RRT* asks of the space it grows in.
+pub trait EdgeValidity {
+    /// Is the straight edge from `a` (a valid state) to `b` valid, `b` included?
+    fn edge_valid(&self, a: &Point, b: &Point) -> bool;
+}
+
+impl EdgeValidity for ClearanceChecker {
+    fn edge_valid(&self, a: &Point, b: &Point) -> bool {
+        ClearanceChecker::edge_valid(self, a, b)
+    }
+}
+
+/// RRT* in any space that checks edges (the start must be valid; the goal is only
+/// reached through valid edges). [`plan`] is this with the endpoints checked first.
+pub fn plan_in(
+    problem: &RrtProblem,
+    cfg: &RrtStarConfig,
+    checker: &impl EdgeValidity,
+) -> PlanStatus {
+    let started = Instant::now();
     let d = cfg.dims.clamp(2, 3);
     let b = problem.bounds;
     let z0 = problem.start.z;

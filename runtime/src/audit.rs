@@ -120,6 +120,12 @@ pub struct Audit {
     /// interpreted tier was asked for).
     #[serde(default)]
     pub tier_reason: Option<String>,
+    /// Boxes asked about (interval evaluation, compiled predicates only).
+    #[serde(default)]
+    pub box_queries: u64,
+    /// Fuel spent on box queries (loading the interval evaluator included).
+    #[serde(default)]
+    pub box_fuel: u64,
 }
 
 /// Appends one JSON object per line; never rewrites what is there.
@@ -166,6 +172,8 @@ mod tests {
             output_dropped_bytes: 0,
             tier: crate::TierUsed::Interpreted,
             tier_reason: None,
+            box_queries: 0,
+            box_fuel: 0,
         };
         append_jsonl(&path, &a).unwrap();
         a.outcome = Outcome::Deadline;

@@ -17,6 +17,7 @@ pub mod audit;
 mod cache;
 pub mod compiled;
 mod host;
+mod interval;
 pub mod limits;
 mod predicate;
 mod prewarm;
@@ -26,6 +27,7 @@ pub mod verdict;
 
 pub use audit::{append_jsonl, Audit, FuelStats, Outcome};
 pub use cache::default_cache_dir;
+pub use interval::{BoxEvaluation, BoxVerdict, INTERVAL_WASM, MAX_BOXES};
 pub use limits::Limits;
 pub use predicate::{Evaluation, LoadInfo, Predicate, Rejected};
 pub use sandbox::{ModuleOrigin, Sandbox, SandboxOptions, GUEST_WASM};

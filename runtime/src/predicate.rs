@@ -39,16 +39,21 @@ const CHUNK: usize = 4096;
 /// and exit, libcalls, host stubs), on top of `Limits::max_wasm_stack`.
 const HOST_STACK_HEADROOM: usize = 4 << 20;
 
-/// Runs `f` on a fresh thread with a stack of `max_wasm_stack` plus headroom.
-/// wasmtime stops wasm at `max_wasm_stack` but does not check that the calling thread
-/// has that much stack: on a small thread (2 MiB is Rust's default) deep wasm recursion
-/// would overflow the host's stack and abort the process. A scoped thread costs tens
-/// of microseconds, small next to a load or a batch.
+/// Runs `f` where at least `max_wasm_stack` plus headroom of native stack is free:
+/// on the calling thread when it has that much left, else on a fresh thread with a
+/// stack that large. wasmtime stops wasm at `max_wasm_stack` but does not check that
+/// the calling thread has that much stack: on a small thread (2 MiB is Rust's default)
+/// deep wasm recursion would overflow the host's stack and abort the process. A scoped
+/// thread costs tens of microseconds: small next to a load or a batch, large next to
+/// a box query, which is why a thread with room (the main one) runs `f` itself.
 pub(crate) fn on_guest_stack<R: Send>(
     limits: &Limits,
     f: impl FnOnce() -> R + Send,
 ) -> std::result::Result<R, String> {
     let size = limits.max_wasm_stack.saturating_add(HOST_STACK_HEADROOM);
+    if stacker::remaining_stack().is_some_and(|left| left >= size) {
+        return Ok(f());
+    }
     std::thread::scope(|scope| {
         let handle = std::thread::Builder::new()
             .name("stpr-guest".into())
@@ -131,21 +136,23 @@ pub struct LoadInfo {
 
 /// An untrusted predicate in its own sandboxed instance.
 pub struct Predicate {
-    sandbox: Sandbox,
+    pub(crate) sandbox: Sandbox,
     source: String,
     object: Option<String>,
     info: LoadInfo,
     live: Option<Live>,
-    audit: Audit,
+    pub(crate) audit: Audit,
     fuel_samples: Vec<u64>,
     /// Wall time used so far against `Limits::predicate_time`.
-    spent: Duration,
+    pub(crate) spent: Duration,
     /// The state right after loading, to start later instances from.
     pristine: Option<Pristine>,
     /// The compiled module when the points run on the compiled tier.
-    compiled: Option<Arc<CompiledPredicate>>,
+    pub(crate) compiled: Option<Arc<CompiledPredicate>>,
     /// Lowering (in the guest) plus compiling, when it was tried and succeeded.
     compile_time: Option<Duration>,
+    /// The interval evaluator's instance, made at the first box query.
+    pub(crate) interval: Option<crate::interval::IntervalLive>,
 }
 
 /// Bytes per wasm page.
@@ -319,6 +326,8 @@ impl Predicate {
             output_dropped_bytes: 0,
             tier: TierUsed::Interpreted,
             tier_reason: None,
+            box_queries: 0,
+            box_fuel: 0,
         };
         let result = if object.is_some_and(has_unsafe_char) {
             Err((
@@ -390,6 +399,7 @@ impl Predicate {
                     pristine,
                     compiled,
                     compile_time,
+                    interval: None,
                 })
             }
             Err((outcome, message)) => {
@@ -790,7 +800,7 @@ impl Predicate {
             }
             if let Err(e) = result {
                 let at = i + ran;
-                let (kind, msg) = classify(&e, store.data());
+                let (kind, msg) = classify_trap(&e, store.data());
                 let msg = match kind {
                     PointError::OutOfFuel => "the batch's fuel budget is used up".to_owned(),
                     PointError::Deadline => deadline_text(at),
@@ -955,15 +965,15 @@ fn mark_memory_denied(
 
 /// When one call must end: its own deadline, cut to what is left of the predicate's
 /// time budget over all its calls, and the words for whichever of the two binds.
-struct CallDeadline {
-    at: Instant,
+pub(crate) struct CallDeadline {
+    pub(crate) at: Instant,
     budget_binds: bool,
     deadline: Duration,
     budget: Duration,
 }
 
 impl CallDeadline {
-    fn new(limits: &Limits, spent: Duration, started: Instant) -> CallDeadline {
+    pub(crate) fn new(limits: &Limits, spent: Duration, started: Instant) -> CallDeadline {
         let left = limits.predicate_time.saturating_sub(spent);
         CallDeadline {
             at: started + limits.deadline.min(left),
@@ -975,14 +985,19 @@ impl CallDeadline {
 
     /// Why the call stopped after `i` of its `n` points.
     fn text(&self, i: usize, n: usize) -> String {
+        self.text_for(i, n, "points")
+    }
+
+    /// Why the call stopped after `i` of its `n` points, boxes, ... (`what`).
+    pub(crate) fn text_for(&self, i: usize, n: usize, what: &str) -> String {
         if self.budget_binds {
             format!(
-                "the predicate's time budget of {:?} (all calls together) is used up after {i} of {n} points",
+                "the predicate's time budget of {:?} (all calls together) is used up after {i} of {n} {what}",
                 self.budget
             )
         } else {
             format!(
-                "the deadline of {:?} passed after {i} of {n} points",
+                "the deadline of {:?} passed after {i} of {n} {what}",
                 self.deadline
             )
         }
@@ -1129,7 +1144,7 @@ fn run_chunk(
             let short_budget = meter.budget < meter.per_point;
             let batch_left = meter.batch_left.saturating_sub(failed_fuel);
             let memory_denied = meter.memory_denied.clone();
-            let (kind, msg) = classify(&err, live.store.data());
+            let (kind, msg) = classify_trap(&err, live.store.data());
             let batch_wide = batch_exhausted
                 || kind == PointError::Deadline
                 || (kind == PointError::OutOfFuel && short_budget);
@@ -1158,7 +1173,7 @@ fn run_chunk(
 }
 
 /// Maps a wasm-level failure to what the user should hear.
-fn classify(err: &wasmtime::Error, state: &HostState) -> (PointError, String) {
+pub(crate) fn classify_trap(err: &wasmtime::Error, state: &HostState) -> (PointError, String) {
     if err.downcast_ref::<BatchFuelExhausted>().is_some() {
         return (
             PointError::OutOfFuel,
@@ -1266,7 +1281,7 @@ fn instantiate_and_load(
     let fuel = budget.fuel;
     let spent = move |store: &Store<HostState>| fuel.saturating_sub(store.get_fuel().unwrap_or(0));
     let fail = |e: wasmtime::Error, store: &Store<HostState>| -> (Outcome, String) {
-        let (kind, msg) = classify(&e, store.data());
+        let (kind, msg) = classify_trap(&e, store.data());
         (outcome_of(kind), format!("while loading: {msg}"))
     };
     audit.instances += 1;
@@ -1556,7 +1571,7 @@ fn lower_in_guest(
             Err(crate::escape_for_terminal(&text).into_owned())
         }
         Err(e) => {
-            let (_, msg) = classify(&e, store.data());
+            let (_, msg) = classify_trap(&e, store.data());
             Err(format!("lowering in the guest failed: {msg}"))
         }
     }

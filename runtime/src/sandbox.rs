@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -14,6 +14,7 @@ use wasmtime::{Config, Engine, InstancePre, Linker, Module, OperatorCost, OptLev
 use crate::cache::{cache_key, default_cache_dir, ArtifactCache, Lookup};
 use crate::compiled::CompiledPredicate;
 use crate::host::{define_imports, HostState};
+use crate::interval::IntervalModule;
 use crate::limits::Limits;
 use crate::predicate::{Predicate, Rejected};
 use crate::tier::Tier;
@@ -95,10 +96,28 @@ pub(crate) struct Inner {
     /// Compiled predicate modules by the sha256 of their IR: a predicate loaded again
     /// (fuzz, sampling, plans) skips Cranelift.
     pub compiled_cache: Mutex<HashMap<[u8; 32], Arc<CompiledPredicate>>>,
+    /// The artifact cache's directory (the interval guest is cached there too).
+    cache_dir: Option<PathBuf>,
+    /// The interval guest, compiled at the first box query of any predicate.
+    interval: OnceLock<std::result::Result<IntervalModule, String>>,
     _ticker: Ticker,
 }
 
 impl Inner {
+    /// The interval guest for this engine (compiled, or loaded from the cache, once).
+    pub(crate) fn interval_module(&self) -> std::result::Result<&IntervalModule, String> {
+        self.interval
+            .get_or_init(|| {
+                let cache = self
+                    .cache_dir
+                    .as_deref()
+                    .and_then(|d| ArtifactCache::open(d).ok());
+                IntervalModule::new(&self.engine, cache.as_ref())
+            })
+            .as_ref()
+            .map_err(Clone::clone)
+    }
+
     /// A store for one fresh instance: memory cap, load fuel, and the deadline armed.
     pub(crate) fn fresh_store(&self) -> wasmtime::Result<wasmtime::Store<HostState>> {
         let limits = &self.limits;
@@ -195,6 +214,8 @@ impl Sandbox {
                 tier: opts.tier,
                 compiled_linker,
                 compiled_cache: Mutex::new(HashMap::new()),
+                cache_dir: opts.cache_dir.clone(),
+                interval: OnceLock::new(),
                 _ticker: ticker,
             }),
         })

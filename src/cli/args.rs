@@ -8,7 +8,7 @@ use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Args, ValueEnum};
 use stpr::defaults;
 use stpr::llm::{LlmConfig, LlmKind};
-use stpr::pipeline::PlannerKind;
+use stpr::pipeline::{PlannerKind, Sampling};
 use stpr::scenario::BodyModel;
 
 /// A finite number greater than zero.
@@ -50,6 +50,12 @@ pub fn body_parser() -> impl clap::builder::TypedValueParser<Value = BodyModel> 
 pub fn planner_parser() -> impl clap::builder::TypedValueParser<Value = PlannerKind> {
     PossibleValuesParser::new(PlannerKind::ALL.map(PlannerKind::as_str))
         .map(|s| s.parse::<PlannerKind>().expect("a listed planner parses"))
+}
+
+/// `auto`, `certified` or `random`.
+pub fn sampling_parser() -> impl clap::builder::TypedValueParser<Value = Sampling> {
+    PossibleValuesParser::new(Sampling::ALL.map(Sampling::as_str))
+        .map(|s| s.parse::<Sampling>().expect("a listed mode parses"))
 }
 
 /// Sandbox limits shared by the commands that run predicates.

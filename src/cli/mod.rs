@@ -38,7 +38,8 @@ enum Command {
     World(world::WorldArgs),
     /// Run A* on every problem of a MovingAI scenario and check the optimal lengths.
     Movingai(world::MovingAiArgs),
-    /// Plan a scenario end to end: predicates, sampling, planning, certificate.
+    /// Plan a scenario end to end: predicates, then proofs on cells (certified) or
+    /// sampling, planning and a certificate (the paper's method).
     Plan(plan::PlanArgs),
     /// Reproduce the paper's tables over scenarios, planners, seeds and K.
     Eval(eval::EvalArgs),

@@ -6,11 +6,15 @@ use std::process::ExitCode;
 use clap::Args;
 use stpr::defaults;
 use stpr::export;
-use stpr::pipeline::{plan_scenario, PlanOptions, PlanReport, PlannerKind};
+use stpr::pipeline::{
+    plan_scenario, PathCertificate, PlanMode, PlanOptions, PlanReport, PlannerKind, Sampling,
+};
 use stpr::scenario::BodyModel;
 use stpr::InputError;
 
-use super::args::{at_least_one, body_parser, planner_parser, positive, LlmArgs, TierArg};
+use super::args::{
+    at_least_one, body_parser, planner_parser, positive, sampling_parser, LlmArgs, TierArg,
+};
 use super::term::clean;
 
 #[derive(Args, Debug)]
@@ -19,7 +23,16 @@ pub struct PlanArgs {
     pub scenario: PathBuf,
     #[arg(long, default_value = "astar", value_parser = planner_parser())]
     pub planner: PlannerKind,
-    /// Points sampled per constraint region (the paper's K).
+    /// certified: interval proofs on a cell decomposition (found and infeasible are
+    /// proofs, else undecided); random: the paper's K samples per region; auto:
+    /// certified when every predicate compiled (and neither --lattice nor
+    /// --no-constraints is given), else random.
+    #[arg(long, default_value = "auto", value_parser = sampling_parser())]
+    pub sampling: Sampling,
+    /// Certified mode: cells are not split below this side (m).
+    #[arg(long, default_value_t = defaults::MIN_CELL, value_parser = positive)]
+    pub min_cell: f64,
+    /// Points sampled per constraint region (the paper's K; sampled mode).
     #[arg(long, default_value_t = defaults::K, value_parser = at_least_one)]
     pub k: usize,
     #[arg(long, default_value_t = defaults::SEED)]
@@ -69,6 +82,8 @@ impl From<&PlanArgs> for PlanOptions {
             rrt_iterations: a.rrt_iterations,
             max_refinements: a.max_refinements,
             body: a.body,
+            sampling: a.sampling,
+            min_cell: a.min_cell,
         }
     }
 }
@@ -105,16 +120,38 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<ExitCode> {
 
 /// The human-readable report.
 fn summary(r: &PlanReport) -> String {
-    let mut s = format!("{} — {} ({})\n", r.scenario, r.status, r.method());
+    let mode = match (r.mode, r.proof) {
+        (PlanMode::Certified, true) => "certified, proved",
+        (PlanMode::Certified, false) => "certified, not proved",
+        (PlanMode::Sampled, _) => "sampled",
+    };
+    let mut s = format!("{} — {} ({}, {mode})\n", r.scenario, r.status, r.method());
     if let Some(l) = r.length {
         s += &format!("  path: {} points, {:.2} m\n", r.path.len(), l);
     }
-    if let Some(c) = &r.certificate {
+    match &r.certificate {
+        Some(PathCertificate::Sampled(c)) => {
+            s += &format!(
+                "  certificate (sampled): {} ({} points checked, {} violations)\n",
+                if c.ok { "ok" } else { "FAILED" },
+                c.checked_points,
+                c.violations.len()
+            )
+        }
+        Some(PathCertificate::Proof(c)) => {
+            s += &format!(
+                "  certificate (proof): {} ({} boxes allowed, {} not)\n",
+                if c.ok { "ok" } else { "FAILED" },
+                c.allowed_boxes,
+                c.unproved.len()
+            )
+        }
+        None => {}
+    }
+    if let Some(c) = &r.cells {
         s += &format!(
-            "  certificate: {} ({} points checked, {} violations)\n",
-            if c.ok { "ok" } else { "FAILED" },
-            c.checked_points,
-            c.violations.len()
+            "  cells: {} ({} free, {} blocked, {} undecided; smallest {:.4} m), {} box queries\n",
+            c.cells, c.free, c.blocked, c.mixed, c.min_cell, c.box_queries
         );
     }
     if let Some(m) = &r.message {
@@ -134,14 +171,11 @@ fn summary(r: &PlanReport) -> String {
                 .unwrap_or_default()
         );
     }
+    if r.mode == PlanMode::Sampled {
+        s += &format!("  clouds: {}; refinements {}\n", clouds(r), r.refinements);
+    }
     s += &format!(
-        "  clouds: {}; refinements {}; expected {:?}: {}\n",
-        r.clouds
-            .iter()
-            .map(|c| format!("{} {} pts", c.object, c.points))
-            .collect::<Vec<_>>()
-            .join(", "),
-        r.refinements,
+        "  expected {:?}: {}\n",
         r.expected,
         if r.success { "success" } else { "failure" }
     );
@@ -151,4 +185,12 @@ fn summary(r: &PlanReport) -> String {
         t.prompting, t.sampling, t.planning, t.certification, t.total
     );
     s
+}
+
+fn clouds(r: &PlanReport) -> String {
+    r.clouds
+        .iter()
+        .map(|c| format!("{} {} pts", c.object, c.points))
+        .collect::<Vec<_>>()
+        .join(", ")
 }

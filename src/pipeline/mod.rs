@@ -1,9 +1,12 @@
 //! The whole STPR pipeline for one scenario, in stages: the predicates loaded into
-//! the sandbox ([`regions`]), point clouds ([`sample`]), planning ([`search`]), the
-//! certificate with counterexample refinement ([`refine`]) and the report
-//! ([`report`]). A path that slips between samples is refined away or reported
-//! `uncertified`, never `found`.
+//! the sandbox ([`regions`]); then either the certified stage ([`prove`]: interval
+//! verdicts on an adaptive cell decomposition, answers that are proofs or
+//! `undecided`), or the paper's sampled method (point clouds in [`sample`], planning
+//! in [`search`], the sampled certificate with counterexample refinement in
+//! [`refine`]); and the report ([`report`]). A path that slips between samples is
+//! refined away or reported `uncertified`, never `found`.
 
+pub mod prove;
 pub mod refine;
 pub mod regions;
 pub mod report;
@@ -16,7 +19,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 use stpr_planner::world::World;
-use stpr_runtime::{Audit, Sandbox};
+use stpr_runtime::Sandbox;
 
 use crate::defaults;
 use crate::generate::{generate_predicates, Generated};
@@ -25,7 +28,7 @@ use crate::outcome::PlanOutcome;
 use crate::scenario::{BodyModel, Scenario};
 
 pub use regions::SandboxRegion;
-pub use report::{PlanReport, Timings};
+pub use report::{PathCertificate, PlanReport, Timings};
 pub use sample::CloudReport;
 
 /// The planner of a run.
@@ -71,6 +74,55 @@ impl FromStr for PlannerKind {
     }
 }
 
+/// How the constraints become space the planner avoids.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Sampling {
+    /// Certified when every predicate is compiled, else random (with a warning that
+    /// names the interpreted predicates).
+    Auto,
+    /// Interval evaluation of the compiled predicates decides cells of space: answers
+    /// are proofs or `undecided` (every predicate must be compiled).
+    Certified,
+    /// The paper's method: K random points per region (or a lattice), a sampled
+    /// certificate and counterexample refinement.
+    Random,
+}
+
+impl Sampling {
+    /// Every mode.
+    pub const ALL: [Sampling; 3] = [Sampling::Auto, Sampling::Certified, Sampling::Random];
+
+    /// The command-line name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Sampling::Auto => "auto",
+            Sampling::Certified => "certified",
+            Sampling::Random => "random",
+        }
+    }
+}
+
+impl FromStr for Sampling {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Sampling::ALL
+            .into_iter()
+            .find(|p| p.as_str() == s)
+            .ok_or_else(|| format!("unknown sampling mode '{s}' (auto, certified or random)"))
+    }
+}
+
+/// The mode a run used, in its report.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlanMode {
+    /// Cells decided by interval evaluation; found and infeasible are proofs.
+    Certified,
+    /// The paper's sampling, with a sampled certificate.
+    Sampled,
+}
+
 /// How one run samples and plans.
 #[derive(Clone, Debug)]
 pub struct PlanOptions {
@@ -93,6 +145,10 @@ pub struct PlanOptions {
     pub max_refinements: u32,
     /// The body model, overriding the scenario's (the paper's tables use the sphere).
     pub body: Option<BodyModel>,
+    /// Certified or sampled (see [`Sampling`]).
+    pub sampling: Sampling,
+    /// Certified mode: cells are not split below this side (metres).
+    pub min_cell: f64,
 }
 
 impl Default for PlanOptions {
@@ -106,6 +162,36 @@ impl Default for PlanOptions {
             lattice: None,
             max_refinements: defaults::MAX_REFINEMENTS,
             body: None,
+            sampling: Sampling::Auto,
+            min_cell: defaults::MIN_CELL,
+        }
+    }
+}
+
+/// The mode a run with these options uses on these regions, and a warning when the
+/// default (certified) could not be used because some predicates are interpreted.
+pub fn choose_mode(regions: &[SandboxRegion], opts: &PlanOptions) -> (PlanMode, Option<String>) {
+    match opts.sampling {
+        Sampling::Random => (PlanMode::Sampled, None),
+        Sampling::Certified => (PlanMode::Certified, None),
+        // The paper's lattice and its vanilla baseline keep the sampled method.
+        Sampling::Auto if opts.lattice.is_some() || opts.no_constraints => {
+            (PlanMode::Sampled, None)
+        }
+        Sampling::Auto => {
+            let interpreted = prove::not_compiled(regions);
+            if interpreted.is_empty() {
+                (PlanMode::Certified, None)
+            } else {
+                (
+                    PlanMode::Sampled,
+                    Some(format!(
+                        "not certified: {} not compiled, so the run sampled K = {} points per region and its certificate is sampled (a check, not a proof)",
+                        interpreted.join(", "),
+                        opts.k
+                    )),
+                )
+            }
         }
     }
 }
@@ -120,7 +206,113 @@ pub fn run(
 ) -> PlanReport {
     let started = Instant::now();
     let problem = search::Problem::new(s, world, opts.body);
+    let (mode, mode_warning) = choose_mode(regions, opts);
+    let mut report = PlanReport {
+        scenario: s.name.clone(),
+        description: s.description.clone(),
+        planner: opts.planner,
+        body: problem.body,
+        vanilla: opts.no_constraints,
+        k: opts.k,
+        seed: opts.seed,
+        mode,
+        status: PlanOutcome::Undecided,
+        proof: false,
+        message: None,
+        path: Vec::new(),
+        length: None,
+        expected: s.expected,
+        success: false,
+        certificate: None,
+        cells: None,
+        undecided: None,
+        refinements: 0,
+        static_shapes: world.collisions.len(),
+        clouds: Vec::new(),
+        expansions: 0,
+        timings: Timings::default(),
+        audits: Vec::new(),
+        warnings: Vec::new(),
+        cloud_points: Vec::new(),
+        bounds: problem.bounds,
+    };
+    match mode {
+        PlanMode::Certified => run_certified(&problem, world, regions, opts, &mut report),
+        PlanMode::Sampled => run_sampled(&problem, world, regions, opts, &mut report),
+    }
+    report.success = report.status.success(s.expected);
+    report.timings.prompting = prompting_seconds;
+    report.timings.total = started.elapsed().as_secs_f64() + prompting_seconds;
+    report.audits = regions.iter().map(|r| r.predicate.audit()).collect();
+    report.warnings = mode_warning
+        .into_iter()
+        .chain(regions::warnings(&report.audits))
+        .collect();
+    report
+}
 
+fn run_certified(
+    problem: &search::Problem,
+    world: &World,
+    regions: &mut [SandboxRegion],
+    opts: &PlanOptions,
+    report: &mut PlanReport,
+) {
+    use stpr_planner::certified::CertifiedStatus;
+    let proved = prove::plan_proved(problem, world, regions, opts);
+    let ok = proved.certificate.as_ref().map(|c| c.ok);
+    report.status = match &proved.rrt {
+        // The cells hold a path but RRT* did not find one: a budget, not a proof.
+        Some(st) if st.plan().is_none() => PlanOutcome::from_status(st, None),
+        _ => PlanOutcome::from_certified(&proved.status, ok),
+    };
+    report.proof = !opts.no_constraints
+        && matches!(
+            report.status,
+            PlanOutcome::Found
+                | PlanOutcome::Infeasible
+                | PlanOutcome::InvalidStart
+                | PlanOutcome::InvalidGoal
+        );
+    report.message = match &proved.rrt {
+        Some(st) if st.plan().is_none() => {
+            report::message(report.status, st, None, problem.radius(), 0)
+        }
+        _ => report::certified_message(report.status, &proved.status, proved.certificate.as_ref()),
+    };
+    if let Some((path, length)) = prove::path_of(&proved) {
+        report.path = path.iter().map(|q| [q.x, q.y, q.z]).collect();
+        report.length = Some(length);
+    }
+    if let CertifiedStatus::Undecided {
+        reason,
+        mixed_cells,
+        min_cell,
+    } = &proved.status
+    {
+        report.undecided = Some(prove::Undecided {
+            reason: reason.clone(),
+            mixed_cells: mixed_cells.clone(),
+            min_cell: *min_cell,
+        });
+    }
+    report.expansions = match &proved.rrt {
+        Some(st) => search::expansions(st),
+        None => proved.stats.rounds,
+    };
+    report.cells = Some(proved.stats);
+    report.certificate = proved.certificate.map(PathCertificate::Proof);
+    report.timings.planning = proved.planning;
+    report.timings.certification = proved.certification;
+}
+
+fn run_sampled(
+    problem: &search::Problem,
+    world: &World,
+    regions: &mut [SandboxRegion],
+    opts: &PlanOptions,
+    report: &mut PlanReport,
+) {
     let t = Instant::now();
     let (mut clouds, mut cloud_reports) = if opts.no_constraints {
         (vec![Vec::new(); regions.len()], Vec::new())
@@ -133,10 +325,10 @@ pub fn run(
             opts,
         )
     };
-    let sampling = t.elapsed().as_secs_f64();
+    report.timings.sampling = t.elapsed().as_secs_f64();
 
     let refined = refine::plan_and_certify(
-        &problem,
+        problem,
         world,
         regions,
         &mut clouds,
@@ -144,49 +336,25 @@ pub fn run(
         opts,
     );
     let certified = refined.certificate.as_ref().map(|c| c.ok);
-    let outcome = PlanOutcome::from_status(&refined.status, certified);
-    let message = report::message(
-        outcome,
+    report.status = PlanOutcome::from_status(&refined.status, certified);
+    report.message = report::message(
+        report.status,
         &refined.status,
         refined.certificate.as_ref(),
         problem.radius(),
         refined.refinements,
     );
-    let plan = refined.status.plan();
-    let audits: Vec<Audit> = regions.iter().map(|r| r.predicate.audit()).collect();
-    PlanReport {
-        scenario: s.name.clone(),
-        description: s.description.clone(),
-        planner: opts.planner,
-        body: problem.body,
-        vanilla: opts.no_constraints,
-        k: opts.k,
-        seed: opts.seed,
-        status: outcome,
-        message,
-        path: plan
-            .map(|p| p.path.iter().map(|q| [q.x, q.y, q.z]).collect())
-            .unwrap_or_default(),
-        length: plan.map(|p| p.length),
-        expected: s.expected,
-        success: outcome.success(s.expected),
-        certificate: refined.certificate,
-        refinements: refined.refinements,
-        static_shapes: world.collisions.len(),
-        clouds: cloud_reports,
-        expansions: refined.expansions,
-        timings: Timings {
-            prompting: prompting_seconds,
-            sampling,
-            planning: refined.planning,
-            certification: refined.certification,
-            total: started.elapsed().as_secs_f64() + prompting_seconds,
-        },
-        warnings: regions::warnings(&audits),
-        audits,
-        cloud_points: clouds,
-        bounds: problem.bounds,
+    if let Some(p) = refined.status.plan() {
+        report.path = p.path.iter().map(|q| [q.x, q.y, q.z]).collect();
+        report.length = Some(p.length);
     }
+    report.certificate = refined.certificate.map(PathCertificate::Sampled);
+    report.refinements = refined.refinements;
+    report.clouds = cloud_reports;
+    report.expansions = refined.expansions;
+    report.timings.planning = refined.planning;
+    report.timings.certification = refined.certification;
+    report.cloud_points = clouds;
 }
 
 /// A finished run with what it was made of, for exports and plots.
@@ -221,6 +389,16 @@ pub fn plan_scenario(
         }
     }
     let mut regions = regions::load_regions(&generated, sandbox)?;
+    if opts.sampling == Sampling::Certified {
+        let interpreted = prove::not_compiled(&regions);
+        if !interpreted.is_empty() {
+            anyhow::bail!(
+                "{}: --sampling certified needs every predicate compiled, and {} not (use --sampling random, the paper's method)",
+                path.display(),
+                interpreted.join(", ")
+            );
+        }
+    }
     let report = run(
         &scenario,
         &world,

@@ -3,8 +3,8 @@
 //! same handle.
 
 use stpr_planner::geometry::{Aabb, Point};
-use stpr_planner::region::Region;
-use stpr_runtime::{Audit, Outcome, Predicate, Sandbox};
+use stpr_planner::region::{BoxVerdict, Region};
+use stpr_runtime::{Audit, Outcome, Predicate, Sandbox, TierUsed};
 
 use crate::generate::Generated;
 
@@ -42,6 +42,31 @@ impl Region for SandboxRegion {
     }
     fn bounding_box(&self) -> Option<Aabb> {
         Some(self.bbox)
+    }
+    /// Interval evaluation in the sandbox (compiled predicates); Unknown for
+    /// interpreted ones and for any box a limit stopped.
+    fn classify_boxes(&mut self, boxes: &[Aabb]) -> Vec<BoxVerdict> {
+        let raw: Vec<[f64; 6]> = boxes
+            .iter()
+            .map(|b| [b.min.x, b.max.x, b.min.y, b.max.y, b.min.z, b.max.z])
+            .collect();
+        self.predicate
+            .classify_boxes(&raw)
+            .verdicts
+            .into_iter()
+            .map(|v| match v {
+                stpr_runtime::BoxVerdict::Allowed => BoxVerdict::Allowed,
+                stpr_runtime::BoxVerdict::Forbidden => BoxVerdict::Forbidden,
+                stpr_runtime::BoxVerdict::Unknown => BoxVerdict::Unknown,
+            })
+            .collect()
+    }
+}
+
+impl SandboxRegion {
+    /// Does the predicate answer box queries (is it on the compiled tier)?
+    pub fn answers_boxes(&self) -> bool {
+        self.predicate.tier() == TierUsed::Compiled
     }
 }
 

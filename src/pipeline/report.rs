@@ -3,12 +3,14 @@
 use serde::Serialize;
 use stpr_planner::body::Body;
 use stpr_planner::certificate::Certificate;
+use stpr_planner::certified::{CertifiedStats, CertifiedStatus, SweptCertificate};
 use stpr_planner::geometry::{Aabb, Point};
 use stpr_planner::status::PlanStatus;
 use stpr_runtime::Audit;
 
+use super::prove::Undecided;
 use super::sample::CloudReport;
-use super::PlannerKind;
+use super::{PlanMode, PlannerKind};
 use crate::outcome::PlanOutcome;
 use crate::scenario::Expected;
 
@@ -25,6 +27,28 @@ pub struct Timings {
     pub certification: f64,
     /// All of it.
     pub total: f64,
+}
+
+/// A path's certificate, by kind (`"kind"` in JSON).
+#[derive(Clone, Debug, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum PathCertificate {
+    /// Points of the robot's disk along the path asked of every predicate: a check,
+    /// not a proof (a region thinner than the points' spacing can slip through).
+    Sampled(Certificate),
+    /// Boxes covering the body swept along the path, on which interval evaluation
+    /// proved every predicate False: a proof.
+    Proof(SweptCertificate),
+}
+
+impl PathCertificate {
+    /// Did the path pass?
+    pub fn ok(&self) -> bool {
+        match self {
+            PathCertificate::Sampled(c) => c.ok,
+            PathCertificate::Proof(c) => c.ok,
+        }
+    }
 }
 
 /// Everything a run found, as `stpr plan --json` prints it.
@@ -44,8 +68,13 @@ pub struct PlanReport {
     pub k: usize,
     /// The run's seed.
     pub seed: u64,
+    /// Certified (interval proofs) or sampled (the paper's method).
+    pub mode: PlanMode,
     /// How the run ended.
     pub status: PlanOutcome,
+    /// True when the outcome is proved for the continuous problem: found, infeasible,
+    /// invalid_start or invalid_goal in certified mode.
+    pub proof: bool,
     /// Why, in words (the failed certificate, the blocking obstacle, ...).
     pub message: Option<String>,
     /// The path, when one was returned (found or uncertified).
@@ -57,7 +86,11 @@ pub struct PlanReport {
     /// The paper's success ([`PlanOutcome::success`]).
     pub success: bool,
     /// The last path's certificate.
-    pub certificate: Option<Certificate>,
+    pub certificate: Option<PathCertificate>,
+    /// Certified mode: the cells of the decomposition and the box queries asked.
+    pub cells: Option<CertifiedStats>,
+    /// Certified mode, when undecided: what stands in the way.
+    pub undecided: Option<Undecided>,
     /// Rounds that added counterexamples and planned again.
     pub refinements: u32,
     /// Static collision elements of the world.
@@ -129,11 +162,72 @@ pub fn message(
                 .into(),
         ),
         PlanOutcome::Timeout => Some("the time budget ran out before the search ended".into()),
+        PlanOutcome::Undecided => None,
         PlanOutcome::InvalidStart | PlanOutcome::InvalidGoal => match status {
             PlanStatus::InvalidStart { reason } | PlanStatus::InvalidGoal { reason } => {
                 Some(reason.clone())
             }
             _ => None,
         },
+    }
+}
+
+/// The message that goes with a certified planner's outcome.
+pub fn certified_message(
+    outcome: PlanOutcome,
+    status: &CertifiedStatus,
+    certificate: Option<&SweptCertificate>,
+) -> Option<String> {
+    match (outcome, status) {
+        (PlanOutcome::Found, _) => None,
+        (PlanOutcome::Uncertified, _) => certificate.map(|c| {
+            format!(
+                "the path's swept body could not be proved clear: {} boxes at the minimum size are not allowed by every predicate",
+                c.unproved.len()
+            )
+        }),
+        (_, CertifiedStatus::Infeasible { proof }) => Some(format!(
+            "proved: no path exists ({} cells reachable from the start, fenced by {} blocked cells{})",
+            proof.reachable.len(),
+            proof.wall.len(),
+            proof
+                .wall
+                .first()
+                .map(|(_, b)| format!("; e.g. {}", blocker_text(b)))
+                .unwrap_or_default()
+        )),
+        (_, CertifiedStatus::Undecided {
+            reason,
+            mixed_cells,
+            min_cell,
+        }) => Some(format!(
+            "undecided: {reason}; {} undecided cells stand in the way (smallest cell {min_cell:.4} m); a smaller --min-cell may decide it",
+            mixed_cells.len()
+        )),
+        (
+            _,
+            CertifiedStatus::InvalidStart { reason, blocker }
+            | CertifiedStatus::InvalidGoal { reason, blocker },
+        ) => Some(match blocker {
+            Some(b) => format!("{reason} ({})", blocker_text(b)),
+            None => reason.clone(),
+        }),
+        _ => None,
+    }
+}
+
+fn blocker_text(b: &stpr_planner::cells::Blocker) -> String {
+    use stpr_planner::cells::Blocker;
+    match b {
+        Blocker::Region { name, forbidden } => format!(
+            "'{name}' is proved forbidden on x [{:.3}, {:.3}], y [{:.3}, {:.3}], z [{:.3}, {:.3}]",
+            forbidden.min.x,
+            forbidden.max.x,
+            forbidden.min.y,
+            forbidden.max.y,
+            forbidden.min.z,
+            forbidden.max.z
+        ),
+        Blocker::Shape { name } => format!("the static shape '{name}'"),
     }
 }

@@ -15,9 +15,9 @@ use super::{PlanOptions, PlannerKind};
 use crate::scenario::{BodyModel, Scenario};
 
 /// RRT*'s extension step, metres.
-const RRT_STEP: f64 = 0.5;
+pub const RRT_STEP: f64 = 0.5;
 /// RRT* reaches the goal within this much at least (its samples are continuous).
-const RRT_MIN_GOAL_TOLERANCE: f64 = 0.1;
+pub const RRT_MIN_GOAL_TOLERANCE: f64 = 0.1;
 
 /// The fixed inputs of every planning round of one run.
 pub struct Problem {

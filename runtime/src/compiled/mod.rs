@@ -52,6 +52,8 @@ pub struct CompiledPredicate {
     pub point_fuel_bound: u64,
     /// sha256 of the IR bytes (the in-memory cache's key).
     pub ir_sha256: [u8; 32],
+    /// The IR bytes (decoded and validated): the interval evaluator gets them too.
+    pub ir: Vec<u8>,
 }
 
 /// Operators of the `eval` loop's body per point, counted with margin.
@@ -84,6 +86,7 @@ pub fn compile(engine: &Engine, ir: &[u8]) -> Result<CompiledPredicate, CompileE
         compile_time: t0.elapsed(),
         point_fuel_bound,
         ir_sha256: sha2::Sha256::digest(ir).into(),
+        ir: ir.to_vec(),
     })
 }
 

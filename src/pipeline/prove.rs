@@ -1,0 +1,201 @@
+//! The certified stage: instead of sampling, the compiled predicates are evaluated over
+//! boxes (interval arithmetic, inside the sandbox) and the static world by its exact
+//! distances, on an adaptive quadtree of cells (the planner's `certified` module).
+//! `found` comes with a path through FREE cells and a swept-body certificate of kind
+//! `proof`; `infeasible` with the separated component; otherwise `undecided`.
+
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+use stpr_planner::cells::Rect;
+use stpr_planner::certified::{
+    certify_cells, certify_swept, plan_certified, CertifiedConfig, CertifiedProblem,
+    CertifiedStats, CertifiedStatus, FreeSpace, SweptCertificate,
+};
+use stpr_planner::geometry::{Aabb, Point};
+use stpr_planner::region::Region;
+use stpr_planner::rrtstar::{self, RrtProblem, RrtStarConfig};
+use stpr_planner::shape::Shape;
+use stpr_planner::status::PlanStatus;
+use stpr_planner::world::World;
+
+use super::regions::SandboxRegion;
+use super::search::{self, Problem};
+use super::{PlanOptions, PlannerKind};
+use crate::defaults;
+
+/// Smallest box the swept-body certificate splits down to (metres).
+const SWEPT_MIN_BOX: f64 = 1e-4;
+
+/// What the certified planner could not decide.
+#[derive(Clone, Debug, Serialize)]
+pub struct Undecided {
+    /// Which budget stopped it.
+    pub reason: String,
+    /// The MIXED cells standing in the way (on the best remaining route).
+    pub mixed_cells: Vec<Rect>,
+    /// The smallest cell side reached (metres).
+    pub min_cell: f64,
+}
+
+/// What the certified stage ended with.
+pub struct Proved {
+    /// The planner's answer with its proof.
+    pub status: CertifiedStatus,
+    /// Cells and box queries.
+    pub stats: CertifiedStats,
+    /// The found path's swept-body certificate.
+    pub certificate: Option<SweptCertificate>,
+    /// RRT*'s answer when it was the planner, grown inside the FREE cells (its path,
+    /// when it has one, replaces the cell path and is the one certified).
+    pub rrt: Option<PlanStatus>,
+    /// Seconds in the quadtree planner.
+    pub planning: f64,
+    /// Seconds in the swept-body certificate.
+    pub certification: f64,
+}
+
+/// Names of the regions that cannot answer box queries (interpreted predicates), with
+/// why each is not compiled.
+pub fn not_compiled(regions: &[SandboxRegion]) -> Vec<String> {
+    regions
+        .iter()
+        .filter(|r| !r.answers_boxes())
+        .map(|r| match r.predicate.tier_reason() {
+            Some(why) => format!("{} ({why})", r.name),
+            None => r.name.clone(),
+        })
+        .collect()
+}
+
+/// Plans with proofs. Every region must answer box queries (see [`not_compiled`]);
+/// one that does not only makes cells MIXED, so the answer stays sound.
+pub fn plan_proved(
+    problem: &Problem,
+    world: &World,
+    regions: &mut [SandboxRegion],
+    opts: &PlanOptions,
+) -> Proved {
+    let shapes: Vec<(String, Shape)> = world
+        .collisions
+        .iter()
+        .map(|c| (c.name.clone(), c.shape.clone()))
+        .collect();
+    let cfg = CertifiedConfig {
+        min_cell: opts.min_cell,
+        max_cells: defaults::MAX_CELLS,
+        time_limit: Duration::from_secs_f64(defaults::CERTIFIED_TIME_S),
+        ..Default::default()
+    };
+    let t = Instant::now();
+    let result = {
+        let mut dyn_regions: Vec<&mut dyn Region> = if opts.no_constraints {
+            Vec::new()
+        } else {
+            regions.iter_mut().map(|r| r as &mut dyn Region).collect()
+        };
+        plan_certified(
+            CertifiedProblem {
+                bounds: problem.bounds,
+                planning_height: problem.height,
+                body: problem.body,
+                shapes: &shapes,
+                regions: &mut dyn_regions,
+            },
+            problem.start,
+            problem.goal,
+            &cfg,
+        )
+    };
+    // RRT* grows only through FREE cells, so each of its edges is proved safe.
+    let rrt = match (&result.status, opts.planner) {
+        (CertifiedStatus::Found { .. }, PlannerKind::Rrtstar) if !opts.no_constraints => {
+            let space = FreeSpace::new(
+                result.free_cells.clone(),
+                problem.radius().max(opts.min_cell),
+            );
+            let b = &problem.bounds;
+            let st = rrtstar::plan_in(
+                &RrtProblem {
+                    start: problem.start,
+                    goal: problem.goal,
+                    goal_tolerance: problem.goal_tolerance.max(search::RRT_MIN_GOAL_TOLERANCE),
+                    bounds: Aabb::from_bounds([
+                        b.min.x,
+                        b.max.x,
+                        b.min.y,
+                        b.max.y,
+                        problem.height,
+                        problem.height,
+                    ]),
+                },
+                &RrtStarConfig {
+                    step: search::RRT_STEP,
+                    max_iterations: opts.rrt_iterations,
+                    seed: opts.seed,
+                    ..Default::default()
+                },
+                &space,
+            );
+            Some((st, space))
+        }
+        _ => None,
+    };
+    let planning = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let certificate = match (&result.status, &rrt) {
+        (_, Some((st, space))) => st.plan().map(|p| {
+            let mut dyn_regions: Vec<&mut dyn Region> =
+                regions.iter_mut().map(|r| r as &mut dyn Region).collect();
+            let cells = space.cells_along(&p.path);
+            certify_cells(
+                &p.path,
+                &cells,
+                &mut dyn_regions,
+                problem.body,
+                problem.height,
+            )
+        }),
+        (CertifiedStatus::Found { path, proof, .. }, None) => {
+            let mut dyn_regions: Vec<&mut dyn Region> =
+                regions.iter_mut().map(|r| r as &mut dyn Region).collect();
+            Some(if opts.no_constraints {
+                // The baseline's path was planned blind to the regions: cover its
+                // swept body with boxes, as for any planner's path.
+                certify_swept(
+                    path,
+                    &mut dyn_regions,
+                    problem.body,
+                    problem.height,
+                    SWEPT_MIN_BOX,
+                )
+            } else {
+                certify_cells(
+                    path,
+                    &proof.cells,
+                    &mut dyn_regions,
+                    problem.body,
+                    problem.height,
+                )
+            })
+        }
+        _ => None,
+    };
+    Proved {
+        status: result.status,
+        stats: result.stats,
+        certificate,
+        rrt: rrt.map(|(st, _)| st),
+        planning,
+        certification: t.elapsed().as_secs_f64(),
+    }
+}
+
+/// The path of a found answer, as report points: RRT*'s when it planned.
+pub fn path_of(p: &Proved) -> Option<(&[Point], f64)> {
+    match (&p.status, &p.rrt) {
+        (_, Some(st)) => st.plan().map(|p| (p.path.as_slice(), p.length)),
+        (CertifiedStatus::Found { path, length, .. }, None) => Some((path, *length)),
+        _ => None,
+    }
+}
