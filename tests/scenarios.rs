@@ -360,3 +360,78 @@ fn the_aws_house_is_plannable_with_its_meshes_and_the_robot_body() {
     assert_eq!(j["status"], "invalid_start");
     assert!(j["message"].as_str().unwrap().contains("FloorB_01"));
 }
+
+/// Smallest horizontal clearance along a report's path (1 mm steps) from the heat zone
+/// of tb3_house_fireplace (a disk of 0.42 m at (0.662, -0.175)) and from every static
+/// shape that reaches the robot's band, each as its world box: exact for the house's
+/// axis-aligned walls, a lower bound for its meshes.
+fn fireplace_clearance(j: &serde_json::Value) -> f64 {
+    let (s, world) = stpr::scenario::Scenario::load_with_world(std::path::Path::new(&scen(
+        "tb3_house_fireplace.toml",
+    )))
+    .unwrap();
+    let (z0, z1) = (s.robot_floor_clearance, s.robot_height);
+    let boxes: Vec<_> = world
+        .collisions
+        .iter()
+        .map(|c| c.shape.aabb())
+        .filter(|b| b.max.z >= z0 && b.min.z <= z1)
+        .collect();
+    let path: Vec<[f64; 2]> = j["path"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| [p[0].as_f64().unwrap(), p[1].as_f64().unwrap()])
+        .collect();
+    let mut worst = f64::INFINITY;
+    for w in path.windows(2) {
+        let n = ((w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]) / 0.001)
+            .ceil()
+            .max(1.0) as usize;
+        for i in 0..=n {
+            let t = i as f64 / n as f64;
+            let (x, y) = (
+                w[0][0] + t * (w[1][0] - w[0][0]),
+                w[0][1] + t * (w[1][1] - w[0][1]),
+            );
+            let heat = (x - 0.662).hypot(y + 0.175) - 0.42;
+            let wall = boxes
+                .iter()
+                .map(|b| {
+                    let dx = (b.min.x - x).max(x - b.max.x).max(0.0);
+                    let dy = (b.min.y - y).max(y - b.max.y).max(0.0);
+                    dx.hypot(dy)
+                })
+                .fold(f64::INFINITY, f64::min);
+            worst = worst.min(heat).min(wall);
+        }
+    }
+    worst
+}
+
+#[test]
+fn the_passage_past_the_lit_fireplace_is_proved_whatever_k_or_the_cell_size() {
+    // 0.48 m between the heat zone and the door jamb, robot radius 0.2.
+    let s = scen("tb3_house_fireplace.toml");
+    for extra in [
+        &[][..],
+        &["--min-cell", "0.005"],
+        &["--k", "10000"],
+        &["--planner", "rrtstar"],
+    ] {
+        let (code, j) = plan_json(&s, extra);
+        assert_eq!(code, Some(0), "{extra:?}: {}", j["message"]);
+        assert_eq!(j["status"], "found");
+        assert_eq!(j["proof"], true);
+        let c = fireplace_clearance(&j);
+        assert!(c >= 0.2, "{extra:?}: the path comes {c} m close");
+    }
+    // The paper's sampled method with the same predicate calls the passage closed: its
+    // "infeasible" holds for its lattice and inflated check radius only, and the report
+    // says so (no proof).
+    let (code, j) = plan_json(&s, &["--sampling", "random"]);
+    assert_eq!(code, Some(3));
+    assert_eq!(j["status"], "infeasible");
+    assert_eq!(j["proof"], false);
+    assert!(j["message"].as_str().unwrap().contains("lattice"));
+}

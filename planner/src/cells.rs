@@ -25,6 +25,13 @@ use crate::shape::Shape;
 /// within `SLACK` of a free cell safe as well (see [`crate::certified`]).
 pub const SLACK: f64 = 1e-9;
 
+/// `sqrt(dx² + dy²)`: as exact as `hypot` within an ulp at world scales (where
+/// nothing overflows) and several times faster; [`SLACK`] covers the ulp.
+#[inline]
+pub fn dist(dx: f64, dy: f64) -> f64 {
+    (dx * dx + dy * dy).sqrt()
+}
+
 /// A closed rectangle `[x0, x1] × [y0, y1]` of the plane.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Rect {
@@ -45,7 +52,7 @@ impl Rect {
     }
     /// Half the diagonal: every point is this close to the centre.
     pub fn half_diag(&self) -> f64 {
-        0.5 * (self.x1 - self.x0).hypot(self.y1 - self.y0)
+        0.5 * dist(self.x1 - self.x0, self.y1 - self.y0)
     }
     /// The middle point.
     pub fn centre(&self) -> (f64, f64) {
@@ -68,7 +75,7 @@ impl Rect {
     pub fn distance(&self, x: f64, y: f64) -> f64 {
         let dx = (self.x0 - x).max(x - self.x1).max(0.0);
         let dy = (self.y0 - y).max(y - self.y1).max(0.0);
-        dx.hypot(dy)
+        dist(dx, dy)
     }
     /// The box over the rectangle grown by `r`, from `z0` to `z1`.
     pub fn to_box(&self, r: f64, z0: f64, z1: f64) -> Aabb {
@@ -402,33 +409,82 @@ impl Labeller<'_, '_> {
         self.shape_blocker(&c).or_else(|| self.region_blocker(&c))
     }
 
-    /// Labels a batch of cells (one box query per region per cell for freedom, then a
-    /// search for a blocker in the cells that are not free).
-    pub fn label(&mut self, cells: &[Rect]) -> Vec<(CellLabel, Option<Blocker>)> {
-        let r = self.body.radius() + SLACK;
+    /// The box a region must allow for `c` to be free of it: `c` grown by `R` (and
+    /// [`SLACK`]) horizontally, over the body's band.
+    pub fn neighbourhood(&self, c: &Rect) -> Aabb {
         let (z0, z1) = self.band();
-        let mut free: Vec<bool> = cells.iter().map(|c| self.shapes_clear(c)).collect();
-        // allowed[i][k]: region k allowed the whole neighbourhood of cell i.
-        let mut allowed = vec![vec![false; self.regions.len()]; cells.len()];
-        let boxes: Vec<Aabb> = cells.iter().map(|c| c.to_box(r, z0, z1)).collect();
-        for (k, reg) in self.regions.iter_mut().enumerate() {
+        c.to_box(self.body.radius() + SLACK, z0, z1)
+    }
+
+    /// Which regions allow the whole neighbourhood of each cell, as bit masks (bit `k`
+    /// for region `k < 64`), one batched box query per region.
+    pub fn allowed_masks(&mut self, cells: &[Rect]) -> Vec<u64> {
+        let boxes: Vec<Aabb> = cells.iter().map(|c| self.neighbourhood(c)).collect();
+        let mut masks = vec![0u64; cells.len()];
+        for (k, reg) in self.regions.iter_mut().enumerate().take(64) {
             self.box_queries += boxes.len();
-            let v = reg.classify_boxes(&boxes);
-            for (i, (a, f)) in allowed.iter_mut().zip(free.iter_mut()).enumerate() {
-                a[k] = v.get(i) == Some(&BoxVerdict::Allowed);
-                *f &= a[k];
+            for (m, v) in masks.iter_mut().zip(reg.classify_boxes(&boxes)) {
+                if v == BoxVerdict::Allowed {
+                    *m |= 1 << k;
+                }
+            }
+        }
+        masks
+    }
+
+    /// Labels a batch of cells (one box query per region per cell for freedom, then a
+    /// search for a blocker in the cells that are not free). `inherited[i]` marks
+    /// regions already known to allow a box holding cell `i`'s neighbourhood (a parent
+    /// cell's, or a block's): they are not asked again, since a region that allows a
+    /// box allows every box inside it. Returns each cell's label, blocker and mask.
+    pub fn label(
+        &mut self,
+        cells: &[Rect],
+        inherited: &[u64],
+    ) -> Vec<(CellLabel, Option<Blocker>, u64)> {
+        let n_regions = self.regions.len();
+        let mut free: Vec<bool> = cells.iter().map(|c| self.shapes_clear(c)).collect();
+        // A cell a static shape blocks is blocked whatever the regions say: not asked.
+        let shape_blocked: Vec<Option<Blocker>> = cells
+            .iter()
+            .zip(&free)
+            .map(|(c, &clear)| if clear { None } else { self.shape_blocker(c) })
+            .collect();
+        // allowed[i][k]: region k allowed the whole neighbourhood of cell i.
+        let mut allowed = vec![vec![false; n_regions]; cells.len()];
+        let mut masks: Vec<u64> = (0..cells.len())
+            .map(|i| inherited.get(i).copied().unwrap_or(0))
+            .collect();
+        for k in 0..n_regions {
+            let known = |m: u64| k < 64 && m & (1 << k) != 0;
+            let ask: Vec<usize> = (0..cells.len())
+                .filter(|&i| !known(masks[i]) && shape_blocked[i].is_none())
+                .collect();
+            let boxes: Vec<Aabb> = ask.iter().map(|&i| self.neighbourhood(&cells[i])).collect();
+            if !boxes.is_empty() {
+                self.box_queries += boxes.len();
+                let v = self.regions[k].classify_boxes(&boxes);
+                for (&i, v) in ask.iter().zip(v) {
+                    if v == BoxVerdict::Allowed && k < 64 {
+                        masks[i] |= 1 << k;
+                    } else if v == BoxVerdict::Allowed {
+                        allowed[i][k] = true;
+                    }
+                }
+            }
+            for i in 0..cells.len() {
+                allowed[i][k] |= known(masks[i]);
+                free[i] &= allowed[i][k];
             }
         }
         // Blockers: static shapes first (exact, cheap), then one batched search.
-        let mut out: Vec<(CellLabel, Option<Blocker>)> = cells
+        let mut out: Vec<(CellLabel, Option<Blocker>)> = free
             .iter()
-            .zip(&free)
-            .map(|(c, &f)| match f {
-                true => (CellLabel::Free, None),
-                false => match self.shape_blocker(c) {
-                    Some(b) => (CellLabel::Blocked, Some(b)),
-                    None => (CellLabel::Mixed, None),
-                },
+            .zip(shape_blocked)
+            .map(|(&f, sb)| match (f, sb) {
+                (true, _) => (CellLabel::Free, None),
+                (false, Some(b)) => (CellLabel::Blocked, Some(b)),
+                (false, None) => (CellLabel::Mixed, None),
             })
             .collect();
         let open: Vec<usize> = (0..cells.len())
@@ -444,6 +500,9 @@ impl Labeller<'_, '_> {
                 out[i] = (CellLabel::Blocked, Some(b));
             }
         }
-        out
+        out.into_iter()
+            .zip(masks)
+            .map(|((l, b), m)| (l, b, m))
+            .collect()
     }
 }

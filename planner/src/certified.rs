@@ -21,16 +21,22 @@
 //! swept along each segment with boxes on which every region answers Allowed.
 
 use std::collections::{BinaryHeap, HashMap, HashSet};
+use std::hash::BuildHasherDefault;
+
+use rustc_hash::FxHasher;
 use std::time::{Duration, Instant};
 
 use serde::Serialize;
 
 use crate::body::Body;
-use crate::cells::{Blocker, CellLabel, Labeller, Rect, SLACK};
+use crate::cells::{dist, Blocker, CellLabel, Labeller, Rect, SLACK};
 use crate::geometry::{Aabb, Point};
 use crate::region::{BoxVerdict, Region};
 use crate::shape::Shape;
 use crate::status::{path_length, secs};
+
+/// Initial cells per side of the blocks asked first (see [`plan_certified`]).
+const BLOCK: usize = 8;
 
 /// Budgets and resolutions of the certified planner.
 #[derive(Clone, Debug, Serialize)]
@@ -276,6 +282,8 @@ impl crate::rrtstar::EdgeValidity for FreeSpace {
 struct Leaf {
     rect: Rect,
     label: CellLabel,
+    /// Regions (bit k) that allow this cell's whole neighbourhood: its children's too.
+    allowed: u64,
     blocker: Option<Blocker>,
     alive: bool,
     /// Index of the initial grid cell it lies in.
@@ -289,7 +297,7 @@ struct Tree {
     /// Alive leaves by (side, exact coordinate of that side, home): sides are x0, x1,
     /// y0, y1. Split midpoints are computed once, so neighbours share coordinates bit
     /// for bit and an edge neighbour is found by an exact lookup.
-    sides: HashMap<(u8, u64, usize), Vec<usize>>,
+    sides: HashMap<(u8, u64, usize), Vec<usize>, BuildHasherDefault<FxHasher>>,
     nx: usize,
     ny: usize,
     x: Vec<f64>,
@@ -397,18 +405,22 @@ impl Tree {
     fn split_all(&mut self, ls: &[usize], lab: &mut Labeller) {
         let mut kids = Vec::with_capacity(4 * ls.len());
         let mut homes = Vec::with_capacity(4 * ls.len());
+        let mut masks = Vec::with_capacity(4 * ls.len());
         for &l in ls {
             let home = self.leaves[l].home;
             self.remove(l);
             for k in self.leaves[l].rect.split4() {
                 kids.push(k);
                 homes.push(home);
+                masks.push(self.leaves[l].allowed);
             }
         }
-        for ((rect, home), (label, blocker)) in kids.iter().zip(homes).zip(lab.label(&kids)) {
+        let labels = lab.label(&kids, &masks);
+        for ((rect, home), (label, blocker, allowed)) in kids.iter().zip(homes).zip(labels) {
             self.add(Leaf {
                 rect: *rect,
                 label,
+                allowed,
                 blocker,
                 alive: true,
                 home,
@@ -489,48 +501,52 @@ fn route(
     goal: (f64, f64),
     weight: impl Fn(usize) -> f64,
 ) -> Option<Vec<usize>> {
-    let goalset: HashSet<usize> = goals.iter().copied().collect();
-    let mut g: HashMap<usize, f64> = HashMap::new();
-    let mut parent: HashMap<usize, usize> = HashMap::new();
+    // Dense arrays over every leaf ever made: cheaper than maps at these sizes.
+    let n = tree.leaves.len();
+    let mut is_goal = vec![false; n];
+    goals.iter().for_each(|&l| is_goal[l] = true);
+    let mut g = vec![f64::INFINITY; n];
+    let mut parent = vec![usize::MAX; n];
+    let mut closed = vec![false; n];
     let mut open = BinaryHeap::new();
     let h = |l: usize| {
         let (cx, cy) = tree.leaves[l].rect.centre();
-        (cx - goal.0).hypot(cy - goal.1)
+        dist(cx - goal.0, cy - goal.1)
     };
     for &s in starts {
         if ok(tree.leaves[s].label) {
-            g.insert(s, 0.0);
+            g[s] = 0.0;
             open.push(Open(h(s), s));
         }
     }
-    let mut closed = HashSet::new();
     while let Some(Open(_, l)) = open.pop() {
-        if !closed.insert(l) {
+        if closed[l] {
             continue;
         }
-        if goalset.contains(&l) {
+        closed[l] = true;
+        if is_goal[l] {
             let mut path = vec![l];
             let mut cur = l;
-            while let Some(&p) = parent.get(&cur) {
-                path.push(p);
-                cur = p;
+            while parent[cur] != usize::MAX {
+                cur = parent[cur];
+                path.push(cur);
             }
             path.reverse();
             return Some(path);
         }
-        let gl = g[&l];
+        let gl = g[l];
         let (ax, ay) = tree.leaves[l].rect.centre();
         for m in tree.neighbours(l) {
             let lm = tree.leaves[m].label;
-            if !ok(lm) || closed.contains(&m) {
+            if !ok(lm) || closed[m] {
                 continue;
             }
             let (bx, by) = tree.leaves[m].rect.centre();
             let w = weight(m);
-            let ng = gl + w * (ax - bx).hypot(ay - by);
-            if g.get(&m).is_none_or(|&old| ng < old) {
-                g.insert(m, ng);
-                parent.insert(m, l);
+            let ng = gl + w * dist(ax - bx, ay - by);
+            if ng < g[m] {
+                g[m] = ng;
+                parent[m] = l;
                 open.push(Open(ng + h(m), m));
             }
         }
@@ -540,22 +556,25 @@ fn route(
 
 /// Leaves reachable from `starts` through leaves whose label passes `ok`.
 fn reachable(tree: &Tree, starts: &[usize], ok: impl Fn(CellLabel) -> bool) -> Vec<usize> {
-    let mut seen: HashSet<usize> = HashSet::new();
+    let mut seen = vec![false; tree.leaves.len()];
     let mut stack: Vec<usize> = starts
         .iter()
         .copied()
         .filter(|&s| ok(tree.leaves[s].label))
         .collect();
-    seen.extend(stack.iter().copied());
+    stack.iter().for_each(|&s| seen[s] = true);
+    let mut v = stack.clone();
     while let Some(l) = stack.pop() {
         for m in tree.neighbours(l) {
-            if ok(tree.leaves[m].label) && seen.insert(m) {
+            if ok(tree.leaves[m].label) && !seen[m] {
+                seen[m] = true;
                 stack.push(m);
+                v.push(m);
             }
         }
     }
-    let mut v: Vec<usize> = seen.into_iter().collect();
     v.sort_unstable();
+    v.dedup();
     v
 }
 
@@ -570,27 +589,32 @@ fn shared_edge(a: &Rect, b: &Rect) -> ((f64, f64), (f64, f64)) {
     }
 }
 
-/// The point of segment `p`–`q` that minimises the distance from `a` plus the distance
-/// to `b` (convex along the segment: where the straight line `a`–`b` crosses it, else
-/// the better end).
+/// The point of the axis-aligned segment `p`–`q` that minimises the distance from `a`
+/// plus the distance to `b`: where the straight line from `a` to `b` (or to `b`
+/// mirrored across the segment's line, when both lie on one side) crosses that line,
+/// clamped to the segment (the sum is convex along it).
 fn best_on_segment(a: (f64, f64), b: (f64, f64), p: (f64, f64), q: (f64, f64)) -> (f64, f64) {
-    let at = |t: f64| (p.0 + t * (q.0 - p.0), p.1 + t * (q.1 - p.1));
-    let cost = |t: f64| {
-        let c = at(t);
-        (c.0 - a.0).hypot(c.1 - a.1) + (c.0 - b.0).hypot(c.1 - b.1)
-    };
-    // Golden-section search on the convex cost.
-    let (mut lo, mut hi) = (0.0f64, 1.0f64);
-    let g = 0.5 * (5f64.sqrt() - 1.0);
-    for _ in 0..60 {
-        let (m1, m2) = (hi - g * (hi - lo), lo + g * (hi - lo));
-        if cost(m1) <= cost(m2) {
-            hi = m2;
-        } else {
-            lo = m1;
-        }
+    // Work in (u, v): u along the segment, v across it.
+    let vertical = p.0 == q.0;
+    let uv = |x: (f64, f64)| if vertical { (x.1, x.0) } else { (x.0, x.1) };
+    let (pu, c) = uv(p);
+    let (qu, _) = uv(q);
+    let (au, av) = uv(a);
+    let (bu, mut bv) = uv(b);
+    if (av - c) * (bv - c) > 0.0 {
+        bv = 2.0 * c - bv;
     }
-    at(0.5 * (lo + hi))
+    let u = if av == bv {
+        0.5 * (au + bu)
+    } else {
+        au + (bu - au) * (c - av) / (bv - av)
+    };
+    let u = u.clamp(pu.min(qu), pu.max(qu));
+    if vertical {
+        (c, u)
+    } else {
+        (u, c)
+    }
 }
 
 /// A path through the FREE cells `cells` (consecutive ones adjacent): start, one point
@@ -613,7 +637,7 @@ fn path_through(cells: &[Rect], start: (f64, f64), goal: (f64, f64)) -> Option<V
         for k in 1..w.len() - 1 {
             let (p, q) = portals[k - 1];
             let n = best_on_segment(w[k - 1], w[k + 1], p, q);
-            moved = moved.max((n.0 - w[k].0).hypot(n.1 - w[k].1));
+            moved = moved.max(dist(n.0 - w[k].0, n.1 - w[k].1));
             w[k] = n;
         }
         if moved < 1e-9 {
@@ -764,20 +788,38 @@ pub fn plan_certified(
             });
         }
     }
-    let labels = lab.label(&rects);
+    // Blocks of BLOCK x BLOCK initial cells first: a region that allows a block's
+    // neighbourhood allows each of its cells', so far from every region one query
+    // answers for 64 cells.
+    let (bx, by) = (nx.div_ceil(BLOCK), ny.div_ceil(BLOCK));
+    let blocks: Vec<Rect> = (0..by)
+        .flat_map(|j| (0..bx).map(move |i| (i, j)))
+        .map(|(i, j)| Rect {
+            x0: xs[i * BLOCK],
+            x1: xs[((i + 1) * BLOCK).min(nx)],
+            y0: ys[j * BLOCK],
+            y1: ys[((j + 1) * BLOCK).min(ny)],
+        })
+        .collect();
+    let block_masks = lab.allowed_masks(&blocks);
+    let inherited: Vec<u64> = (0..nx * ny)
+        .map(|k| block_masks[(k / nx / BLOCK) * bx + (k % nx) / BLOCK])
+        .collect();
+    let labels = lab.label(&rects, &inherited);
     let mut tree = Tree {
         leaves: Vec::new(),
         homes: vec![Vec::new(); nx * ny],
-        sides: HashMap::new(),
+        sides: HashMap::default(),
         nx,
         ny,
         x: xs,
         y: ys,
     };
-    for (k, (rect, (label, blocker))) in rects.into_iter().zip(labels).enumerate() {
+    for (k, (rect, (label, blocker, allowed))) in rects.into_iter().zip(labels).enumerate() {
         tree.add(Leaf {
             rect,
             label,
+            allowed,
             blocker,
             alive: true,
             home: k,
@@ -939,7 +981,7 @@ fn seg_distance(p: (f64, f64), a: (f64, f64), b: (f64, f64)) -> f64 {
     } else {
         0.0
     };
-    (p.0 - (a.0 + t * dx)).hypot(p.1 - (a.1 + t * dy))
+    dist(p.0 - (a.0 + t * dx), p.1 - (a.1 + t * dy))
 }
 
 /// Covers the body swept along each segment of `path` (x, y at `planning_height`)

@@ -244,8 +244,10 @@ pub fn run(
     report.timings.prompting = prompting_seconds;
     report.timings.total = started.elapsed().as_secs_f64() + prompting_seconds;
     report.audits = regions.iter().map(|r| r.predicate.audit()).collect();
+    let notes = std::mem::take(&mut report.warnings);
     report.warnings = mode_warning
         .into_iter()
+        .chain(notes)
         .chain(regions::warnings(&report.audits))
         .collect();
     report
@@ -261,11 +263,7 @@ fn run_certified(
     use stpr_planner::certified::CertifiedStatus;
     let proved = prove::plan_proved(problem, world, regions, opts);
     let ok = proved.certificate.as_ref().map(|c| c.ok);
-    report.status = match &proved.rrt {
-        // The cells hold a path but RRT* did not find one: a budget, not a proof.
-        Some(st) if st.plan().is_none() => PlanOutcome::from_status(st, None),
-        _ => PlanOutcome::from_certified(&proved.status, ok),
-    };
+    report.status = PlanOutcome::from_certified(&proved.status, ok);
     report.proof = !opts.no_constraints
         && matches!(
             report.status,

@@ -46,9 +46,11 @@ pub struct Proved {
     pub stats: CertifiedStats,
     /// The found path's swept-body certificate.
     pub certificate: Option<SweptCertificate>,
-    /// RRT*'s answer when it was the planner, grown inside the FREE cells (its path,
-    /// when it has one, replaces the cell path and is the one certified).
+    /// RRT*'s answer when it was the planner and found a path inside the FREE cells
+    /// (its path then replaces the cell path and is the one certified).
     pub rrt: Option<PlanStatus>,
+    /// Why the planner's own path is not the one returned, when it is not.
+    pub note: Option<String>,
     /// Seconds in the quadtree planner.
     pub planning: f64,
     /// Seconds in the swept-body certificate.
@@ -141,6 +143,19 @@ pub fn plan_proved(
         }
         _ => None,
     };
+    // RRT* is not complete: when it misses a passage the cells proved open, the cells'
+    // own path is the answer, and the report says so.
+    let mut note = None;
+    let rrt = match rrt {
+        Some((st, _)) if st.plan().is_none() => {
+            note = Some(format!(
+                "RRT* found no path through the FREE cells within {} iterations; the path is the cell decomposition's (A* on the cells)",
+                opts.rrt_iterations
+            ));
+            None
+        }
+        r => r,
+    };
     let planning = t.elapsed().as_secs_f64();
     let t = Instant::now();
     let certificate = match (&result.status, &rrt) {
@@ -186,6 +201,7 @@ pub fn plan_proved(
         stats: result.stats,
         certificate,
         rrt: rrt.map(|(st, _)| st),
+        note,
         planning,
         certification: t.elapsed().as_secs_f64(),
     }
