@@ -1058,16 +1058,28 @@ fn join_exits(a: &mut Vec<Option<Vec<AVal>>>, b: Vec<Option<Vec<AVal>>>) {
 /// would still be Unknown; with it, the else branch knows `t` (and `a`) is False.
 #[derive(Clone, Default)]
 struct Facts<'e> {
-    /// Bool expressions with their value on this path.
-    known: Vec<(&'e Expr, bool)>,
-    /// `slot` was last set to this expression (which does not read it).
-    holds: Vec<(Slot, &'e Expr)>,
+    /// Bool expressions with their value on this path, and [`read_mask`] of each.
+    known: Vec<(&'e Expr, bool, u128)>,
+    /// `slot` was last set to this expression (which does not read it), and its mask.
+    holds: Vec<(Slot, &'e Expr, u128)>,
 }
 
 fn reads(e: &Expr, slot: Slot) -> bool {
     let mut r = false;
     crate::visit_expr(e, &mut |x| r |= matches!(x, Expr::Local(s) if *s == slot));
     r
+}
+
+/// Bit `slot % 128` for every slot `e` reads: a set that may hold more than `e` reads,
+/// never less, so forgetting by it forgets at least what it must.
+fn read_mask(e: &Expr) -> u128 {
+    let mut m = 0u128;
+    crate::visit_expr(e, &mut |x| {
+        if let Expr::Local(s) = x {
+            m |= 1u128 << (*s % 128);
+        }
+    });
+    m
 }
 
 /// Slots any `Set` under `body` may write.
@@ -1094,20 +1106,24 @@ impl<'e> Facts<'e> {
         };
         self.known
             .iter()
-            .find(|(f, _)| *f == e || *f == inner)
-            .map(|&(f, v)| if f == e { v } else { v != negated })
+            .find(|(f, _, _)| *f == e || *f == inner)
+            .map(|&(f, v, _)| if f == e { v } else { v != negated })
     }
 
     /// `slot` changes: forget what read it or what it held.
     fn forget(&mut self, slot: Slot) {
-        self.known.retain(|(f, _)| !reads(f, slot));
-        self.holds.retain(|(s, e)| *s != slot && !reads(e, slot));
+        if self.known.is_empty() && self.holds.is_empty() {
+            return;
+        }
+        let bit = 1u128 << (slot % 128);
+        self.known.retain(|(_, _, m)| m & bit == 0);
+        self.holds.retain(|(s, _, m)| *s != slot && m & bit == 0);
     }
 
     /// The facts of the branch where `c` is `v`, and the locals refined by them.
     fn branch(&self, c: &'e Expr, v: bool, locals: &mut [AVal]) -> Facts<'e> {
         let mut f = self.clone();
-        f.known.push((c, v));
+        f.known.push((c, v, read_mask(c)));
         let (inner, negated) = match c {
             Expr::Un(UnOp::Not, a) => (&**a, true),
             _ => (c, false),
@@ -1120,7 +1136,7 @@ impl<'e> Facts<'e> {
         if let Expr::Local(s) = inner {
             refine(*s, v != negated);
         }
-        for &(slot, e) in &self.holds {
+        for &(slot, e, _) in &self.holds {
             if e == c {
                 refine(slot, v);
             } else if e == inner {
@@ -1151,8 +1167,9 @@ fn stmts<'e>(body: &'e [Stmt], locals: Vec<AVal>, rets: &mut Rets, facts: &Facts
                     *x = v;
                 }
                 facts.forget(*slot);
-                if !reads(e, *slot) {
-                    facts.holds.push((*slot, e));
+                // Only bool locals are ever refined by a branch: track only those.
+                if matches!(l.get(*slot as usize), Some(AVal::B(_))) && !reads(e, *slot) {
+                    facts.holds.push((*slot, e, read_mask(e)));
                 }
                 cur = Some(l);
             }
@@ -1216,21 +1233,24 @@ fn stmts<'e>(body: &'e [Stmt], locals: Vec<AVal>, rets: &mut Rets, facts: &Facts
     Flow { next: cur, exits }
 }
 
-fn run(f: &Func, params: &[FI]) -> Rets {
-    let mut locals: Vec<AVal> = f
-        .locals
+fn initial_locals(f: &Func) -> Vec<AVal> {
+    f.locals
         .iter()
         .map(|t| match t {
             Ty::F64 => AVal::F(FI::point(0.0)),
             Ty::I64 => AVal::I(II { lo: 0, hi: 0 }),
             Ty::Bool => AVal::B(BI::point(false)),
         })
-        .collect();
+        .collect()
+}
+
+/// Runs `f.body[start..]` from `locals` with the parameters set to `params`.
+fn run_from(f: &Func, start: usize, mut locals: Vec<AVal>, params: &[FI]) -> Rets {
     for (l, p) in locals.iter_mut().zip(params) {
         *l = AVal::F(*p);
     }
     let mut rets = Rets::default();
-    let fl = stmts(&f.body, locals, &mut rets, &Facts::default());
+    let fl = stmts(&f.body[start..], locals, &mut rets, &Facts::default());
     // Falling off the end (or an exit past every block) returns None: not a bool.
     if fl.next.is_some() || fl.exits.iter().any(|e| e.is_some()) {
         rets.err = true;
@@ -1238,19 +1258,11 @@ fn run(f: &Func, params: &[FI]) -> Rets {
     rets
 }
 
-/// The predicate of `m` over the box `[x.0, x.1] × [y.0, y.1] × [z.0, z.1]`.
-///
-/// A box with a NaN or infinite bound, or with `lo > hi` on an axis, is [`BoxVerdict::Unknown`].
-pub fn eval_box(m: &Module, x: (f64, f64), y: (f64, f64), z: (f64, f64)) -> BoxVerdict {
-    let axes = [x, y, z];
-    if axes
-        .iter()
-        .any(|&(lo, hi)| !(lo.is_finite() && hi.is_finite() && lo <= hi))
-    {
-        return BoxVerdict::Unknown;
-    }
-    let params: Vec<FI> = axes.iter().map(|&(lo, hi)| FI::new(lo, hi)).collect();
-    let r = run(&m.predicate, &params);
+fn run(f: &Func, params: &[FI]) -> Rets {
+    run_from(f, 0, initial_locals(f), params)
+}
+
+fn verdict(r: Rets) -> BoxVerdict {
     match (r.t, r.f, r.err) {
         (true, false, false) => BoxVerdict::Forbidden,
         (false, true, false) => BoxVerdict::Allowed,
@@ -1258,7 +1270,136 @@ pub fn eval_box(m: &Module, x: (f64, f64), y: (f64, f64), z: (f64, f64)) -> BoxV
     }
 }
 
+fn box_params(b: [f64; 6]) -> Option<[FI; 3]> {
+    let axes = [(b[0], b[1]), (b[2], b[3]), (b[4], b[5])];
+    if axes
+        .iter()
+        .any(|&(lo, hi)| !(lo.is_finite() && hi.is_finite() && lo <= hi))
+    {
+        return None;
+    }
+    Some(axes.map(|(lo, hi)| FI::new(lo, hi)))
+}
+
+/// The predicate of `m` over the box `[x.0, x.1] × [y.0, y.1] × [z.0, z.1]`.
+///
+/// A box with a NaN or infinite bound, or with `lo > hi` on an axis, is [`BoxVerdict::Unknown`].
+pub fn eval_box(m: &Module, x: (f64, f64), y: (f64, f64), z: (f64, f64)) -> BoxVerdict {
+    match box_params([x.0, x.1, y.0, y.1, z.0, z.1]) {
+        Some(p) => verdict(run(&m.predicate, &p)),
+        None => BoxVerdict::Unknown,
+    }
+}
+
 /// [`eval_box`] with the box as `[xmin, xmax, ymin, ymax, zmin, zmax]`.
 pub fn eval_bounds(m: &Module, b: [f64; 6]) -> BoxVerdict {
     eval_box(m, (b[0], b[1]), (b[2], b[3]), (b[4], b[5]))
+}
+
+/// A predicate ready for many boxes. LLMs compute a camera's axes or a zone's radius
+/// from constants on every call (`math.cos(math.radians(225))`), and a box query would
+/// redo that interval arithmetic for every box: each maximal subexpression that reads
+/// no local or parameter is evaluated once, here, into a local slot of its own, and
+/// replaced by a read of it. The expressions are pure and total, so the value is the
+/// same wherever they stood; every box then starts from those locals.
+pub struct Prepared {
+    module: Module,
+    locals: Vec<AVal>,
+    hoisted: usize,
+}
+
+fn reads_nothing(e: &Expr) -> bool {
+    let mut closed = true;
+    crate::visit_expr(e, &mut |x| closed &= !matches!(x, Expr::Local(_)));
+    closed
+}
+
+/// Replaces the maximal closed subexpressions of `e` by new locals (at most `room` more).
+fn hoist(e: &mut Expr, tys: &mut Vec<Ty>, vals: &mut Vec<AVal>, room: usize) {
+    if matches!(e, Expr::F(_) | Expr::I(_) | Expr::B(_) | Expr::Local(_)) {
+        return;
+    }
+    if reads_nothing(e) && vals.len() < room {
+        let v = expr(e, &[]);
+        tys.push(match v {
+            AVal::F(_) => Ty::F64,
+            AVal::I(_) => Ty::I64,
+            AVal::B(_) => Ty::Bool,
+        });
+        *e = Expr::Local((tys.len() - 1) as Slot);
+        vals.push(v);
+        return;
+    }
+    match e {
+        Expr::Un(_, a) => hoist(a, tys, vals, room),
+        Expr::Bin(_, a, b) => {
+            hoist(a, tys, vals, room);
+            hoist(b, tys, vals, room);
+        }
+        Expr::Call(_, args) => args.iter_mut().for_each(|a| hoist(a, tys, vals, room)),
+        Expr::Select(c, a, b) => {
+            hoist(c, tys, vals, room);
+            hoist(a, tys, vals, room);
+            hoist(b, tys, vals, room);
+        }
+        _ => {}
+    }
+}
+
+fn hoist_stmts(body: &mut [Stmt], tys: &mut Vec<Ty>, vals: &mut Vec<AVal>, room: usize) {
+    for s in body {
+        match s {
+            Stmt::Set(_, e) => hoist(e, tys, vals, room),
+            Stmt::If(c, a, b) => {
+                hoist(c, tys, vals, room);
+                hoist_stmts(a, tys, vals, room);
+                hoist_stmts(b, tys, vals, room);
+            }
+            Stmt::Block(b) => hoist_stmts(b, tys, vals, room),
+            Stmt::Return(Ret::Value(es)) => es.iter_mut().for_each(|e| hoist(e, tys, vals, room)),
+            Stmt::Exit(_) | Stmt::Return(_) => {}
+        }
+    }
+}
+
+impl Prepared {
+    /// Hoists and evaluates `module`'s constant subexpressions.
+    pub fn new(mut module: Module) -> Prepared {
+        let f = &mut module.predicate;
+        let mut tys = f.locals.clone();
+        let mut vals = Vec::new();
+        // Slots are u16: never hoist past them.
+        let room = (Slot::MAX as usize).saturating_sub(tys.len());
+        hoist_stmts(&mut f.body, &mut tys, &mut vals, room);
+        f.locals = tys;
+        let mut locals = initial_locals(f);
+        let hoisted = vals.len();
+        let first = locals.len() - hoisted;
+        for (l, v) in locals[first..].iter_mut().zip(vals) {
+            *l = v;
+        }
+        Prepared {
+            module,
+            locals,
+            hoisted,
+        }
+    }
+
+    /// The module, with its constant subexpressions replaced by locals.
+    pub fn module(&self) -> &Module {
+        &self.module
+    }
+
+    /// How many constant subexpressions were hoisted.
+    pub fn hoisted(&self) -> usize {
+        self.hoisted
+    }
+
+    /// [`eval_bounds`] on this predicate.
+    pub fn eval_bounds(&self, b: [f64; 6]) -> BoxVerdict {
+        match box_params(b) {
+            Some(p) => verdict(run_from(&self.module.predicate, 0, self.locals.clone(), &p)),
+            None => BoxVerdict::Unknown,
+        }
+    }
 }

@@ -733,3 +733,48 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn a_prepared_predicate_answers_exactly_as_the_plain_one() {
+    use stpr_ir::interval::{eval_bounds, Prepared};
+    use BinOp::*;
+    // A camera-like prefix of constants (trig of constants), then the box-dependent part.
+    let cam = module(
+        "cam",
+        vec![Ty::F64, Ty::F64, Ty::F64],
+        vec![
+            Stmt::Set(3, c(Fun::Cos, vec![f(0.7)])),
+            Stmt::Set(4, b(FMul, l(3), c(Fun::Sin, vec![f(0.3)]))),
+            Stmt::Set(5, b(FAdd, b(FMul, l(0), l(3)), b(FMul, l(1), l(4)))),
+            ret(b(FLt, l(5), f(1.0))),
+        ],
+    );
+    let p = Prepared::new(cam.clone());
+    assert_eq!(p.hoisted(), 2, "cos(0.7) and sin(0.3) are evaluated once");
+    let mut modules = corpus();
+    modules.push(cam);
+    let mut seed = 0x2545_F491_4F6C_DD1Du64;
+    let mut unit = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for m in modules {
+        let p = Prepared::new(m.clone());
+        for _ in 0..2000 {
+            let mut bx = [0.0; 6];
+            for a in 0..3 {
+                let lo = -4.0 + 8.0 * unit();
+                bx[2 * a] = lo;
+                bx[2 * a + 1] = lo + 3.0 * unit() * unit();
+            }
+            assert_eq!(
+                p.eval_bounds(bx),
+                eval_bounds(&m, bx),
+                "{} {bx:?}",
+                m.object
+            );
+        }
+    }
+}

@@ -16,12 +16,12 @@
 
 use std::cell::RefCell;
 
-use stpr_ir::interval::{eval_bounds, BoxVerdict};
+use stpr_ir::interval::{BoxVerdict, Prepared};
 
 include!("../../src/abi.rs");
 
 thread_local! {
-    static MODULE: RefCell<Option<stpr_ir::Module>> = const { RefCell::new(None) };
+    static MODULE: RefCell<Option<Prepared>> = const { RefCell::new(None) };
 }
 
 #[no_mangle]
@@ -41,7 +41,8 @@ pub unsafe extern "C" fn stpr_interval_load(ptr: u32, len: u32) -> i32 {
     if stpr_ir::validate(&m, &stpr_ir::Limits::default()).is_err() {
         return 2;
     }
-    MODULE.with(|slot| *slot.borrow_mut() = Some(m));
+    // The predicate's constant prefix runs once, here, not once per box.
+    MODULE.with(|slot| *slot.borrow_mut() = Some(Prepared::new(m)));
     0
 }
 
@@ -58,7 +59,7 @@ pub unsafe extern "C" fn stpr_interval_boxes(boxes: u32, n: u32, out: u32) -> u3
         };
         for (o, b) in out.iter_mut().zip(boxes.chunks_exact(BOX_F64S)) {
             let b = [b[0], b[1], b[2], b[3], b[4], b[5]];
-            *o = match eval_bounds(m, b) {
+            *o = match m.eval_bounds(b) {
                 BoxVerdict::Allowed => BOX_ALLOWED,
                 BoxVerdict::Forbidden => BOX_FORBIDDEN,
                 BoxVerdict::Unknown => BOX_UNKNOWN,
