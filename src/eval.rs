@@ -283,15 +283,7 @@ pub fn run_eval(
                         &format!("{stem} {}", planner.method(opts.no_constraints)),
                         total,
                     );
-                    let run = if live {
-                        let g = &generations[seed as usize];
-                        match g.generated.is_some() {
-                            true => Some(run_on(g, &opts, sandbox)?),
-                            false => None,
-                        }
-                    } else {
-                        Some(plan_scenario(path, &cfg.llm, &opts, sandbox)?)
-                    };
+                    let run = run_seed(live, &generations, seed, path, &cfg.llm, &opts, sandbox)?;
                     let Some(run) = run else { continue };
                     reports.push(run.report.clone());
                     if seed == 0 && first_run.is_none() {
@@ -316,15 +308,7 @@ pub fn run_eval(
                 };
                 let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("");
                 progress(&format!("{stem} {CERTIFIED_METHOD}"), total);
-                let run = if live {
-                    let g = &generations[seed as usize];
-                    match g.generated.is_some() {
-                        true => Some(run_on(g, &opts, sandbox)?),
-                        false => None,
-                    }
-                } else {
-                    Some(plan_scenario(path, &cfg.llm, &opts, sandbox)?)
-                };
+                let run = run_seed(live, &generations, seed, path, &cfg.llm, &opts, sandbox)?;
                 if let Some(run) = run.filter(|r| r.report.mode == PlanMode::Certified) {
                     certified.push(run.report);
                 }
@@ -392,6 +376,27 @@ pub fn run_eval(
         runs: records,
         models: vec![],
     })
+}
+
+/// One run of one configuration: on run index `seed`'s live generation (`None` when it
+/// failed), or on the replayed predicates.
+fn run_seed(
+    live: bool,
+    generations: &[LiveGeneration],
+    seed: u64,
+    path: &Path,
+    llm: &crate::llm::LlmConfig,
+    opts: &PlanOptions,
+    sandbox: &Sandbox,
+) -> anyhow::Result<Option<PlanRun>> {
+    if !live {
+        return Ok(Some(plan_scenario(path, llm, opts, sandbox)?));
+    }
+    let g = &generations[seed as usize];
+    match g.generated.is_some() {
+        true => Ok(Some(run_on(g, opts, sandbox)?)),
+        false => Ok(None),
+    }
 }
 
 /// One run index's predicates from a live LLM, and the record of asking.

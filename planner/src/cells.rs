@@ -472,9 +472,9 @@ impl Labeller<'_, '_> {
                     }
                 }
             }
-            for i in 0..cells.len() {
-                allowed[i][k] |= known(masks[i]);
-                free[i] &= allowed[i][k];
+            for ((a, f), &m) in allowed.iter_mut().zip(free.iter_mut()).zip(&masks) {
+                a[k] |= known(m);
+                *f &= a[k];
             }
         }
         // Blockers: static shapes first (exact, cheap), then one batched search.

@@ -248,6 +248,12 @@ impl FreeSpace {
 
 /// Does the segment meet the closed rectangle?
 fn clips(a: (f64, f64), b: (f64, f64), c: &Rect) -> bool {
+    clip(a, b, c).is_some()
+}
+
+/// The parameter span `[t0, t1]` of the segment `a + t (b - a)`, `t` in `[0, 1]`,
+/// inside the closed rectangle (Liang–Barsky), if any.
+fn clip(a: (f64, f64), b: (f64, f64), c: &Rect) -> Option<(f64, f64)> {
     let (dx, dy) = (b.0 - a.0, b.1 - a.1);
     let (mut t0, mut t1) = (0.0f64, 1.0f64);
     for (p, q) in [
@@ -258,7 +264,7 @@ fn clips(a: (f64, f64), b: (f64, f64), c: &Rect) -> bool {
     ] {
         if p == 0.0 {
             if q < 0.0 {
-                return false;
+                return None;
             }
         } else {
             let t = q / p;
@@ -269,7 +275,7 @@ fn clips(a: (f64, f64), b: (f64, f64), c: &Rect) -> bool {
             }
         }
     }
-    t0 <= t1
+    (t0 <= t1).then_some((t0, t1))
 }
 
 impl crate::rrtstar::EdgeValidity for FreeSpace {
@@ -432,34 +438,7 @@ impl Tree {
 /// Is the segment `a`–`b` inside the union of `cells`? Clips it to each (Liang–Barsky)
 /// and checks the parameter intervals cover `[0, 1]` without a gap.
 pub fn segment_covered(a: (f64, f64), b: (f64, f64), cells: &[Rect]) -> bool {
-    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-    let mut spans: Vec<(f64, f64)> = Vec::new();
-    for c in cells {
-        let (mut t0, mut t1) = (0.0f64, 1.0f64);
-        let mut ok = true;
-        for (p, q) in [
-            (-dx, a.0 - c.x0),
-            (dx, c.x1 - a.0),
-            (-dy, a.1 - c.y0),
-            (dy, c.y1 - a.1),
-        ] {
-            if p == 0.0 {
-                if q < 0.0 {
-                    ok = false;
-                }
-            } else {
-                let t = q / p;
-                if p < 0.0 {
-                    t0 = t0.max(t);
-                } else {
-                    t1 = t1.min(t);
-                }
-            }
-        }
-        if ok && t0 <= t1 {
-            spans.push((t0, t1));
-        }
-    }
+    let mut spans: Vec<(f64, f64)> = cells.iter().filter_map(|c| clip(a, b, c)).collect();
     spans.sort_by(|x, y| x.0.total_cmp(&y.0));
     let mut reach = 0.0f64;
     let mut started = false;

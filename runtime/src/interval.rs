@@ -24,7 +24,7 @@ use wasmtime::{InstancePre, Linker, Memory, Module, Store, TypedFunc};
 use crate::audit::Outcome;
 use crate::cache::{cache_key, ArtifactCache, Lookup};
 use crate::host::HostState;
-use crate::predicate::{classify_trap, on_guest_stack, CallDeadline, Predicate};
+use crate::predicate::{classify_trap, on_guest_stack, outcome_of, CallDeadline, Predicate};
 use crate::sandbox::{Inner, EPOCH_TICK};
 use crate::verdict::abi;
 use crate::PointError;
@@ -218,16 +218,6 @@ fn arm(store: &mut Store<HostState>, deadline: Instant) {
         / EPOCH_TICK.as_micros())
     .max(1) as u64;
     store.set_epoch_deadline(ticks);
-}
-
-fn outcome_of(kind: PointError) -> Outcome {
-    match kind {
-        PointError::OutOfFuel => Outcome::OutOfFuel,
-        PointError::MemoryLimit => Outcome::MemoryLimit,
-        PointError::Deadline => Outcome::Deadline,
-        PointError::StackOverflow => Outcome::StackOverflow,
-        _ => Outcome::Trap,
-    }
 }
 
 impl Predicate {

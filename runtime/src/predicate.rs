@@ -1004,7 +1004,7 @@ impl CallDeadline {
     }
 }
 
-fn outcome_of(kind: PointError) -> Outcome {
+pub(crate) fn outcome_of(kind: PointError) -> Outcome {
     match kind {
         PointError::OutOfFuel => Outcome::OutOfFuel,
         PointError::MemoryLimit => Outcome::MemoryLimit,

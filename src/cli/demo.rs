@@ -22,11 +22,12 @@ pub struct DemoArgs {
 pub fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
     std::fs::create_dir_all(&args.out)?;
     println!(
-        "== stpr demo: S1-S4, a TurtleBot3-house and an AWS-house scenario, end to end and offline"
+        "== stpr demo: S1-S4, two TurtleBot3-house scenarios and an AWS-house one, end to end and offline"
     );
     println!("   (the LLM's replies are replayed from scenarios/*.replies.json; see the README)\n");
     let mut scenarios = default_scenarios();
     scenarios.push(repo_path("scenarios/tb3_house_wet_floor.toml"));
+    scenarios.push(repo_path("scenarios/tb3_house_fireplace.toml"));
     scenarios.push(repo_path("scenarios/aws_house_carpet.toml"));
     super::eval::run_config(&EvalConfig {
         scenarios,
