@@ -662,3 +662,100 @@ fn a_house_sized_problem() {
         r.stats
     );
 }
+
+#[test]
+fn rrt_star_inside_the_free_cells_keeps_r_from_a_disk_it_never_sampled() {
+    use stpr_planner::certified::FreeSpace;
+    use stpr_planner::rrtstar::{plan_in, EdgeValidity, RrtProblem, RrtStarConfig};
+    // A disk of radius 0.5 at (3, 1.5) on the straight line, known only by box queries.
+    let disk = Ring {
+        c: (3.0, 1.5),
+        r_in: 0.0,
+        r_out: 0.5,
+    };
+    let mut reg = disk.region("disk");
+    let bounds = [0.0, 6.0, 0.0, 3.0];
+    let r = plan(
+        bounds,
+        &[],
+        &mut [&mut reg],
+        sphere(),
+        (1.0, 1.5),
+        (5.0, 1.5),
+        &cfg(0.01),
+    );
+    assert_eq!(r.status.name(), "found");
+    let space = FreeSpace::new(r.free_cells.clone(), R);
+    // An edge through the disk is refused; one that goes round it far enough is not.
+    let (a, b) = (Point::new(1.0, 1.5, H), Point::new(5.0, 1.5, H));
+    assert!(!space.edge_valid(&a, &b));
+    assert!(space.edge_valid(&a, &Point::new(1.0, 2.6, H)));
+    let st = plan_in(
+        &RrtProblem {
+            start: a,
+            goal: b,
+            goal_tolerance: 0.1,
+            bounds: Aabb::from_bounds([0.0, 6.0, 0.0, 3.0, H, H]),
+        },
+        &RrtStarConfig {
+            max_iterations: 5000,
+            seed: 3,
+            ..Default::default()
+        },
+        &space,
+    );
+    let plan = st.plan().expect("RRT* finds the way round the disk");
+    let worst = dense(&plan.path)
+        .iter()
+        .map(|p| disk.distance(p))
+        .fold(f64::INFINITY, f64::min);
+    assert!(worst >= R, "RRT*'s path comes {worst} m from the disk");
+    assert!(plan.path.windows(2).all(|w| space.edge_valid(&w[0], &w[1])));
+}
+
+#[test]
+fn static_walls_block_the_cylinder_so_a_narrow_door_is_proved_closed() {
+    // The cylinder body's static shapes: a wall with a door narrower than 2R is proved
+    // infeasible by the walls alone (the cells in the door are within R of a jamb).
+    let cyl = Body::Cylinder {
+        radius: R,
+        z_min: 0.01,
+        z_max: 0.141,
+    };
+    let wall = |y0: f64, y1: f64| Shape::Box {
+        pose: pose_xyz_rpy(3.0, 0.5 * (y0 + y1), 1.0, 0.0, 0.0, 0.0),
+        size: Vector::new(0.2, y1 - y0, 2.0),
+    };
+    for (door, want) in [(2.0 * R - 0.02, "infeasible"), (2.0 * R + 0.02, "found")] {
+        let shapes = vec![
+            ("south".to_string(), wall(0.0, 1.5 - door / 2.0)),
+            ("north".to_string(), wall(1.5 + door / 2.0, 3.0)),
+        ];
+        let r = plan(
+            [0.0, 6.0, 0.0, 3.0],
+            &shapes,
+            &mut [],
+            cyl,
+            (1.0, 1.5),
+            (5.0, 1.5),
+            &cfg(0.002),
+        );
+        assert_eq!(r.status.name(), want, "door {door}: {:?}", r.stats);
+        if want == "found" {
+            let CertifiedStatus::Found { path, .. } = &r.status else {
+                unreachable!()
+            };
+            // Horizontal clearance from the two wall rectangles, by hand.
+            let rect = |p: &Point, y0: f64, y1: f64| {
+                let dx = (2.9 - p.x).max(p.x - 3.1).max(0.0);
+                let dy = (y0 - p.y).max(p.y - y1).max(0.0);
+                dx.hypot(dy)
+            };
+            let worst = dense(path)
+                .iter()
+                .map(|p| rect(p, 0.0, 1.5 - door / 2.0).min(rect(p, 1.5 + door / 2.0, 3.0)))
+                .fold(f64::INFINITY, f64::min);
+            assert!(worst >= R, "the path comes {worst} m from a jamb");
+        }
+    }
+}
