@@ -363,20 +363,24 @@ fn the_aws_house_is_plannable_with_its_meshes_and_the_robot_body() {
 
 /// Smallest horizontal clearance along a report's path (1 mm steps) from the heat zone
 /// of tb3_house_fireplace (a disk of 0.42 m at (0.662, -0.175)) and from every static
-/// shape that reaches the robot's band, each as its world box: exact for the house's
-/// axis-aligned walls, a lower bound for its meshes.
+/// shape that reaches the robot's band. A shape whose world box is farther than R
+/// counts by that box; a nearer one by its exact 3D distance (parry's) at heights
+/// every 1 cm across the band: a shape point at height z within 5 mm of a sample and
+/// horizontal distance h gives a 3D distance of at most sqrt(h^2 + 0.005^2), so
+/// sqrt(d_min^2 - 0.005^2) bounds h from below.
 fn fireplace_clearance(j: &serde_json::Value) -> f64 {
     let (s, world) = stpr::scenario::Scenario::load_with_world(std::path::Path::new(&scen(
         "tb3_house_fireplace.toml",
     )))
     .unwrap();
     let (z0, z1) = (s.robot_floor_clearance, s.robot_height);
-    let boxes: Vec<_> = world
+    let shapes: Vec<_> = world
         .collisions
         .iter()
-        .map(|c| c.shape.aabb())
-        .filter(|b| b.max.z >= z0 && b.min.z <= z1)
+        .map(|c| (c.shape.aabb(), &c.shape))
+        .filter(|(b, _)| b.max.z >= z0 && b.min.z <= z1)
         .collect();
+    let heights: Vec<f64> = (0..=14).map(|k| (z0 + 0.01 * k as f64).min(z1)).collect();
     let path: Vec<[f64; 2]> = j["path"]
         .as_array()
         .unwrap()
@@ -395,12 +399,20 @@ fn fireplace_clearance(j: &serde_json::Value) -> f64 {
                 w[0][1] + t * (w[1][1] - w[0][1]),
             );
             let heat = (x - 0.662).hypot(y + 0.175) - 0.42;
-            let wall = boxes
+            let wall = shapes
                 .iter()
-                .map(|b| {
+                .map(|(b, shape)| {
                     let dx = (b.min.x - x).max(x - b.max.x).max(0.0);
                     let dy = (b.min.y - y).max(y - b.max.y).max(0.0);
-                    dx.hypot(dy)
+                    let boxed = dx.hypot(dy);
+                    if boxed >= 0.2 {
+                        return boxed;
+                    }
+                    let d = heights
+                        .iter()
+                        .map(|&z| shape.distance(&stpr_planner::geometry::Point::new(x, y, z)))
+                        .fold(f64::INFINITY, f64::min);
+                    (d * d - 0.005 * 0.005).max(0.0).sqrt()
                 })
                 .fold(f64::INFINITY, f64::min);
             worst = worst.min(heat).min(wall);

@@ -179,6 +179,10 @@ pub struct Labeller<'r, 'a> {
     pub probe_budget: usize,
     /// Box queries asked so far.
     pub box_queries: usize,
+    /// Search the regions for blockers of cells that are not free (off: such cells
+    /// are MIXED unless a static shape blocks them; always sound, cheaper when only
+    /// FREE cells matter, as when shortening a found path).
+    pub search_blockers: bool,
 }
 
 impl<'r, 'a> Labeller<'r, 'a> {
@@ -220,6 +224,7 @@ impl<'r, 'a> Labeller<'r, 'a> {
             probe_min,
             probe_budget,
             box_queries: 0,
+            search_blockers: true,
         }
     }
 }
@@ -488,7 +493,7 @@ impl Labeller<'_, '_> {
             })
             .collect();
         let open: Vec<usize> = (0..cells.len())
-            .filter(|&i| out[i].0 == CellLabel::Mixed)
+            .filter(|&i| self.search_blockers && out[i].0 == CellLabel::Mixed)
             .collect();
         let open_cells: Vec<Rect> = open.iter().map(|&i| cells[i]).collect();
         let open_skip: Vec<Vec<bool>> = open.iter().map(|&i| allowed[i].clone()).collect();

@@ -51,6 +51,8 @@ pub struct CertifiedConfig {
     pub probe_min: f64,
     /// Box queries per region per blocker search.
     pub probe_budget: usize,
+    /// Rounds of splitting the MIXED cells along a found corridor, for a shorter path.
+    pub tighten_rounds: usize,
 }
 
 impl Default for CertifiedConfig {
@@ -61,6 +63,7 @@ impl Default for CertifiedConfig {
             time_limit: Duration::from_secs(30),
             probe_min: 1e-4,
             probe_budget: 150,
+            tighten_rounds: 3,
         }
     }
 }
@@ -834,21 +837,50 @@ pub fn plan_certified(
             return finish(st, &lab, Some(&tree), rounds);
         }
         // Proved safe: a route through FREE cells.
-        if let Some(cells) = route(&tree, &sl, &gl, |c| c == CellLabel::Free, g, |_| 1.0) {
+        let free_path = |tree: &Tree| {
+            let cells = route(tree, &sl, &gl, |c| c == CellLabel::Free, g, |_| 1.0)?;
             let rects: Vec<Rect> = cells.iter().map(|&l| tree.leaves[l].rect).collect();
-            if let Some(p) = path_through(&rects, s, g) {
-                let path: Vec<Point> = p
+            let p = path_through(&rects, s, g)?;
+            let path: Vec<Point> = p
+                .iter()
+                .map(|&(x, y)| Point::new(x, y, problem.planning_height))
+                .collect();
+            Some((path_length(&path), path, cells, rects))
+        };
+        if let Some(mut best) = free_path(&tree) {
+            // Tighten: the MIXED cells along the corridor are where the path keeps its
+            // margin; split them a few times and keep the shortest proved path. Only
+            // FREE cells matter now, so no blocker searches.
+            lab.search_blockers = false;
+            for _ in 0..cfg.tighten_rounds {
+                let mut todo: Vec<usize> = best
+                    .2
                     .iter()
-                    .map(|&(x, y)| Point::new(x, y, problem.planning_height))
+                    .flat_map(|&l| tree.neighbours(l))
+                    .filter(|&m| tree.leaves[m].alive && splittable(&tree, m))
                     .collect();
-                let length = path_length(&path);
-                let st = CertifiedStatus::Found {
-                    path,
-                    length,
-                    proof: PathProof { cells: rects },
-                };
-                return finish(st, &lab, Some(&tree), rounds);
+                todo.sort_unstable();
+                todo.dedup();
+                let alive = tree.leaves.iter().filter(|l| l.alive).count();
+                if todo.is_empty()
+                    || alive + 3 * todo.len() > cfg.max_cells
+                    || t0.elapsed() > cfg.time_limit
+                {
+                    break;
+                }
+                tree.split_all(&todo, &mut lab);
+                // Only MIXED cells were split: the old corridor is still all leaves.
+                if let Some(next) = free_path(&tree).filter(|n| n.0 < best.0) {
+                    best = next;
+                }
             }
+            let (length, path, _, rects) = best;
+            let st = CertifiedStatus::Found {
+                path,
+                length,
+                proof: PathProof { cells: rects },
+            };
+            return finish(st, &lab, Some(&tree), rounds);
         }
         // Proved impossible: the goal is not even reachable through MIXED cells.
         let open = |c: CellLabel| c != CellLabel::Blocked;
