@@ -25,7 +25,7 @@ use crate::audit::Outcome;
 use crate::cache::{cache_key, ArtifactCache, Lookup};
 use crate::host::HostState;
 use crate::predicate::{classify_trap, on_guest_stack, outcome_of, CallDeadline, Predicate};
-use crate::sandbox::{Inner, EPOCH_TICK};
+use crate::sandbox::{ticks_until, Inner};
 use crate::verdict::abi;
 use crate::PointError;
 
@@ -121,7 +121,7 @@ impl IntervalLive {
         store
             .set_fuel(fuel)
             .map_err(|e| (Outcome::Trap, format!("{e:#}")))?;
-        arm(&mut store, deadline);
+        store.set_epoch_deadline(ticks_until(deadline));
         let instance = match module.pre.instantiate(&mut store) {
             Ok(i) => i,
             Err(e) => return Err(fail(&store, e)),
@@ -174,21 +174,18 @@ impl IntervalLive {
     /// filled with Unknown); a trap leaves the boxes from the trap on Unknown.
     fn run(&mut self, boxes: &[[f64; 6]], out: &mut [BoxVerdict]) -> wasmtime::Result<()> {
         let n = boxes.len();
-        let mut bytes = Vec::with_capacity(n * abi::BOX_F64S * 8);
-        for b in boxes {
-            for v in b {
-                bytes.extend_from_slice(&v.to_le_bytes());
-            }
-        }
         let mem = self.memory.data_mut(&mut self.store);
         let (bb, ob) = (self.boxes_buf as usize, self.out_buf as usize);
-        if ob + n > mem.len() {
+        let len = n * abi::BOX_F64S * 8;
+        if bb + len > mem.len() || ob + n > mem.len() {
             return Err(wasmtime::Error::msg("the interval guest's buffers moved"));
         }
-        let Some(dst) = mem.get_mut(bb..bb + bytes.len()) else {
-            return Err(wasmtime::Error::msg("the interval guest's buffers moved"));
-        };
-        dst.copy_from_slice(&bytes);
+        for (d, v) in mem[bb..bb + len]
+            .chunks_exact_mut(8)
+            .zip(boxes.iter().flatten())
+        {
+            d.copy_from_slice(&v.to_le_bytes());
+        }
         // 0xFF is no verdict: a box the guest never reached stays Unknown.
         mem[ob..ob + n].fill(0xFF);
         let r = self
@@ -209,15 +206,6 @@ impl IntervalLive {
             ))),
         }
     }
-}
-
-fn arm(store: &mut Store<HostState>, deadline: Instant) {
-    let ticks = (deadline
-        .saturating_duration_since(Instant::now())
-        .as_micros()
-        / EPOCH_TICK.as_micros())
-    .max(1) as u64;
-    store.set_epoch_deadline(ticks);
 }
 
 impl Predicate {
@@ -311,7 +299,7 @@ impl Predicate {
             if live.store.set_fuel(fuel).is_err() {
                 return (Outcome::Trap, Some("could not set the fuel".into()));
             }
-            arm(&mut live.store, call.at);
+            live.store.set_epoch_deadline(ticks_until(call.at));
             let r = live.run(chunk, &mut verdicts[done..end]);
             self.audit.box_fuel += fuel.saturating_sub(live.store.get_fuel().unwrap_or(0));
             if let Err(e) = r {

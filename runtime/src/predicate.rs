@@ -27,7 +27,7 @@ use crate::audit::{Audit, FuelStats, Outcome};
 use crate::compiled::CompiledPredicate;
 use crate::host::{guest_range, BatchFuelExhausted, GuestExit, GuestProtocol, HostState};
 use crate::limits::Limits;
-use crate::sandbox::{Sandbox, EPOCH_TICK};
+use crate::sandbox::{ticks_until, Sandbox};
 use crate::tier::{Tier, TierUsed};
 use crate::verdict::{abi, PointError, Verdict};
 use std::sync::Arc;
@@ -210,12 +210,7 @@ impl Pristine {
         let err =
             |e: wasmtime::Error| (Outcome::Trap, format!("restoring a fresh instance: {e:#}"));
         let mut store = inner.fresh_store().map_err(err)?;
-        let ticks = (deadline
-            .saturating_duration_since(Instant::now())
-            .as_micros()
-            / EPOCH_TICK.as_micros())
-        .max(1) as u64;
-        store.set_epoch_deadline(ticks);
+        store.set_epoch_deadline(ticks_until(deadline));
         audit.instances += 1;
         let instance = inner.pre.instantiate(&mut store).map_err(err)?;
         let memory = instance
@@ -579,10 +574,7 @@ impl Predicate {
             live.used = true;
             let end = (i + CHUNK).min(n);
             let chunk = &points[i..end];
-            let now = Instant::now();
-            let ticks = (deadline.saturating_duration_since(now).as_micros()
-                / EPOCH_TICK.as_micros())
-            .max(1) as u64;
+            let ticks = ticks_until(deadline);
             match run_chunk(live, chunk, limits.fuel_per_point, batch_left, ticks) {
                 Ok(res) => {
                     let mut guest_limit = None;
@@ -775,10 +767,7 @@ impl Predicate {
                 verdicts[i..].fill(Verdict::Error(PointError::Deadline));
                 break;
             }
-            let ticks = (deadline.saturating_duration_since(now).as_micros()
-                / EPOCH_TICK.as_micros())
-            .max(1) as u64;
-            store.set_epoch_deadline(ticks);
+            store.set_epoch_deadline(ticks_until(deadline));
             let end = (i + crate::compiled::MAX_BATCH).min(n);
             let chunk = &points[i..end];
             let out = &mut codes[..chunk.len()];
@@ -1271,10 +1260,7 @@ fn instantiate_and_load(
     let mut store = inner
         .fresh_store()
         .map_err(|e| (Outcome::Trap, format!("{e:#}")))?;
-    let ticks = (budget.deadline.saturating_duration_since(now).as_micros()
-        / EPOCH_TICK.as_micros())
-    .max(1) as u64;
-    store.set_epoch_deadline(ticks);
+    store.set_epoch_deadline(ticks_until(budget.deadline));
     store
         .set_fuel(budget.fuel)
         .map_err(|e| (Outcome::Trap, format!("{e:#}")))?;
@@ -1508,10 +1494,7 @@ fn lower_in_guest(
         return Err("the load's deadline passed before lowering".into());
     }
     let mut store = inner.fresh_store().map_err(|e| format!("{e:#}"))?;
-    let ticks = (budget.deadline.saturating_duration_since(now).as_micros()
-        / EPOCH_TICK.as_micros())
-    .max(1) as u64;
-    store.set_epoch_deadline(ticks);
+    store.set_epoch_deadline(ticks_until(budget.deadline));
     store.set_fuel(budget.fuel).map_err(|e| format!("{e:#}"))?;
     // Not counted in `audit.instances`: that counts instances that ran predicate code.
     let result = (|| -> Result<(i32, Vec<u8>)> {

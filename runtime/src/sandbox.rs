@@ -27,6 +27,16 @@ pub static GUEST_WASM: &[u8] = include_bytes!(env!("STPR_GUEST_WASM_PATH"));
 /// How often the deadline clock ticks.
 pub(crate) const EPOCH_TICK: Duration = Duration::from_millis(1);
 
+/// Epoch ticks in `d` (at least one): what `Store::set_epoch_deadline` takes.
+pub(crate) fn ticks_for(d: Duration) -> u64 {
+    (d.as_micros() / EPOCH_TICK.as_micros()).max(1) as u64
+}
+
+/// Epoch ticks from now until `deadline` (at least one).
+pub(crate) fn ticks_until(deadline: Instant) -> u64 {
+    ticks_for(deadline.saturating_duration_since(Instant::now()))
+}
+
 /// Where the compiled guest came from when the sandbox was made.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum ModuleOrigin {
@@ -126,9 +136,7 @@ impl Inner {
             HostState::new(limits.memory_bytes, limits.output_bytes),
         );
         store.limiter(|s| &mut s.memory);
-        store.set_epoch_deadline(
-            (limits.deadline.as_micros() / EPOCH_TICK.as_micros()).max(1) as u64,
-        );
+        store.set_epoch_deadline(ticks_for(limits.deadline));
         store.set_fuel(limits.fuel_load)?;
         Ok(store)
     }
