@@ -455,33 +455,42 @@ impl Labeller<'_, '_> {
             .zip(&free)
             .map(|(c, &clear)| if clear { None } else { self.shape_blocker(c) })
             .collect();
-        // allowed[i][k]: region k allowed the whole neighbourhood of cell i.
-        let mut allowed = vec![vec![false; n_regions]; cells.len()];
-        let mut masks: Vec<u64> = (0..cells.len())
-            .map(|i| inherited.get(i).copied().unwrap_or(0))
+        // allowed[i][k]: region k allows the whole neighbourhood of cell i (known for
+        // k < 64 from `inherited`, else asked now, unless a shape blocks the cell).
+        let mut allowed: Vec<Vec<bool>> = (0..cells.len())
+            .map(|i| {
+                let m = inherited.get(i).copied().unwrap_or(0);
+                (0..n_regions)
+                    .map(|k| k < 64 && m & (1 << k) != 0)
+                    .collect()
+            })
             .collect();
-        for k in 0..n_regions {
-            let known = |m: u64| k < 64 && m & (1 << k) != 0;
+        let around: Vec<Aabb> = cells.iter().map(|c| self.neighbourhood(c)).collect();
+        for (k, reg) in self.regions.iter_mut().enumerate() {
             let ask: Vec<usize> = (0..cells.len())
-                .filter(|&i| !known(masks[i]) && shape_blocked[i].is_none())
+                .filter(|&i| !allowed[i][k] && shape_blocked[i].is_none())
                 .collect();
-            let boxes: Vec<Aabb> = ask.iter().map(|&i| self.neighbourhood(&cells[i])).collect();
-            if !boxes.is_empty() {
-                self.box_queries += boxes.len();
-                let v = self.regions[k].classify_boxes(&boxes);
-                for (&i, v) in ask.iter().zip(v) {
-                    if v == BoxVerdict::Allowed && k < 64 {
-                        masks[i] |= 1 << k;
-                    } else if v == BoxVerdict::Allowed {
-                        allowed[i][k] = true;
-                    }
-                }
+            if ask.is_empty() {
+                continue;
             }
-            for ((a, f), &m) in allowed.iter_mut().zip(free.iter_mut()).zip(&masks) {
-                a[k] |= known(m);
-                *f &= a[k];
+            let boxes: Vec<Aabb> = ask.iter().map(|&i| around[i]).collect();
+            self.box_queries += boxes.len();
+            for (&i, v) in ask.iter().zip(reg.classify_boxes(&boxes)) {
+                allowed[i][k] = v == BoxVerdict::Allowed;
             }
         }
+        for (f, a) in free.iter_mut().zip(&allowed) {
+            *f &= a.iter().all(|&x| x);
+        }
+        let masks: Vec<u64> = allowed
+            .iter()
+            .map(|a| {
+                a.iter()
+                    .take(64)
+                    .enumerate()
+                    .fold(0u64, |m, (k, &x)| m | (u64::from(x) << k))
+            })
+            .collect();
         // Blockers: static shapes first (exact, cheap), then one batched search.
         let mut out: Vec<(CellLabel, Option<Blocker>)> = free
             .iter()

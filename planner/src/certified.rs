@@ -240,18 +240,14 @@ impl FreeSpace {
         let mut out: Vec<Rect> = Vec::new();
         for w in path.windows(2) {
             for c in self.near((w[0].x, w[0].y), (w[1].x, w[1].y)) {
-                if clips((w[0].x, w[0].y), (w[1].x, w[1].y), &c) && !out.contains(&c) {
+                let meets = clip((w[0].x, w[0].y), (w[1].x, w[1].y), &c).is_some();
+                if meets && !out.contains(&c) {
                     out.push(c);
                 }
             }
         }
         out
     }
-}
-
-/// Does the segment meet the closed rectangle?
-fn clips(a: (f64, f64), b: (f64, f64), c: &Rect) -> bool {
-    clip(a, b, c).is_some()
 }
 
 /// The parameter span `[t0, t1]` of the segment `a + t (b - a)`, `t` in `[0, 1]`,
