@@ -346,3 +346,36 @@ fn interpreted_predicates_fall_back_to_sampling_and_say_so() {
     );
     assert!(matches!(r.certificate, Some(PathCertificate::Sampled(_))));
 }
+
+#[test]
+fn rrt_star_that_runs_out_returns_the_cells_proved_path_and_says_so() {
+    // One iteration cannot reach the goal: the cells' own proved path is the answer,
+    // with a warning naming RRT*; with its full budget RRT*'s own path is proved.
+    let walls = room_with_door(1.0);
+    let rug = open_door();
+    let opts = PlanOptions {
+        planner: stpr::pipeline::PlannerKind::Rrtstar,
+        rrt_iterations: 1,
+        ..certified()
+    };
+    let r = plan(&walls, &[rug], [1.0, 1.5], [5.0, 1.5], &opts);
+    assert_eq!(r.status, PlanOutcome::Found, "{:?}", r.message);
+    assert!(r.proof);
+    assert!(
+        r.warnings.iter().any(|w| w.contains("RRT*")),
+        "{:?}",
+        r.warnings
+    );
+    let full = PlanOptions {
+        rrt_iterations: 20_000,
+        ..opts
+    };
+    let r = plan(&walls, &[open_door()], [1.0, 1.5], [5.0, 1.5], &full);
+    assert_eq!(r.status, PlanOutcome::Found, "{:?}", r.message);
+    assert!(
+        r.warnings.iter().all(|w| !w.contains("RRT*")),
+        "{:?}",
+        r.warnings
+    );
+    assert!(matches!(&r.certificate, Some(PathCertificate::Proof(c)) if c.ok));
+}

@@ -272,12 +272,9 @@ fn run_certified(
                 | PlanOutcome::InvalidStart
                 | PlanOutcome::InvalidGoal
         );
-    report.message = match &proved.rrt {
-        Some(st) if st.plan().is_none() => {
-            report::message(report.status, st, None, problem.radius(), 0)
-        }
-        _ => report::certified_message(report.status, &proved.status, proved.certificate.as_ref()),
-    };
+    report.message =
+        report::certified_message(report.status, &proved.status, proved.certificate.as_ref());
+    report.warnings.extend(proved.note.clone());
     if let Some((path, length)) = prove::path_of(&proved) {
         report.path = path.iter().map(|q| [q.x, q.y, q.z]).collect();
         report.length = Some(length);
@@ -295,7 +292,7 @@ fn run_certified(
         });
     }
     report.expansions = match &proved.rrt {
-        Some(st) => search::expansions(st),
+        Some(plan) => plan.stats.expansions,
         None => proved.stats.rounds,
     };
     report.cells = Some(proved.stats);

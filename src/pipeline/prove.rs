@@ -12,11 +12,11 @@ use stpr_planner::certified::{
     certify_cells, certify_swept, plan_certified, CertifiedConfig, CertifiedProblem,
     CertifiedStats, CertifiedStatus, FreeSpace, SweptCertificate,
 };
-use stpr_planner::geometry::{Aabb, Point};
+use stpr_planner::geometry::Point;
 use stpr_planner::region::Region;
-use stpr_planner::rrtstar::{self, RrtProblem, RrtStarConfig};
+use stpr_planner::rrtstar;
 use stpr_planner::shape::Shape;
-use stpr_planner::status::PlanStatus;
+use stpr_planner::status::{Plan, PlanStatus};
 use stpr_planner::world::World;
 
 use super::regions::SandboxRegion;
@@ -46,9 +46,9 @@ pub struct Proved {
     pub stats: CertifiedStats,
     /// The found path's swept-body certificate.
     pub certificate: Option<SweptCertificate>,
-    /// RRT*'s answer when it was the planner and found a path inside the FREE cells
-    /// (its path then replaces the cell path and is the one certified).
-    pub rrt: Option<PlanStatus>,
+    /// RRT*'s path when it was the planner and found one inside the FREE cells (it then
+    /// replaces the cell path and is the one certified).
+    pub rrt: Option<Plan>,
     /// Why the planner's own path is not the one returned, when it is not.
     pub note: Option<String>,
     /// Seconds in the quadtree planner.
@@ -90,11 +90,11 @@ pub fn plan_proved(
         ..Default::default()
     };
     let t = Instant::now();
-    let result = {
-        let mut dyn_regions: Vec<&mut dyn Region> = if opts.no_constraints {
+    let mut result = {
+        let mut dyn_regions = if opts.no_constraints {
             Vec::new()
         } else {
-            regions.iter_mut().map(|r| r as &mut dyn Region).collect()
+            as_regions(regions)
         };
         plan_certified(
             CertifiedProblem {
@@ -109,98 +109,55 @@ pub fn plan_proved(
             &cfg,
         )
     };
-    // RRT* grows only through FREE cells, so each of its edges is proved safe.
+    // RRT* grows only through FREE cells, so each of its edges is proved safe. It is
+    // not complete: when it misses a passage the cells proved open, the cells' own
+    // path is the answer, and the report says so.
+    let mut note = None;
     let rrt = match (&result.status, opts.planner) {
         (CertifiedStatus::Found { .. }, PlannerKind::Rrtstar) if !opts.no_constraints => {
             let space = FreeSpace::new(
-                result.free_cells.clone(),
+                std::mem::take(&mut result.free_cells),
                 problem.radius().max(opts.min_cell),
             );
-            let b = &problem.bounds;
-            let st = rrtstar::plan_in(
-                &RrtProblem {
-                    start: problem.start,
-                    goal: problem.goal,
-                    goal_tolerance: problem.goal_tolerance.max(search::RRT_MIN_GOAL_TOLERANCE),
-                    bounds: Aabb::from_bounds([
-                        b.min.x,
-                        b.max.x,
-                        b.min.y,
-                        b.max.y,
-                        problem.height,
-                        problem.height,
-                    ]),
-                },
-                &RrtStarConfig {
-                    step: search::RRT_STEP,
-                    max_iterations: opts.rrt_iterations,
-                    seed: opts.seed,
-                    ..Default::default()
-                },
-                &space,
-            );
-            Some((st, space))
+            let (rrt_problem, rrt_cfg) = search::rrt_setup(problem, opts);
+            match rrtstar::plan_in(&rrt_problem, &rrt_cfg, &space) {
+                PlanStatus::Found(plan) => Some((plan, space)),
+                _ => {
+                    note = Some(format!(
+                        "RRT* found no path through the FREE cells within {} iterations; the path is the cell decomposition's (A* on the cells)",
+                        opts.rrt_iterations
+                    ));
+                    None
+                }
+            }
         }
         _ => None,
-    };
-    // RRT* is not complete: when it misses a passage the cells proved open, the cells'
-    // own path is the answer, and the report says so.
-    let mut note = None;
-    let rrt = match rrt {
-        Some((st, _)) if st.plan().is_none() => {
-            note = Some(format!(
-                "RRT* found no path through the FREE cells within {} iterations; the path is the cell decomposition's (A* on the cells)",
-                opts.rrt_iterations
-            ));
-            None
-        }
-        r => r,
     };
     let planning = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let certificate = match (&result.status, &rrt) {
-        (_, Some((st, space))) => st.plan().map(|p| {
-            let mut dyn_regions: Vec<&mut dyn Region> =
-                regions.iter_mut().map(|r| r as &mut dyn Region).collect();
-            let cells = space.cells_along(&p.path);
-            certify_cells(
-                &p.path,
-                &cells,
-                &mut dyn_regions,
-                problem.body,
-                problem.height,
-            )
-        }),
-        (CertifiedStatus::Found { path, proof, .. }, None) => {
-            let mut dyn_regions: Vec<&mut dyn Region> =
-                regions.iter_mut().map(|r| r as &mut dyn Region).collect();
-            Some(if opts.no_constraints {
-                // The baseline's path was planned blind to the regions: cover its
-                // swept body with boxes, as for any planner's path.
-                certify_swept(
-                    path,
-                    &mut dyn_regions,
-                    problem.body,
-                    problem.height,
-                    SWEPT_MIN_BOX,
-                )
-            } else {
-                certify_cells(
-                    path,
-                    &proof.cells,
-                    &mut dyn_regions,
-                    problem.body,
-                    problem.height,
-                )
-            })
-        }
-        _ => None,
-    };
+    let mut dyn_regions = as_regions(regions);
+    let (body, h) = (problem.body, problem.height);
+    let certificate =
+        match (&result.status, &rrt) {
+            (_, Some((plan, space))) => {
+                let cells = space.cells_along(&plan.path);
+                Some(certify_cells(&plan.path, &cells, &mut dyn_regions, body, h))
+            }
+            // The baseline's path was planned blind to the regions: cover its swept body
+            // with boxes, as for any planner's path.
+            (CertifiedStatus::Found { path, .. }, None) if opts.no_constraints => Some(
+                certify_swept(path, &mut dyn_regions, body, h, SWEPT_MIN_BOX),
+            ),
+            (CertifiedStatus::Found { path, proof, .. }, None) => {
+                Some(certify_cells(path, &proof.cells, &mut dyn_regions, body, h))
+            }
+            _ => None,
+        };
     Proved {
         status: result.status,
         stats: result.stats,
         certificate,
-        rrt: rrt.map(|(st, _)| st),
+        rrt: rrt.map(|(plan, _)| plan),
         note,
         planning,
         certification: t.elapsed().as_secs_f64(),
@@ -210,8 +167,13 @@ pub fn plan_proved(
 /// The path of a found answer, as report points: RRT*'s when it planned.
 pub fn path_of(p: &Proved) -> Option<(&[Point], f64)> {
     match (&p.status, &p.rrt) {
-        (_, Some(st)) => st.plan().map(|p| (p.path.as_slice(), p.length)),
+        (_, Some(plan)) => Some((plan.path.as_slice(), plan.length)),
         (CertifiedStatus::Found { path, length, .. }, None) => Some((path, *length)),
         _ => None,
     }
+}
+
+/// The loaded predicates as the planner's regions.
+fn as_regions(regions: &mut [SandboxRegion]) -> Vec<&mut dyn Region> {
+    regions.iter_mut().map(|r| r as &mut dyn Region).collect()
 }

@@ -15,9 +15,9 @@ use super::{PlanOptions, PlannerKind};
 use crate::scenario::{BodyModel, Scenario};
 
 /// RRT*'s extension step, metres.
-pub const RRT_STEP: f64 = 0.5;
+const RRT_STEP: f64 = 0.5;
 /// RRT* reaches the goal within this much at least (its samples are continuous).
-pub const RRT_MIN_GOAL_TOLERANCE: f64 = 0.1;
+const RRT_MIN_GOAL_TOLERANCE: f64 = 0.1;
 
 /// The fixed inputs of every planning round of one run.
 pub struct Problem {
@@ -141,26 +141,31 @@ pub fn search(p: &Problem, ck: &ClearanceChecker, opts: &PlanOptions) -> PlanSta
             ck,
         ),
         PlannerKind::Rrtstar => {
-            let b = &p.bounds;
-            rrtstar::plan(
-                &RrtProblem {
-                    start: p.start,
-                    goal: p.goal,
-                    goal_tolerance: p.goal_tolerance.max(RRT_MIN_GOAL_TOLERANCE),
-                    bounds: Aabb::from_bounds([
-                        b.min.x, b.max.x, b.min.y, b.max.y, p.height, p.height,
-                    ]),
-                },
-                &RrtStarConfig {
-                    step: RRT_STEP,
-                    max_iterations: opts.rrt_iterations,
-                    seed: opts.seed,
-                    ..Default::default()
-                },
-                ck,
-            )
+            let (problem, cfg) = rrt_setup(p, opts);
+            rrtstar::plan(&problem, &cfg, ck)
         }
     }
+}
+
+/// RRT*'s problem and settings for a run: the plane at the planning height, the goal
+/// within the scenario's tolerance (at least [`RRT_MIN_GOAL_TOLERANCE`]), the run's
+/// seed and iteration budget.
+pub fn rrt_setup(p: &Problem, opts: &PlanOptions) -> (RrtProblem, RrtStarConfig) {
+    let b = &p.bounds;
+    (
+        RrtProblem {
+            start: p.start,
+            goal: p.goal,
+            goal_tolerance: p.goal_tolerance.max(RRT_MIN_GOAL_TOLERANCE),
+            bounds: Aabb::from_bounds([b.min.x, b.max.x, b.min.y, b.max.y, p.height, p.height]),
+        },
+        RrtStarConfig {
+            step: RRT_STEP,
+            max_iterations: opts.rrt_iterations,
+            seed: opts.seed,
+            ..Default::default()
+        },
+    )
 }
 
 /// Expansions (A*) or iterations (RRT*) the search spent.
