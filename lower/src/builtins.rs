@@ -90,6 +90,8 @@ pub(crate) fn builtin<'a>(name: &str) -> Option<Lv<'a>> {
         "range",
         "enumerate",
         "zip",
+        "any",
+        "all",
     ];
     if let Some(n) = NAMES.iter().find(|n| **n == name) {
         return Some(Lv::Builtin(n));
@@ -103,8 +105,6 @@ pub(crate) fn builtin<'a>(name: &str) -> Option<Lv<'a>> {
         "dict",
         "set",
         "str",
-        "any",
-        "all",
         "map",
         "filter",
         "sorted",
@@ -139,16 +139,8 @@ pub(crate) fn builtin<'a>(name: &str) -> Option<Lv<'a>> {
 }
 
 fn module_attr<'a>(m: Modu, attr: &str) -> Lv<'a> {
-    let f = |v: f64| {
-        Lv::S(Scalar::new(
-            if m == Modu::Math {
-                PyTy::Float
-            } else {
-                PyTy::NpFloat
-            },
-            Expr::F(v),
-        ))
-    };
+    // numpy's pi, e, inf and nan are Python floats, not float64.
+    let f = |v: f64| Lv::S(Scalar::new(PyTy::Float, Expr::F(v)));
     use std::f64::consts;
     match (m, attr) {
         (Modu::Math | Modu::Numpy, "pi") => f(consts::PI),
@@ -359,15 +351,40 @@ pub(crate) fn call<'a>(
             }
         }
         "sum" => {
-            let [a] = one(fx, name, args)?;
-            let Lv::Tuple(items) = a else {
-                return fx.refuse("sum() of something other than a literal sequence".into());
+            // CPython 3.11: `start + e0 + e1 + ...`, plain left-to-right addition (its
+            // int and float fast paths give the same results; 3.12 compensates floats).
+            let mut it = args.into_iter();
+            let (Some(a), start, None) = (it.next(), it.next(), it.next()) else {
+                return fx.refuse("sum() with other than one or two arguments".into());
             };
-            let mut acc = Lv::S(Scalar::new(PyTy::Int, Expr::I(0)));
+            let items = match a {
+                Lv::Tuple(items) => items,
+                Lv::Array(items) => items.into_iter().map(Lv::S).collect(),
+                _ => return fx.refuse("sum() of something other than a literal sequence".into()),
+            };
+            let mut acc = start.unwrap_or(Lv::S(Scalar::new(PyTy::Int, Expr::I(0))));
             for it in items {
                 acc = fx.binop(ast::Operator::Add, acc, it)?;
             }
             Ok(acc)
+        }
+        "any" | "all" => {
+            let [a] = one(fx, name, args)?;
+            let items: Vec<Lv<'a>> = match a {
+                Lv::Tuple(items) => items,
+                Lv::Array(items) => items.into_iter().map(Lv::S).collect(),
+                Lv::Dead => return Ok(Lv::Dead),
+                _ => return Ok(fx.raise_now(ErrKind::Type)),
+            };
+            // The items exist already, so their truth values are pure: no short circuit.
+            let any = name == "any";
+            let mut acc = Expr::B(!any);
+            for it in items {
+                let t = fx.truth(&it)?;
+                let op = if any { BinOp::BOr } else { BinOp::BAnd };
+                acc = fx.val(PyTy::Bool, bin(op, &acc, &t))?.e;
+            }
+            Ok(Lv::S(Scalar::new(PyTy::Bool, acc)))
         }
         _ => fx.refuse(format!(
             "{name}() here (range/enumerate/zip only as a for loop's iterable)"
@@ -497,7 +514,7 @@ fn min_max<'a>(fx: &mut Fx<'a, '_>, is_max: bool, args: Vec<Lv<'a>>) -> R<Lv<'a>
 /// min/max return one of their arguments: a mix of int constants and floats is typed
 /// float (exact: the int constants are small and convert exactly, and an int and the
 /// equal float behave the same in every operation of the subset).
-fn unify_minmax(fx: &mut Fx<'_, '_>, items: &mut [Scalar]) -> R<PyTy> {
+pub(crate) fn unify_minmax(fx: &mut Fx<'_, '_>, items: &mut [Scalar]) -> R<PyTy> {
     let first = items[0].ty;
     if items.iter().all(|s| s.ty == first) {
         return Ok(first);

@@ -9,6 +9,11 @@ use stpr_ir::{BinOp, ErrKind, Expr, Fun, Func, Ret, Slot, Stmt as IStmt, Ty, UnO
 use crate::value::{Lv, PyTy, Scalar};
 use crate::{builtins, Globals, NotCompiled, Src, R};
 
+mod comp;
+mod flow;
+
+use flow::{Cls, Scope, TryCx};
+
 /// What the lowering accepts beyond plain Python + math.
 #[derive(Clone, Debug)]
 pub struct Options {
@@ -37,8 +42,10 @@ const TWO53: f64 = 9_007_199_254_740_992.0;
 #[derive(Clone, Debug)]
 enum Bind<'a> {
     Val(Lv<'a>),
-    /// Bound on some paths only: reading it may be an UnboundLocalError.
-    Maybe,
+    /// Bound where the Bool `flag` holds: reading it elsewhere is an UnboundLocalError.
+    Maybe(Expr, Lv<'a>),
+    /// Bound on some paths only, joined where no flag is kept (a loop exit): refused.
+    Unknown,
     /// Different types on different paths.
     Conflict,
 }
@@ -64,7 +71,47 @@ pub(crate) struct Fx<'a, 'g> {
     blocks: usize,
     inline: Vec<Inline>,
     stmts_emitted: usize,
+    /// Enclosing unrolled loops of the current function that use break/continue.
+    loops: Vec<LoopCx<'a>>,
     pub line: u32,
+    /// The current scope (function activation, comprehension, lambda) and the ones
+    /// around it, innermost last: what lambdas and exception handlers read names from.
+    scope_id: u32,
+    next_scope: u32,
+    outer: Vec<Scope<'a>>,
+    /// Names of the current (lambda) scope read from an enclosing function: unbound
+    /// there is a NameError, not an UnboundLocalError.
+    free: HashSet<String>,
+    /// Enclosing `try` statements, innermost last (across inlined helpers).
+    tries: Vec<TryCx<'a>>,
+    /// A refusal found where the caller cannot return one (inside `check`).
+    deferred: Option<NotCompiled>,
+}
+
+/// An unrolled loop with `break` (a block around all iterations) or `continue` (a
+/// block around each iteration).
+struct LoopCx<'a> {
+    /// `blocks` outside the loop's block and outside the current iteration's block.
+    brk_depth: usize,
+    cont_depth: usize,
+    /// Names the loop may rebind: they get slots where exits join.
+    names: Vec<String>,
+    brk: Landing<'a>,
+    cont: Landing<'a>,
+}
+
+/// The names at the end of a block, joined over the exits that jump there: every path
+/// stores the loop's names into the same slots (as helper results do).
+#[derive(Default)]
+struct Landing<'a> {
+    paths: usize,
+    /// The environment of the first path (names the loop does not bind are the same on
+    /// every path).
+    base: HashMap<String, Bind<'a>>,
+    names: HashMap<String, Bind<'a>>,
+    /// Names that held the same literal on every path so far: they stay constants (a
+    /// `while` condition over them still folds).
+    konst: HashMap<String, Scalar>,
 }
 
 pub(crate) fn lower_predicate<'a>(
@@ -89,6 +136,7 @@ pub(crate) fn lower_predicate<'a>(
         );
     }
     fx.body(&def.body)?;
+    fx.deferred()?;
     if !fx.done {
         fx.emit(IStmt::Return(Ret::NotBool));
     }
@@ -116,6 +164,7 @@ pub(crate) fn lower_bbox<'a>(
         name: "<bbox>".into(),
     });
     fx.body(&def.body)?;
+    fx.deferred()?;
     if !fx.done {
         fx.emit(IStmt::Return(Ret::Raise(ErrKind::BadBox)));
     }
@@ -145,6 +194,7 @@ pub(crate) fn module_assign<'a>(
     fx.local_names = gs.keys().cloned().collect();
     collect_assigned(std::slice::from_ref(stmt), &mut fx.local_names);
     fx.stmt(stmt)?;
+    fx.deferred()?;
     let mut results = Vec::new();
     let names: Vec<String> = fx.env.keys().cloned().collect();
     for n in &names {
@@ -233,19 +283,22 @@ fn simple_params(def: &ast::StmtFunctionDef, fx: &Fx) -> R<Vec<String>> {
         .collect())
 }
 
+/// The names an assignment target binds.
+fn collect_targets(e: &ast::Expr, out: &mut HashSet<String>) {
+    match e {
+        ast::Expr::Name(n) => {
+            out.insert(n.id.as_str().to_owned());
+        }
+        ast::Expr::Tuple(t) => t.elts.iter().for_each(|e| collect_targets(e, out)),
+        ast::Expr::List(t) => t.elts.iter().for_each(|e| collect_targets(e, out)),
+        ast::Expr::Starred(s) => collect_targets(&s.value, out),
+        _ => {}
+    }
+}
+
 /// Names bound anywhere in `body` (not inside nested defs): Python's local names.
 fn collect_assigned(body: &[Stmt], out: &mut HashSet<String>) {
-    fn target(e: &ast::Expr, out: &mut HashSet<String>) {
-        match e {
-            ast::Expr::Name(n) => {
-                out.insert(n.id.as_str().to_owned());
-            }
-            ast::Expr::Tuple(t) => t.elts.iter().for_each(|e| target(e, out)),
-            ast::Expr::List(t) => t.elts.iter().for_each(|e| target(e, out)),
-            ast::Expr::Starred(s) => target(&s.value, out),
-            _ => {}
-        }
-    }
+    let target = collect_targets;
     for s in body {
         match s {
             Stmt::Assign(a) => a.targets.iter().for_each(|t| target(t, out)),
@@ -266,6 +319,17 @@ fn collect_assigned(body: &[Stmt], out: &mut HashSet<String>) {
                     collect_assigned(&c.body, out);
                 }
             }
+            Stmt::Try(t) => {
+                collect_assigned(&t.body, out);
+                for ast::ExceptHandler::ExceptHandler(h) in &t.handlers {
+                    if let Some(n) = &h.name {
+                        out.insert(n.id.as_str().to_owned());
+                    }
+                    collect_assigned(&h.body, out);
+                }
+                collect_assigned(&t.orelse, out);
+                collect_assigned(&t.finalbody, out);
+            }
             Stmt::FunctionDef(d) => {
                 out.insert(d.name.id.as_str().to_owned());
             }
@@ -278,6 +342,71 @@ fn collect_assigned(body: &[Stmt], out: &mut HashSet<String>) {
             }),
             _ => {}
         }
+    }
+}
+
+/// Whether `body` (a loop's body) has a `break` / `continue` of its own loop: inside
+/// `if`s and inner loops' `else` clauses, not inside inner loops' bodies.
+fn loop_exits(body: &[Stmt]) -> (bool, bool) {
+    let (mut brk, mut cont) = (false, false);
+    let mut see = |(b, c): (bool, bool)| {
+        brk |= b;
+        cont |= c;
+    };
+    for s in body {
+        match s {
+            Stmt::Break(_) => see((true, false)),
+            Stmt::Continue(_) => see((false, true)),
+            Stmt::If(i) => {
+                see(loop_exits(&i.body));
+                for c in &i.elif_else_clauses {
+                    see(loop_exits(&c.body));
+                }
+            }
+            Stmt::For(f) => see(loop_exits(&f.orelse)),
+            Stmt::While(w) => see(loop_exits(&w.orelse)),
+            Stmt::Try(t) => {
+                see(loop_exits(&t.body));
+                for ast::ExceptHandler::ExceptHandler(h) in &t.handlers {
+                    see(loop_exits(&h.body));
+                }
+                see(loop_exits(&t.orelse));
+                see(loop_exits(&t.finalbody));
+            }
+            _ => {}
+        }
+    }
+    (brk, cont)
+}
+
+fn same_lit(a: &Expr, b: &Expr) -> bool {
+    match (a, b) {
+        (Expr::F(x), Expr::F(y)) => x.to_bits() == y.to_bits(),
+        _ => a == b,
+    }
+}
+
+/// A value that can live in slots (what a join can store).
+fn slotable(v: &Lv) -> bool {
+    match v {
+        Lv::S(s) => s.cplx.is_none(),
+        Lv::Tuple(items) => items.iter().all(slotable),
+        Lv::Array(_) | Lv::None => true,
+        _ => false,
+    }
+}
+
+impl<'a> Landing<'a> {
+    fn env(self) -> HashMap<String, Bind<'a>> {
+        let mut env = self.base;
+        for (n, b) in self.names {
+            let b = match (b, self.konst.get(&n)) {
+                (Bind::Val(Lv::S(_)), Some(k)) => Bind::Val(Lv::S(k.clone())),
+                (b, _) => b,
+            };
+            env.insert(n, b);
+        }
+        env
     }
 }
 
@@ -295,7 +424,14 @@ impl<'a, 'g> Fx<'a, 'g> {
             blocks: 0,
             inline: Vec::new(),
             stmts_emitted: 0,
+            loops: Vec::new(),
             line: 0,
+            scope_id: 0,
+            next_scope: 0,
+            outer: Vec::new(),
+            free: HashSet::new(),
+            tries: Vec::new(),
+            deferred: None,
         }
     }
 
@@ -306,6 +442,9 @@ impl<'a, 'g> Fx<'a, 'g> {
         def: &'a ast::StmtFunctionDef,
     ) -> Self {
         let mut fx = Fx::bare(g, src, opts);
+        // Scope 0 is the module's.
+        fx.scope_id = 1;
+        fx.next_scope = 1;
         fx.line = src.line(def.range.start().to_usize());
         collect_assigned(&def.body, &mut fx.local_names);
         for p in def
@@ -357,25 +496,34 @@ impl<'a, 'g> Fx<'a, 'g> {
 
     /// Python raises `kind` where `cond` holds.
     pub fn check(&mut self, cond: Expr, kind: ErrKind) {
+        self.check_cls(cond, kind, Cls::of(kind));
+    }
+
+    /// Same, with the Python class where `kind` alone does not say it.
+    fn check_cls(&mut self, cond: Expr, kind: ErrKind, cls: Cls) {
         let cond = fold(cond);
         if cond != Expr::B(false) {
-            self.emit(IStmt::If(
-                cond,
-                vec![IStmt::Return(Ret::Raise(kind))],
-                vec![],
-            ));
+            let then = self.raise_stmts(kind, cls);
+            self.emit(IStmt::If(cond, then, vec![]));
         }
     }
 
     /// The operation always raises here (a NameError, a TypeError Python would find).
     /// The path goes on as dead code with a placeholder value.
     pub fn raise_now(&mut self, kind: ErrKind) -> Lv<'a> {
-        self.emit(IStmt::If(
-            Expr::B(true),
-            vec![IStmt::Return(Ret::Raise(kind))],
-            vec![],
-        ));
+        self.raise_cls(kind, Cls::of(kind))
+    }
+
+    fn raise_cls(&mut self, kind: ErrKind, cls: Cls) -> Lv<'a> {
+        self.check_cls(Expr::B(true), kind, cls);
         Lv::Dead
+    }
+
+    fn deferred(&mut self) -> R<()> {
+        match self.deferred.take() {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
     }
 
     /// Lowers statements into a separate list (a branch), returning it and whether the
@@ -397,6 +545,7 @@ impl<'a, 'g> Fx<'a, 'g> {
             if self.done {
                 break;
             }
+            self.deferred()?;
             if self.stmts_emitted > self.opts.max_stmts {
                 return self.refuse(format!(
                     "more than {} IR statements after inlining and unrolling",
@@ -448,14 +597,20 @@ impl<'a, 'g> Fx<'a, 'g> {
                 self.expr(&e.value).map(|_| ())
             }
             Stmt::Pass(_) => Ok(()),
-            Stmt::Raise(_) => {
-                self.emit(IStmt::Return(Ret::Raise(ErrKind::Explicit)));
+            Stmt::Raise(r) => {
+                let cls = self.raised_class(r);
+                let then = self.raise_stmts(ErrKind::Explicit, cls);
+                self.out.extend(then);
                 self.done = true;
                 Ok(())
             }
             Stmt::Assert(a) => {
                 let c = self.cond(&a.test)?;
-                self.check(Expr::Un(UnOp::Not, Box::new(c)), ErrKind::Explicit);
+                self.check_cls(
+                    Expr::Un(UnOp::Not, Box::new(c)),
+                    ErrKind::Explicit,
+                    Cls::Assertion,
+                );
                 Ok(())
             }
             Stmt::Import(_) | Stmt::ImportFrom(_) => {
@@ -464,10 +619,20 @@ impl<'a, 'g> Fx<'a, 'g> {
                 }
                 Ok(())
             }
-            Stmt::Break(_) | Stmt::Continue(_) => self.refuse("break/continue".into()),
-            Stmt::While(_) => self.refuse("while loop".into()),
+            Stmt::Break(_) | Stmt::Continue(_) => {
+                let brk = matches!(s, Stmt::Break(_));
+                let Some(cx) = self.loops.last() else {
+                    return self.refuse("break/continue outside a loop".into());
+                };
+                let target = if brk { cx.brk_depth } else { cx.cont_depth };
+                self.land(brk)?;
+                self.emit(IStmt::Exit((self.blocks - target - 1) as u32));
+                self.done = true;
+                Ok(())
+            }
+            Stmt::While(w) => self.while_loop(w),
             Stmt::FunctionDef(_) => self.refuse("a function defined inside a function".into()),
-            Stmt::Try(_) => self.refuse("try/except".into()),
+            Stmt::Try(t) => self.try_stmt(t),
             Stmt::With(_) => self.refuse("with statement".into()),
             Stmt::Global(_) | Stmt::Nonlocal(_) => self.refuse("global/nonlocal".into()),
             Stmt::ClassDef(_) => self.refuse("class definition".into()),
@@ -671,7 +836,7 @@ impl<'a, 'g> Fx<'a, 'g> {
     }
 
     /// Emits `dst = v` slot by slot; false when the shapes or types differ.
-    fn store_into(&mut self, dst: &Lv<'static>, v: &Lv<'a>) -> R<bool> {
+    fn store_into(&mut self, dst: &Lv<'_>, v: &Lv<'a>) -> R<bool> {
         match (dst, v) {
             (Lv::S(d), Lv::S(s)) if d.ty == s.ty && s.cplx.is_none() => {
                 if let Expr::Local(slot) = d.e {
@@ -799,7 +964,8 @@ impl<'a, 'g> Fx<'a, 'g> {
             let m = match (a.get(n), b.get(n)) {
                 (Some(Bind::Val(x)), Some(Bind::Val(y))) => self.join(x, a_out, y, b_out)?,
                 (Some(Bind::Conflict), _) | (_, Some(Bind::Conflict)) => Bind::Conflict,
-                _ => Bind::Maybe,
+                (Some(Bind::Unknown), _) | (_, Some(Bind::Unknown)) => Bind::Unknown,
+                (x, y) => self.join_maybe(x, a_out, y, b_out)?,
             };
             out.insert(n.clone(), m);
         }
@@ -814,6 +980,8 @@ impl<'a, 'g> Fx<'a, 'g> {
         yo: &mut Vec<IStmt>,
     ) -> R<Bind<'a>> {
         Ok(match (x, y) {
+            // A path whose value always raised never gets here at run time.
+            (Lv::Dead, v) | (v, Lv::Dead) => Bind::Val(v.clone()),
             (Lv::S(p), Lv::S(q)) if p.ty == q.ty && p.cplx.is_none() && q.cplx.is_none() => {
                 if p.e == q.e {
                     Bind::Val(x.clone())
@@ -841,6 +1009,8 @@ impl<'a, 'g> Fx<'a, 'g> {
             (Lv::Module(p), Lv::Module(q)) if p == q => Bind::Val(x.clone()),
             (Lv::Builtin(p), Lv::Builtin(q)) if p == q => Bind::Val(x.clone()),
             (Lv::User(p), Lv::User(q)) if std::ptr::eq(*p, *q) => Bind::Val(x.clone()),
+            (Lv::Str(p), Lv::Str(q)) if p == q => Bind::Val(x.clone()),
+            (Lv::Lambda(p), Lv::Lambda(q)) if std::rc::Rc::ptr_eq(p, q) => Bind::Val(x.clone()),
             _ => Bind::Conflict,
         })
     }
@@ -857,17 +1027,262 @@ impl<'a, 'g> Fx<'a, 'g> {
                 self.opts.max_unroll
             ));
         }
-        for item in items {
-            if self.done {
-                return Ok(());
+        let mut items = items.into_iter();
+        let mut next = |fx: &mut Self| -> R<bool> {
+            match items.next() {
+                Some(item) => fx.assign(&f.target, item).map(|_| true),
+                None => Ok(false),
             }
-            self.assign(&f.target, item)?;
-            self.body(&f.body)?;
+        };
+        self.unroll(Some(&f.target), &f.body, &f.orelse, &mut next)
+    }
+
+    /// An unrolled loop: `next` starts each iteration (binding the target, or testing a
+    /// `while` condition) and says whether there is one.
+    pub(super) fn unroll(
+        &mut self,
+        target: Option<&'a ast::Expr>,
+        body: &'a [Stmt],
+        orelse: &'a [Stmt],
+        next: &mut dyn FnMut(&mut Self) -> R<bool>,
+    ) -> R<()> {
+        let (has_brk, has_cont) = loop_exits(body);
+        if !has_brk && !has_cont {
+            loop {
+                if self.done {
+                    return Ok(());
+                }
+                if !next(self)? {
+                    break;
+                }
+                self.body(body)?;
+            }
+            if !self.done {
+                self.body(orelse)?;
+            }
+            return Ok(());
         }
-        if !self.done {
-            self.body(&f.orelse)?;
+        self.exit_loop(target, body, orelse, next, has_brk, has_cont)
+    }
+
+    /// A loop with break/continue: `Block { for each item: target = item;
+    /// Block { body } ; else-body }`, the blocks being where `break` and `continue`
+    /// exit to. Names rebound in the loop join in slots at each block's end.
+    fn exit_loop(
+        &mut self,
+        target: Option<&'a ast::Expr>,
+        body: &'a [Stmt],
+        orelse: &'a [Stmt],
+        next: &mut dyn FnMut(&mut Self) -> R<bool>,
+        has_brk: bool,
+        has_cont: bool,
+    ) -> R<()> {
+        let mut names = HashSet::new();
+        if let Some(t) = target {
+            collect_targets(t, &mut names);
+        }
+        collect_assigned(body, &mut names);
+        collect_assigned(orelse, &mut names);
+        let mut names: Vec<String> = names.into_iter().collect();
+        names.sort();
+        let b0 = self.blocks;
+        if has_brk {
+            self.blocks += 1;
+        }
+        self.loops.push(LoopCx {
+            brk_depth: b0,
+            cont_depth: 0,
+            names,
+            brk: Landing::default(),
+            cont: Landing::default(),
+        });
+        let r = self.branch(|fx| {
+            loop {
+                if fx.done {
+                    break;
+                }
+                if !next(fx)? {
+                    break;
+                }
+                if !has_cont {
+                    fx.body(body)?;
+                    continue;
+                }
+                let idx = fx.loops.len() - 1;
+                fx.loops[idx].cont_depth = fx.blocks;
+                fx.loops[idx].cont = Landing::default();
+                fx.blocks += 1;
+                let r = fx.branch(|fx| {
+                    fx.body(body)?;
+                    if !fx.done && fx.loops[idx].cont.paths > 0 {
+                        fx.land(false)?;
+                    }
+                    Ok(())
+                });
+                fx.blocks -= 1;
+                let (body, done) = r?;
+                fx.emit(IStmt::Block(body));
+                let cont = std::mem::take(&mut fx.loops[idx].cont);
+                if cont.paths > 0 {
+                    fx.env = cont.env();
+                    fx.done = false;
+                } else {
+                    fx.done = done;
+                }
+            }
+            if !fx.done {
+                // A break in the else clause leaves the enclosing loop, not this one.
+                let me = fx.loops.pop();
+                let r = fx.body(orelse);
+                fx.loops.extend(me);
+                r?;
+            }
+            let idx = fx.loops.len() - 1;
+            if !fx.done && fx.loops[idx].brk.paths > 0 {
+                fx.land(true)?;
+            }
+            Ok(())
+        });
+        if has_brk {
+            self.blocks -= 1;
+        }
+        let cx = self.loops.pop();
+        let (body, done) = r?;
+        let brk = cx.map(|c| c.brk).unwrap_or_default();
+        if has_brk {
+            self.emit(IStmt::Block(body));
+        } else {
+            self.out.extend(body);
+        }
+        if brk.paths > 0 {
+            self.env = brk.env();
+            self.done = false;
+        } else {
+            self.done = done;
         }
         Ok(())
+    }
+
+    /// This path leaves for the loop's break (or continue) landing: its values of the
+    /// loop's names go to the landing's slots.
+    fn land(&mut self, brk: bool) -> R<()> {
+        let idx = self.loops.len() - 1;
+        let cx = &mut self.loops[idx];
+        let l = std::mem::take(if brk { &mut cx.brk } else { &mut cx.cont });
+        let names = cx.names.clone();
+        let env = self.env.clone();
+        let l = self.land_env(l, &names, &env)?;
+        let cx = &mut self.loops[idx];
+        *(if brk { &mut cx.brk } else { &mut cx.cont }) = l;
+        Ok(())
+    }
+
+    /// One more path to landing `l`, with `env` the names of the landing's scope.
+    fn land_env(
+        &mut self,
+        mut l: Landing<'a>,
+        names: &[String],
+        env: &HashMap<String, Bind<'a>>,
+    ) -> R<Landing<'a>> {
+        if l.paths == 0 {
+            l.base = env.clone();
+        }
+        for n in names {
+            let cur = env.get(n).cloned();
+            let lit = match &cur {
+                Some(Bind::Val(Lv::S(s)))
+                    if s.cplx.is_none() && matches!(s.e, Expr::F(_) | Expr::I(_) | Expr::B(_)) =>
+                {
+                    Some(s.clone())
+                }
+                _ => None,
+            };
+            match lit {
+                // Compared as bits: -0.0 and 0.0 differ, NaN is itself.
+                Some(s) if l.paths == 0 => {
+                    l.konst.insert(n.clone(), s);
+                }
+                Some(s)
+                    if l.konst
+                        .get(n)
+                        .is_some_and(|k| k.ty == s.ty && same_lit(&k.e, &s.e)) => {}
+                _ => {
+                    l.konst.remove(n);
+                }
+            }
+            let new = if l.paths == 0 {
+                match cur {
+                    Some(Bind::Val(v)) => Some(self.land_first(&v)?),
+                    other => other,
+                }
+            } else {
+                match (l.names.get(n), cur) {
+                    (None, None) => None,
+                    (Some(Bind::Conflict), _) | (_, Some(Bind::Conflict)) => Some(Bind::Conflict),
+                    (Some(Bind::Val(d)), Some(Bind::Val(v))) => {
+                        let d = d.clone();
+                        Some(if self.land_more(&d, &v)? {
+                            Bind::Val(d)
+                        } else {
+                            Bind::Conflict
+                        })
+                    }
+                    _ => Some(Bind::Unknown),
+                }
+            };
+            match new {
+                Some(b) => {
+                    l.names.insert(n.clone(), b);
+                }
+                None => {
+                    l.names.remove(n);
+                }
+            }
+        }
+        l.paths += 1;
+        Ok(l)
+    }
+
+    /// The first path to a landing: numbers get slots; modules and functions stay.
+    fn land_first(&mut self, v: &Lv<'a>) -> R<Bind<'a>> {
+        if matches!(
+            v,
+            Lv::Module(_)
+                | Lv::Builtin(_)
+                | Lv::User(_)
+                | Lv::Unsupported(_)
+                | Lv::Str(_)
+                | Lv::Lambda(_)
+        ) {
+            return Ok(Bind::Val(v.clone()));
+        }
+        if !slotable(v) {
+            return Ok(Bind::Conflict);
+        }
+        let shape = self.fresh_like(v)?;
+        self.store_into(&shape, v)?;
+        Ok(Bind::Val(relabel(shape)))
+    }
+
+    fn land_more(&mut self, d: &Lv<'a>, v: &Lv<'a>) -> R<bool> {
+        Ok(match (d, v) {
+            (Lv::Module(p), Lv::Module(q)) => p == q,
+            (Lv::Builtin(p), Lv::Builtin(q)) => p == q,
+            (Lv::User(p), Lv::User(q)) => std::ptr::eq(*p, *q),
+            (Lv::Unsupported(p), Lv::Unsupported(q)) => p == q,
+            (Lv::Str(p), Lv::Str(q)) => p == q,
+            (Lv::Lambda(p), Lv::Lambda(q)) => std::rc::Rc::ptr_eq(p, q),
+            (
+                Lv::Module(_)
+                | Lv::Builtin(_)
+                | Lv::User(_)
+                | Lv::Unsupported(_)
+                | Lv::Str(_)
+                | Lv::Lambda(_),
+                _,
+            ) => false,
+            _ => self.store_into(d, v)?,
+        })
     }
 
     /// The values a `for` iterates over, all known now: literal tuples and lists (or
@@ -968,22 +1383,33 @@ impl<'a, 'g> Fx<'a, 'g> {
 
     fn name(&mut self, n: &str) -> R<Lv<'a>> {
         if self.local_names.contains(n) {
-            return match self.env.get(n) {
-                Some(Bind::Val(v)) => Ok(v.clone()),
-                Some(Bind::Maybe) => self.refuse(format!(
-                    "{n} may be unbound here (assigned on some paths only)"
+            // A free name of a lambda, unbound in its function, is a NameError.
+            let unbound = if self.free.contains(n) {
+                Cls::Name
+            } else {
+                Cls::Unbound
+            };
+            return match self.env.get(n).cloned() {
+                Some(Bind::Val(v)) => Ok(v),
+                Some(Bind::Maybe(flag, v)) => {
+                    let unset = Expr::Un(UnOp::Not, Box::new(flag));
+                    self.check_cls(unset, ErrKind::Explicit, unbound);
+                    Ok(v)
+                }
+                Some(Bind::Unknown) => self.refuse(format!(
+                    "{n} may be unbound here (assigned on some paths only, joined at a loop exit)"
                 )),
                 Some(Bind::Conflict) => {
                     self.refuse(format!("{n} has different types on different paths"))
                 }
                 // Read before any assignment: UnboundLocalError on this path.
-                None => Ok(self.raise_now(ErrKind::Explicit)),
+                None => Ok(self.raise_cls(ErrKind::Explicit, unbound)),
             };
         }
         match self.lookup_global(n) {
             Some(v) => Ok(v),
             // NameError on this path (e.g. `math.sqrt` without `import math`).
-            None => Ok(self.raise_now(ErrKind::Explicit)),
+            None => Ok(self.raise_cls(ErrKind::Explicit, Cls::Name)),
         }
     }
 
@@ -1030,6 +1456,10 @@ impl<'a, 'g> Fx<'a, 'g> {
             ast::Expr::BoolOp(b) => self.boolop_value(b),
             ast::Expr::If(i) => {
                 let c = self.cond(&i.test)?;
+                // A constant test: the other branch never runs (it may be a recursion).
+                if let Expr::B(k) = fold(c.clone()) {
+                    return self.expr(if k { &i.body } else { &i.orelse });
+                }
                 let (mut yo, yv) = self.branch_value(&i.body)?;
                 let (mut no, nv) = self.branch_value(&i.orelse)?;
                 match self.join(&yv, &mut yo, &nv, &mut no)? {
@@ -1056,13 +1486,19 @@ impl<'a, 'g> Fx<'a, 'g> {
                 let idx = self.expr(&s.slice)?;
                 self.subscript(base, idx)
             }
-            ast::Expr::StringLiteral(_) => self.refuse("a string value".into()),
-            ast::Expr::Lambda(_) => self.refuse("lambda".into()),
+            ast::Expr::StringLiteral(s) => Ok(Lv::Str(s.value.to_str().to_owned())),
+            ast::Expr::Lambda(l) => self.lambda(l),
             ast::Expr::Named(_) => self.refuse("assignment expression (:=)".into()),
-            ast::Expr::ListComp(_)
-            | ast::Expr::Generator(_)
-            | ast::Expr::SetComp(_)
-            | ast::Expr::DictComp(_) => self.refuse("comprehension or generator".into()),
+            ast::Expr::ListComp(lc) => self.list_comp(lc),
+            // Lazy: only its consumer (any/all/min/max/sum/len) knows when it runs.
+            ast::Expr::Generator(_) => self.refuse(
+                "a generator expression used other than as the argument of \
+                 any/all/min/max/sum/len"
+                    .into(),
+            ),
+            ast::Expr::SetComp(_) | ast::Expr::DictComp(_) => {
+                self.refuse("set or dict comprehension".into())
+            }
             _ => self.refuse("this kind of expression".into()),
         }
     }
@@ -1095,7 +1531,7 @@ impl<'a, 'g> Fx<'a, 'g> {
         let n = items.len() as i64;
         let j = if k < 0 { k + n } else { k };
         if j < 0 || j >= n {
-            return Ok(self.raise_now(ErrKind::Value));
+            return Ok(self.raise_cls(ErrKind::Value, Cls::Index));
         }
         Ok(items[j as usize].clone())
     }
@@ -1123,6 +1559,7 @@ impl<'a, 'g> Fx<'a, 'g> {
             }
             Lv::None | Lv::Dead => Expr::B(false),
             Lv::Tuple(items) => Expr::B(!items.is_empty()),
+            Lv::Str(t) => Expr::B(!t.is_empty()),
             Lv::Array(_) => {
                 return self.refuse("truth value of a numpy array (ambiguous in numpy)".into())
             }
@@ -1276,6 +1713,9 @@ impl<'a, 'g> Fx<'a, 'g> {
                 };
                 return Ok((Expr::B(same == (op == CmpOp::Is)), PyTy::Bool));
             }
+            CmpOp::In | CmpOp::NotIn if matches!(r, Lv::Str(_)) => {
+                return self.str_cmp(op, l, r);
+            }
             CmpOp::In | CmpOp::NotIn => {
                 let Lv::Tuple(items) = r else {
                     return self.refuse("`in` over something other than a literal tuple".into());
@@ -1303,6 +1743,9 @@ impl<'a, 'g> Fx<'a, 'g> {
             return Ok((Expr::B(false), PyTy::Bool));
         }
         let eq = matches!(op, CmpOp::Eq | CmpOp::NotEq);
+        if matches!(l, Lv::Str(_)) || matches!(r, Lv::Str(_)) {
+            return self.str_cmp(op, l, r);
+        }
         let (a, b) = match (l, r) {
             (Lv::S(a), Lv::S(b)) => (a, b),
             (Lv::None, _) | (_, Lv::None) if eq => {
@@ -1470,11 +1913,12 @@ impl<'a, 'g> Fx<'a, 'g> {
     }
 
     pub fn scalar_binop(&mut self, op: Operator, a: &Scalar, b: &Scalar) -> R<Scalar> {
-        if a.ty == PyTy::NpBool || b.ty == PyTy::NpBool {
-            return self.refuse("arithmetic on numpy bools".into());
-        }
+        // `&` and `|` first: on numpy bools they are the usual way to join conditions.
         if matches!(op, Operator::BitAnd | Operator::BitOr | Operator::BitXor) {
             return self.bitwise(op, a, b);
+        }
+        if a.ty == PyTy::NpBool || b.ty == PyTy::NpBool {
+            return self.refuse("arithmetic on numpy bools".into());
         }
         let int_like = |s: &Scalar| matches!(s.ty, PyTy::Int | PyTy::Bool);
         if int_like(a) && int_like(b) {
@@ -1758,7 +2202,12 @@ impl<'a, 'g> Fx<'a, 'g> {
     fn call(&mut self, f: Lv<'a>, c: &'a ast::ExprCall) -> R<Lv<'a>> {
         match f {
             Lv::User(def) => self.inline_call(def, c),
+            Lv::Lambda(l) => self.lambda_call(l, c),
+            Lv::Str(_) => Ok(self.raise_now(ErrKind::Type)),
             Lv::Builtin(name) => {
+                if let Some(v) = self.comp_call(name, c)? {
+                    return Ok(v);
+                }
                 let mut args = Vec::new();
                 for a in c.arguments.args.iter() {
                     if matches!(a, ast::Expr::Starred(_)) {
@@ -1779,6 +2228,14 @@ impl<'a, 'g> Fx<'a, 'g> {
                     let v = self.expr(&k.value)?;
                     kw.push((n.id.as_str().to_owned(), v));
                 }
+                // Library functions take numbers here; a string would need its value.
+                if args
+                    .iter()
+                    .chain(kw.iter().map(|k| &k.1))
+                    .any(|a| matches!(a, Lv::Str(_)))
+                {
+                    return self.refuse(format!("a string passed to {name}"));
+                }
                 builtins::call(self, name, args, kw)
             }
             Lv::Unsupported(n) => self.refuse(format!("{n} is outside the compiled subset")),
@@ -1790,10 +2247,15 @@ impl<'a, 'g> Fx<'a, 'g> {
 
     fn inline_call(&mut self, def: &'a ast::StmtFunctionDef, c: &'a ast::ExprCall) -> R<Lv<'a>> {
         let name = def.name.id.as_str().to_owned();
-        if self.inline.iter().any(|i| i.name == name) {
-            return self.refuse(format!("recursive call of {name}"));
-        }
+        // Recursion is inlined like any call: it ends at compile time when the base
+        // case's test folds (a constant depth); otherwise the depth limit refuses it.
         if self.inline.len() >= MAX_INLINE_DEPTH {
+            if self.inline.iter().any(|i| i.name == name) {
+                return self.refuse(format!(
+                    "recursive call of {name} more than {MAX_INLINE_DEPTH} deep (its depth \
+                     is not decided at compile time)"
+                ));
+            }
             return self.refuse("helpers nested more than 16 deep".into());
         }
         let params = simple_params(def, self)?;
@@ -1832,8 +2294,12 @@ impl<'a, 'g> Fx<'a, 'g> {
             }
         }
         // The helper's own scope: its parameters and locals, the module's globals.
-        let saved_env = std::mem::take(&mut self.env);
-        let saved_names = std::mem::take(&mut self.local_names);
+        self.push_scope();
+        self.env.clear();
+        self.local_names.clear();
+        self.free.clear();
+        // break/continue in the helper belong to its own loops.
+        let saved_loops = std::mem::take(&mut self.loops);
         let saved_line = self.line;
         collect_assigned(&def.body, &mut self.local_names);
         for (p, v) in params.iter().zip(bound) {
@@ -1855,8 +2321,8 @@ impl<'a, 'g> Fx<'a, 'g> {
         });
         self.blocks -= 1;
         let inl = self.inline.pop();
-        self.env = saved_env;
-        self.local_names = saved_names;
+        self.pop_scope();
+        self.loops = saved_loops;
         self.line = saved_line;
         let (body, _) = r?;
         self.emit(IStmt::Block(body));
@@ -1887,6 +2353,8 @@ fn relabel<'a>(v: Lv<'static>) -> Lv<'a> {
         Lv::Module(m) => Lv::Module(m),
         Lv::Builtin(b) => Lv::Builtin(b),
         Lv::Unsupported(u) => Lv::Unsupported(u),
+        Lv::Str(t) => Lv::Str(t),
+        Lv::Lambda(_) => Lv::None,
         Lv::User(_) => Lv::None,
         Lv::Dead => Lv::Dead,
     }
@@ -1930,6 +2398,23 @@ fn to_np(s: &Scalar) -> Scalar {
 
 /// Evaluates an expression tree with no locals now (with the IR's own evaluator, so
 /// folding can never disagree with run time).
+/// `and`/`or` with one side known: the checks the lowering writes (e.g. "base is 0
+/// and the exponent is negative" with a constant exponent) mostly fold away. Dropping
+/// the other side is exact: IR expressions are pure and total.
+fn fold_logic(e: Expr) -> Expr {
+    let (op, a, b) = match e {
+        Expr::Bin(op @ (BinOp::BAnd | BinOp::BOr), a, b) => (op, fold(*a), fold(*b)),
+        other => return other,
+    };
+    let absorbing = op == BinOp::BOr; // `x or True` is True, `x and False` is False
+    match (&a, &b) {
+        (Expr::B(v), _) | (_, Expr::B(v)) if *v == absorbing => Expr::B(absorbing),
+        (Expr::B(_), _) => b,
+        (_, Expr::B(_)) => a,
+        _ => Expr::Bin(op, Box::new(a), Box::new(b)),
+    }
+}
+
 pub(crate) fn fold(e: Expr) -> Expr {
     fn is_const(e: &Expr) -> bool {
         match e {
@@ -1941,8 +2426,11 @@ pub(crate) fn fold(e: Expr) -> Expr {
             Expr::Select(c, a, b) => is_const(c) && is_const(a) && is_const(b),
         }
     }
-    if matches!(e, Expr::F(_) | Expr::I(_) | Expr::B(_) | Expr::Local(_)) || !is_const(&e) {
+    if matches!(e, Expr::F(_) | Expr::I(_) | Expr::B(_) | Expr::Local(_)) {
         return e;
+    }
+    if !is_const(&e) {
+        return fold_logic(e);
     }
     match stpr_ir::eval::expr(&e, &[]) {
         stpr_ir::Val::F(v) => Expr::F(v),

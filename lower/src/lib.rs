@@ -138,6 +138,8 @@ fn module_globals<'a>(body: &'a [Stmt], src: &Src, opts: &Options) -> R<Globals<
                 func::module_assign(stmt, &mut g, src, opts)?;
             }
             Stmt::Expr(e) if matches!(*e.value, ast::Expr::StringLiteral(_)) => {}
+            // The interpreter printed it once at load; it cannot change a verdict.
+            Stmt::Expr(e) if constant_print(&e.value, &g) => {}
             Stmt::Pass(_) => {}
             Stmt::If(s) if is_main_guard(&s.test) => {}
             _ => {
@@ -148,6 +150,40 @@ fn module_globals<'a>(body: &'a [Stmt], src: &Src, opts: &Options) -> R<Globals<
         }
     }
     Ok(g)
+}
+
+/// `print(...)` of literals and module constants, with literal keyword arguments.
+fn constant_print(e: &ast::Expr, g: &Globals) -> bool {
+    fn lit(e: &ast::Expr, g: &Globals) -> bool {
+        match e {
+            ast::Expr::StringLiteral(_)
+            | ast::Expr::NumberLiteral(_)
+            | ast::Expr::BooleanLiteral(_)
+            | ast::Expr::NoneLiteral(_) => true,
+            ast::Expr::UnaryOp(u) => matches!(*u.operand, ast::Expr::NumberLiteral(_)),
+            ast::Expr::Tuple(t) => t.elts.iter().all(|e| lit(e, g)),
+            ast::Expr::Name(n) => {
+                matches!(
+                    g.get(n.id.as_str()),
+                    Some(Lv::S(s)) if matches!(s.e, stpr_ir::Expr::F(_) | stpr_ir::Expr::I(_) | stpr_ir::Expr::B(_))
+                ) || matches!(g.get(n.id.as_str()), Some(Lv::Str(_) | Lv::None))
+            }
+            _ => false,
+        }
+    }
+    let ast::Expr::Call(c) = e else {
+        return false;
+    };
+    let is_print = matches!(&*c.func, ast::Expr::Name(n) if n.id.as_str() == "print")
+        && !g.contains_key("print");
+    is_print
+        && c.arguments.args.iter().all(|a| lit(a, g))
+        && c.arguments.keywords.iter().all(|k| {
+            matches!(
+                k.arg.as_ref().map(|a| a.id.as_str()),
+                Some("sep" | "end" | "flush")
+            ) && lit(&k.value, g)
+        })
 }
 
 fn is_main_guard(test: &ast::Expr) -> bool {

@@ -1,5 +1,7 @@
 //! Compile-time values of the lowering.
 
+use std::rc::Rc;
+
 use ruff_python_ast as ast;
 use stpr_ir::{Expr, Ty};
 
@@ -105,6 +107,10 @@ pub enum Lv<'a> {
     User(&'a ast::StmtFunctionDef),
     /// Library constant or function that exists but is outside the subset.
     Unsupported(String),
+    /// A string constant: only compared with other constants at compile time.
+    Str(String),
+    /// A `lambda`, inlined at each call like a helper.
+    Lambda(Rc<Lambda<'a>>),
     /// The value of an expression that always raised (a NameError...): the code that
     /// uses it never runs, so every operation on it gives Dead again.
     Dead,
@@ -121,7 +127,20 @@ impl Lv<'_> {
             Lv::Builtin(n) => format!("function {n}"),
             Lv::User(d) => format!("function {}", d.name.id.as_str()),
             Lv::Unsupported(n) => n.clone(),
+            Lv::Str(_) => "str".into(),
+            Lv::Lambda(_) => "function <lambda>".into(),
             Lv::Dead => "value that is never computed".into(),
         }
     }
+}
+
+/// A lambda value: its defaults were evaluated where it was defined, as in Python; its
+/// free names are read from the defining scope at call time (closure cells).
+#[derive(Debug)]
+pub struct Lambda<'a> {
+    pub node: &'a ast::ExprLambda,
+    /// One per parameter.
+    pub defaults: Vec<Option<Lv<'a>>>,
+    /// The scope that defined it (0: module scope, where free names are globals).
+    pub scope: u32,
 }

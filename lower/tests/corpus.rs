@@ -136,7 +136,8 @@ fn corpus_lowers_and_agrees_with_python() {
         let m = lowered.unwrap();
         compiled += 1;
         let bytes = stpr_ir::encode(&m);
-        assert_eq!(stpr_ir::decode(&bytes).unwrap(), m);
+        // Compared as bytes: a NaN constant makes the modules unequal under PartialEq.
+        assert_eq!(stpr_ir::encode(&stpr_ir::decode(&bytes).unwrap()), bytes);
         std::fs::write(out.join(format!("{name}.ir")), &bytes).unwrap();
         if src.contains("numpy") && !numpy {
             println!("{name:32} compiled in {lower_us} us; no numpy in python3, not compared");
@@ -183,7 +184,9 @@ fn corpus_lowers_and_agrees_with_python() {
                 ));
             }
         }
-        let py_box = String::from_utf8_lossy(&run.stdout).trim().to_owned();
+        // The last line: a module-level print() comes before it.
+        let stdout = String::from_utf8_lossy(&run.stdout);
+        let py_box = stdout.trim().lines().last().unwrap_or("").to_owned();
         let ir_box = match stpr_ir::eval_bbox(&m) {
             Ok(None) => "none".to_owned(),
             Ok(Some(b)) => b.iter().map(|v| hex(*v)).collect::<Vec<_>>().join(" "),

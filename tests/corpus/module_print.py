@@ -1,4 +1,4 @@
-# expect: refused: module-level statement
+# expect: compiled
 print("loading")
 def is_in_constraints_p(x, y, z):
     return x > 0

@@ -1,4 +1,4 @@
-# expect: refused: while loop
+# expect: compiled
 def is_in_constraints_w(x, y, z):
     i = 0
     while i < 3:

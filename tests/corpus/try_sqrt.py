@@ -1,4 +1,4 @@
-# expect: refused: try/except
+# expect: compiled
 import math
 def is_in_constraints_t(x, y, z):
     try:

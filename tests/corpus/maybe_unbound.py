@@ -1,4 +1,4 @@
-# expect: refused: may be unbound
+# expect: compiled
 def is_in_constraints_u(x, y, z):
     if x > 0:
         r = 1.0

@@ -1,4 +1,4 @@
-# expect: refused: recursive call
+# expect: compiled
 def f(n, x):
     if n == 0:
         return x
