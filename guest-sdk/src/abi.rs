@@ -4,7 +4,7 @@
 // Plain items only: this file is included into two crates.
 
 /// Modules a predicate may import. Pure functions of their inputs only.
-pub const ALLOWED_IMPORTS: &[&str] = &["math"];
+pub const ALLOWED_IMPORTS: &[&str] = &["math", "numpy"];
 
 /// Verdict byte: the predicate returned the `False` singleton.
 pub const CODE_ALLOWED: u8 = 0;

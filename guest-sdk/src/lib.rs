@@ -39,6 +39,7 @@
 
 mod abi;
 mod math;
+mod numpy;
 
 use std::cell::Cell;
 
@@ -134,6 +135,7 @@ fn build_interpreter() -> Interpreter {
     settings.path_list.clear();
     let interp = Interpreter::builder(settings)
         .add_native_module(math::module_def(&rustpython_vm::Context::genesis()))
+        .add_native_module(numpy::module_def(&rustpython_vm::Context::genesis()))
         .build();
     interp.enter(|vm| {
         if let Err(exc) = lock_down(vm) {
@@ -153,6 +155,7 @@ fn build_interpreter() -> Interpreter {
 fn lock_down(vm: &VirtualMachine) -> PyResult<()> {
     let builtins = vm.builtins.as_object();
     let original_import = builtins.get_attr("__import__", vm)?;
+    numpy::install(vm)?;
     // Import the allowed modules now, while the import system is whole.
     for name in ALLOWED_IMPORTS {
         original_import.call((vm.ctx.new_str(*name),), vm)?;
@@ -449,12 +452,8 @@ pub unsafe extern "C" fn stpr_lower_ir(src: u32, src_len: u32, obj: u32, obj_len
         set_message("0:the predicate source is not valid UTF-8");
         return 1;
     };
-    // numpy stays off until the interpreted guest can import it: both tiers must
-    // accept the same programs.
-    let opts = stpr_lower::Options {
-        numpy: false,
-        ..Default::default()
-    };
+    // numpy on: the interpreted tier has the same small numpy (numpy.py).
+    let opts = stpr_lower::Options::default();
     match stpr_lower::lower_source(src, obj, &opts) {
         Ok(module) => {
             let bytes = stpr_ir::encode(&module);
