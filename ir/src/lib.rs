@@ -13,6 +13,7 @@
 
 pub mod codec;
 pub mod eval;
+pub mod exp;
 pub mod interval;
 pub mod mathlib;
 pub mod validate;

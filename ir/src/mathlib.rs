@@ -6,8 +6,9 @@
 
 use crate::Fun;
 
+/// Our own (see [`crate::exp`]): compiled predicates run it inline.
 pub fn exp(x: f64) -> f64 {
-    libm::exp(x)
+    crate::exp::exp(x)
 }
 pub fn log(x: f64) -> f64 {
     libm::log(x)

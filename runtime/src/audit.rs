@@ -64,17 +64,66 @@ pub struct FuelStats {
 impl FuelStats {
     /// Nearest-rank percentiles over the points that ran.
     pub fn from_samples(samples: &[u64]) -> FuelStats {
-        if samples.is_empty() {
+        let mut t = FuelTally::default();
+        samples.iter().for_each(|&f| t.add(f, 1));
+        t.stats()
+    }
+}
+
+/// Fuel per point, run-length encoded: a compiled batch charges every point of a
+/// chunk the same share, so it adds one run instead of one sample per point.
+#[derive(Clone, Debug, Default)]
+pub struct FuelTally(Vec<(u64, u64)>);
+
+impl FuelTally {
+    /// `count` more points that used `fuel` each.
+    pub fn add(&mut self, fuel: u64, count: u64) {
+        match self.0.last_mut() {
+            Some((f, n)) if *f == fuel => *n += count,
+            _ if count > 0 => self.0.push((fuel, count)),
+            _ => {}
+        }
+    }
+
+    /// A mark to [`FuelTally::rewind`] to.
+    pub fn mark(&self) -> (usize, u64) {
+        (self.0.len(), self.0.last().map_or(0, |r| r.1))
+    }
+
+    /// Forgets what was added since `mark`.
+    pub fn rewind(&mut self, mark: (usize, u64)) {
+        self.0.truncate(mark.0);
+        if let Some(last) = self.0.last_mut() {
+            last.1 = mark.1;
+        }
+    }
+
+    /// Nearest-rank percentiles over the points that ran.
+    pub fn stats(&self) -> FuelStats {
+        let mut runs = self.0.clone();
+        runs.sort_unstable();
+        let n: u64 = runs.iter().map(|r| r.1).sum();
+        if n == 0 {
             return FuelStats::default();
         }
-        let mut s = samples.to_vec();
-        s.sort_unstable();
-        let rank = |p: f64| s[((p * s.len() as f64).ceil() as usize).clamp(1, s.len()) - 1];
+        let rank = |p: f64| {
+            let want = ((p * n as f64).ceil() as u64).clamp(1, n);
+            let mut seen = 0;
+            for &(f, c) in &runs {
+                seen += c;
+                if seen >= want {
+                    return f;
+                }
+            }
+            runs[runs.len() - 1].0
+        };
         FuelStats {
-            total: s.iter().sum(),
+            total: runs
+                .iter()
+                .fold(0u64, |a, r| a.saturating_add(r.0.saturating_mul(r.1))),
             p50: rank(0.50),
             p99: rank(0.99),
-            max: *s.last().unwrap(),
+            max: runs[runs.len() - 1].0,
         }
     }
 }
@@ -148,6 +197,22 @@ mod tests {
         let one = FuelStats::from_samples(&[7]);
         assert_eq!((one.p50, one.p99, one.max), (7, 7, 7));
         assert_eq!(FuelStats::from_samples(&[]), FuelStats::default());
+    }
+
+    #[test]
+    fn runs_count_like_the_samples_they_stand_for() {
+        let mut t = FuelTally::default();
+        t.add(5, 98);
+        t.add(9, 1);
+        let mark = t.mark();
+        t.add(9, 1);
+        t.add(1, 1000);
+        t.rewind(mark);
+        t.add(100, 1);
+        let mut samples = vec![5u64; 98];
+        samples.extend([9, 100]);
+        assert_eq!(t.stats(), FuelStats::from_samples(&samples));
+        assert_eq!((t.stats().p50, t.stats().p99, t.stats().max), (5, 9, 100));
     }
 
     #[test]

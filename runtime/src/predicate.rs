@@ -142,7 +142,7 @@ pub struct Predicate {
     info: LoadInfo,
     live: Option<Live>,
     pub(crate) audit: Audit,
-    fuel_samples: Vec<u64>,
+    fuel_samples: crate::audit::FuelTally,
     /// Wall time used so far against `Limits::predicate_time`.
     pub(crate) spent: Duration,
     /// The state right after loading, to start later instances from.
@@ -389,7 +389,7 @@ impl Predicate {
                     info,
                     live: Some(live),
                     audit,
-                    fuel_samples: Vec::new(),
+                    fuel_samples: Default::default(),
                     spent,
                     pristine,
                     compiled,
@@ -436,7 +436,7 @@ impl Predicate {
     /// The audit so far: loading plus every `evaluate` call.
     pub fn audit(&self) -> Audit {
         let mut a = self.audit.clone();
-        a.fuel = FuelStats::from_samples(&self.fuel_samples);
+        a.fuel = self.fuel_samples.stats();
         a
     }
 
@@ -673,28 +673,45 @@ impl Predicate {
             let s = live.store.data();
             self.audit.peak_memory_bytes = self.audit.peak_memory_bytes.max(s.memory.peak as u64);
         }
-        self.finish(started, verdicts, fuel, outcome, limit_message, first_error)
+        self.finish(
+            started,
+            verdicts,
+            fuel,
+            false,
+            outcome,
+            limit_message,
+            first_error,
+        )
     }
 
     /// The audit's share of one call, and the call's result.
+    /// Counts the call into the audit. `fuel_tallied`: the caller already added the
+    /// points' fuel to the tally (the compiled tier does, a run per chunk).
+    #[allow(clippy::too_many_arguments)]
     fn finish(
         &mut self,
         started: Instant,
         verdicts: Vec<Verdict>,
         fuel: Vec<u64>,
+        fuel_tallied: bool,
         outcome: Outcome,
         limit_message: Option<String>,
         first_error: Option<String>,
     ) -> Evaluation {
         let n = verdicts.len();
-        for (v, f) in verdicts.iter().zip(&fuel) {
+        for v in &verdicts {
             match v {
                 Verdict::Forbidden => self.audit.forbidden += 1,
                 Verdict::Allowed => self.audit.allowed += 1,
                 Verdict::Error(_) => self.audit.errors += 1,
             }
-            if !matches!(v, Verdict::Error(PointError::NotRun | PointError::Deadline)) || *f > 0 {
-                self.fuel_samples.push(*f);
+        }
+        if !fuel_tallied {
+            for (v, f) in verdicts.iter().zip(&fuel) {
+                if !matches!(v, Verdict::Error(PointError::NotRun | PointError::Deadline)) || *f > 0
+                {
+                    self.fuel_samples.add(*f, 1);
+                }
             }
         }
         self.audit.points += n as u64;
@@ -741,9 +758,9 @@ impl Predicate {
         };
         let inner = self.sandbox.inner.clone();
         let setup = (|| -> Result<_> {
-            let mut store = inner.fresh_store()?;
+            let (mut store, linker) = inner.compiled_store(&compiled)?;
             store.set_fuel(limits.fuel_per_batch)?;
-            let instance = compiled.instantiate(&mut store, &inner.compiled_linker)?;
+            let instance = compiled.instantiate(&mut store, linker)?;
             Ok((store, instance))
         })();
         self.audit.instances += 1;
@@ -751,13 +768,22 @@ impl Predicate {
             Ok(v) => v,
             Err(e) => {
                 let msg = format!("instantiating the compiled predicate: {e:#}");
-                return self.finish(started, verdicts, fuel, Outcome::Trap, Some(msg), None);
+                return self.finish(
+                    started,
+                    verdicts,
+                    fuel,
+                    true,
+                    Outcome::Trap,
+                    Some(msg),
+                    None,
+                );
             }
         };
         let mut codes = vec![0xFFu8; crate::compiled::MAX_BATCH];
         // Points where an int left 64 bits: Python goes on with a big int, so the
         // interpreted tier answers them.
         let mut ask: Vec<usize> = Vec::new();
+        let mut slow: Vec<std::ops::Range<usize>> = Vec::new();
         let mut i = 0;
         while i < n {
             let now = Instant::now();
@@ -774,17 +800,31 @@ impl Predicate {
             let before = store.get_fuel().unwrap_or(0);
             let result = instance.eval(&mut store, chunk, out);
             let used = before.saturating_sub(store.get_fuel().unwrap_or(0));
-            let ran = out.iter().take_while(|&&c| c != 0xFF).count();
+            let ran = match result {
+                Ok(_) => chunk.len(),
+                Err(_) => out.iter().take_while(|&&c| c != 0xFF).count(),
+            };
             let share = used / (ran.max(1) as u64);
-            for k in 0..ran {
-                fuel[i + k] = share;
-                if out[k] == crate::compiled::VERDICT_ASK_INTERPRETER {
-                    ask.push(i + k);
-                    continue;
+            fuel[i..i + ran].fill(share);
+            let (dst, codes) = (&mut verdicts[i..i + ran], &out[..ran]);
+            if matches!(result, Ok(0)) {
+                self.fuel_samples.add(share, ran as u64);
+                // No error and nothing for the interpreter: the common case, kept tight.
+                for (d, &c) in dst.iter_mut().zip(codes) {
+                    *d = Verdict::from_guest(c);
                 }
-                verdicts[i + k] = Verdict::from_guest(out[k]);
-                if first_error.is_none() && out[k] >= abi::CODE_RAISED {
-                    first_error = Some((i + k, out[k]));
+            } else {
+                // Tallied at the end: interpreted answers may add to these points' fuel.
+                slow.push(i..i + ran);
+                for (k, (d, &c)) in dst.iter_mut().zip(codes).enumerate() {
+                    if c == crate::compiled::VERDICT_ASK_INTERPRETER {
+                        ask.push(i + k);
+                        continue;
+                    }
+                    *d = Verdict::from_guest(c);
+                    if first_error.is_none() && c >= abi::CODE_RAISED {
+                        first_error = Some((i + k, c));
+                    }
                 }
             }
             if let Err(e) = result {
@@ -842,6 +882,11 @@ impl Predicate {
                 });
             }
         }
+        for r in slow {
+            for &f in &fuel[r] {
+                self.fuel_samples.add(f, 1);
+            }
+        }
         // The compiled module only knows "raised" or "not a bool": Python's own text
         // comes from running that one point on the interpreted tier.
         let first_error = first_error.map(|(at, code)| {
@@ -859,7 +904,15 @@ impl Predicate {
             }
             m
         });
-        self.finish(started, verdicts, fuel, outcome, limit_message, first_error)
+        self.finish(
+            started,
+            verdicts,
+            fuel,
+            true,
+            outcome,
+            limit_message,
+            first_error,
+        )
     }
 
     /// The interpreted tier's message for one point (the first compiled error of a
@@ -894,7 +947,7 @@ impl Predicate {
             self.audit.errors,
             self.audit.outcome,
             self.audit.message.clone(),
-            self.fuel_samples.len(),
+            self.fuel_samples.mark(),
         );
         let e = self.evaluate_interpreted(pts);
         self.audit.points = saved.0;
@@ -903,7 +956,7 @@ impl Predicate {
         self.audit.errors = saved.3;
         self.audit.outcome = saved.4;
         self.audit.message = saved.5;
-        self.fuel_samples.truncate(saved.6);
+        self.fuel_samples.rewind(saved.6);
         e
     }
 
@@ -1448,7 +1501,7 @@ fn compile_tier(
         Some(c) => c,
         None => {
             let c = Arc::new(
-                crate::compiled::compile(&inner.engine, &ir)
+                crate::compiled::compile(&inner.engine, &inner.fast_engine, &ir)
                     .map_err(|e| format!("the guest's IR was refused: {e}"))?,
             );
             if let Ok(mut cache) = inner.compiled_cache.lock() {
@@ -1568,8 +1621,8 @@ fn compiled_bbox_matches(
 ) -> std::result::Result<(), String> {
     let inner = &sandbox.inner;
     let got = (|| -> Result<_> {
-        let mut store = inner.fresh_store()?;
-        let instance = compiled.instantiate(&mut store, &inner.compiled_linker)?;
+        let (mut store, linker) = inner.compiled_store(compiled)?;
+        let instance = compiled.instantiate(&mut store, linker)?;
         instance.bbox(&mut store)
     })()
     .map_err(|e| format!("the compiled bounding-box function failed: {e:#}"))?;

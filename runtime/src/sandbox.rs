@@ -93,16 +93,32 @@ pub(crate) fn engine_config(limits: &Limits) -> Config {
     config
 }
 
+/// The engine of compiled predicate modules that cannot observe a NaN's bits: the
+/// same configuration without NaN canonicalisation, which costs a compare and a
+/// select after every float operation (2.5x on the fireplace predicate). What a NaN's
+/// sign or payload is never shows in such a module's answers (see
+/// `compiled::observes_nan_bits`); a module that could see it runs on the canonical
+/// engine.
+pub(crate) fn fast_engine_config(limits: &Limits) -> Config {
+    let mut config = engine_config(limits);
+    config.cranelift_nan_canonicalization(false);
+    config
+}
+
 pub(crate) struct Inner {
     pub engine: Engine,
+    /// See [`fast_engine_config`]; its epoch advances with `engine`'s.
+    pub fast_engine: Engine,
     pub pre: InstancePre<HostState>,
     pub limits: Limits,
     pub origin: ModuleOrigin,
     pub setup_time: Duration,
     pub cache_notes: Vec<String>,
     pub tier: Tier,
-    /// Imports of compiled predicate modules (the shared math library).
+    /// Imports of compiled predicate modules (the shared math library), for modules on
+    /// `engine` and on `fast_engine`.
     pub compiled_linker: Linker<HostState>,
+    pub fast_linker: Linker<HostState>,
     /// Compiled predicate modules by the sha256 of their IR: a predicate loaded again
     /// (fuzz, sampling, plans) skips Cranelift.
     pub compiled_cache: Mutex<HashMap<[u8; 32], Arc<CompiledPredicate>>>,
@@ -130,9 +146,25 @@ impl Inner {
 
     /// A store for one fresh instance: memory cap, load fuel, and the deadline armed.
     pub(crate) fn fresh_store(&self) -> wasmtime::Result<wasmtime::Store<HostState>> {
+        self.fresh_store_on(&self.engine)
+    }
+
+    /// A fresh store for a compiled module, on its engine, with that engine's linker.
+    pub(crate) fn compiled_store(
+        &self,
+        c: &crate::compiled::CompiledPredicate,
+    ) -> wasmtime::Result<(wasmtime::Store<HostState>, &Linker<HostState>)> {
+        Ok(if c.canonical_nans {
+            (self.fresh_store()?, &self.compiled_linker)
+        } else {
+            (self.fresh_store_on(&self.fast_engine)?, &self.fast_linker)
+        })
+    }
+
+    fn fresh_store_on(&self, engine: &Engine) -> wasmtime::Result<wasmtime::Store<HostState>> {
         let limits = &self.limits;
         let mut store = wasmtime::Store::new(
-            &self.engine,
+            engine,
             HostState::new(limits.memory_bytes, limits.output_bytes),
         );
         store.limiter(|s| &mut s.memory);
@@ -210,10 +242,15 @@ impl Sandbox {
             .context("linking the guest's imports")?;
         let mut compiled_linker = Linker::new(&engine);
         crate::compiled::define_math(&mut compiled_linker)?;
-        let ticker = Ticker::start(engine.clone());
+        let fast_engine = Engine::new(&fast_engine_config(&opts.limits))
+            .context("creating the wasmtime engine of compiled predicates")?;
+        let mut fast_linker = Linker::new(&fast_engine);
+        crate::compiled::define_math(&mut fast_linker)?;
+        let ticker = Ticker::start(vec![engine.clone(), fast_engine.clone()]);
         Ok(Sandbox {
             inner: Arc::new(Inner {
                 engine,
+                fast_engine,
                 pre,
                 limits: opts.limits,
                 origin,
@@ -221,6 +258,7 @@ impl Sandbox {
                 cache_notes: notes,
                 tier: opts.tier,
                 compiled_linker,
+                fast_linker,
                 compiled_cache: Mutex::new(HashMap::new()),
                 cache_dir: opts.cache_dir.clone(),
                 interval: OnceLock::new(),
@@ -312,14 +350,14 @@ impl Sandbox {
     }
 }
 
-/// Advances the engine's epoch every [`EPOCH_TICK`]; stops when the sandbox goes away.
+/// Advances the engines' epochs every [`EPOCH_TICK`]; stops when the sandbox goes away.
 struct Ticker {
     stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<()>>,
 }
 
 impl Ticker {
-    fn start(engine: Engine) -> Ticker {
+    fn start(engines: Vec<Engine>) -> Ticker {
         let stop = Arc::new(AtomicBool::new(false));
         let flag = stop.clone();
         let thread = std::thread::Builder::new()
@@ -327,7 +365,7 @@ impl Ticker {
             .spawn(move || {
                 while !flag.load(Ordering::Relaxed) {
                     std::thread::sleep(EPOCH_TICK);
-                    engine.increment_epoch();
+                    engines.iter().for_each(Engine::increment_epoch);
                 }
             })
             .ok();
@@ -408,7 +446,10 @@ mod tests {
 
     #[test]
     fn the_engine_canonicalises_nans() {
+        let on = "\"enable_nan_canonicalization\": (\"true\"";
         let text = format!("{:?}", engine_config(&Limits::default()));
-        assert!(text.contains("enable_nan_canonicalization"), "{text}");
+        assert!(text.contains(on), "{text}");
+        let fast = format!("{:?}", fast_engine_config(&Limits::default()));
+        assert!(!fast.contains(on), "{fast}");
     }
 }

@@ -47,7 +47,8 @@ fn compiled_modules_agree_with_the_reference_evaluator_and_python() {
         let name = ir.file_stem().unwrap().to_string_lossy().into_owned();
         let bytes = std::fs::read(ir).unwrap();
         let m = stpr_ir::decode(&bytes).unwrap();
-        let c = compiled::compile(&engine, &bytes).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let c =
+            compiled::compile(&engine, &engine, &bytes).unwrap_or_else(|e| panic!("{name}: {e}"));
         max_compile = max_compile.max(c.compile_time);
         let mut store = Store::new(&engine, ());
         store.set_fuel(u64::MAX / 2).unwrap();

@@ -75,9 +75,16 @@ fn sandbox(tier: Tier) -> Sandbox {
     .unwrap()
 }
 
-fn has_python() -> bool {
+/// The verdicts of `pts`, asked 10,000 at a time.
+fn in_calls(p: &mut stpr_runtime::Predicate, pts: &[[f64; 3]]) -> Vec<Verdict> {
+    pts.chunks(10_000)
+        .flat_map(|c| p.evaluate(c).verdicts)
+        .collect()
+}
+
+fn python_runs(args: &[&str]) -> bool {
     Command::new("python3")
-        .arg("--version")
+        .args(args)
         .output()
         .map(|o| o.status.success())
         .unwrap_or(false)
@@ -93,7 +100,9 @@ fn both_tiers_and_python_agree_on_the_corpus() {
         .collect();
     files.sort();
     assert!(files.len() >= 40);
-    let python = has_python();
+    let python = python_runs(&["--version"]);
+    // numpy files are compared with CPython only where numpy is installed.
+    let numpy = python && python_runs(&["-c", "import numpy"]);
     let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("tiers");
     std::fs::create_dir_all(&out).unwrap();
     let auto = sandbox(Tier::Auto);
@@ -141,7 +150,7 @@ fn both_tiers_and_python_agree_on_the_corpus() {
                 "{name:32} interpreted: {}",
                 comp.tier_reason().unwrap_or("")
             );
-            if expect_compiled && !src.contains("numpy") {
+            if expect_compiled {
                 failures.push(format!(
                     "{name}: expected to compile: {:?}",
                     comp.tier_reason()
@@ -156,18 +165,19 @@ fn both_tiers_and_python_agree_on_the_corpus() {
             "{name}: load info (bounding box included)"
         );
         let pts = points(0x5eed + k as u64, 100_000);
-        let a = interp.evaluate(&pts);
-        let b = comp.evaluate(&pts);
+        // In calls of 10,000 points, as the planner asks: numpy code on the interpreted
+        // tier (~420k fuel a point) would run out of one call's fuel on all of them.
+        let (a, b) = (in_calls(&mut interp, &pts), in_calls(&mut comp, &pts));
         let mut bad = 0;
         let mut first = None;
-        for (i, (va, vb)) in a.verdicts.iter().zip(&b.verdicts).enumerate() {
+        for (i, (va, vb)) in a.iter().zip(&b).enumerate() {
             if va != vb {
                 bad += 1;
                 first.get_or_insert(format!("{:?}: interpreted {va:?}, compiled {vb:?}", pts[i]));
             }
         }
         let mut py_bad = 0;
-        if python {
+        if python && (numpy || !src.contains("import numpy")) {
             let raw: Vec<u8> = pts
                 .iter()
                 .flat_map(|p| p.iter().flat_map(|v| v.to_le_bytes()))
@@ -190,7 +200,7 @@ fn both_tiers_and_python_agree_on_the_corpus() {
                 String::from_utf8_lossy(&run.stderr)
             );
             let want = std::fs::read(&vfile).unwrap();
-            for (i, v) in b.verdicts.iter().enumerate() {
+            for (i, v) in b.iter().enumerate() {
                 if code(v) != want[i] {
                     py_bad += 1;
                     first
@@ -215,9 +225,10 @@ fn both_tiers_and_python_agree_on_the_corpus() {
         }
     }
     println!(
-        "tiers: {} files, {compiled} compiled; {points_total} points per tier, {mismatches} tier mismatches, {py_mismatches} vs python3 (python3 {})",
+        "tiers: {} files, {compiled} compiled; {points_total} points per tier, {mismatches} tier mismatches, {py_mismatches} vs python3 (python3 {}, numpy {})",
         files.len(),
-        if python { "compared" } else { "not installed" }
+        if python { "compared" } else { "not installed" },
+        if numpy { "compared" } else { "not installed" }
     );
     assert!(compiled >= 45, "only {compiled} corpus files compiled");
     assert!(failures.is_empty(), "{}", failures.join("\n"));
@@ -231,7 +242,7 @@ fn hostile_ir_is_refused_without_a_crash() {
     let mut refused = 0;
     for len in (0..2000).step_by(7) {
         let bytes: Vec<u8> = (0..len).map(|_| rng.next() as u8).collect();
-        refused += compile(&engine, &bytes).is_err() as usize;
+        refused += compile(&engine, &engine, &bytes).is_err() as usize;
     }
     assert_eq!(refused, 286, "random bytes compiled");
     // A valid module with one byte changed, at every offset: decoded, validated and
@@ -259,7 +270,7 @@ fn hostile_ir_is_refused_without_a_crash() {
         bbox: None,
     };
     let good = stpr_ir::encode(&m);
-    assert!(compile(&engine, &good).is_ok());
+    assert!(compile(&engine, &engine, &good).is_ok());
     let mut linker = wasmtime::Linker::new(&engine);
     stpr_runtime::compiled::define_math(&mut linker).unwrap();
     let (mut ok, mut bad) = (0, 0);
@@ -267,7 +278,7 @@ fn hostile_ir_is_refused_without_a_crash() {
         for v in [0u8, 1, 0x7f, 0xff, rng.next() as u8] {
             let mut b = good.clone();
             b[at] = v;
-            match compile(&engine, &b) {
+            match compile(&engine, &engine, &b) {
                 Ok(c) => {
                     ok += 1;
                     let mut store = wasmtime::Store::new(&engine, ());
@@ -286,19 +297,20 @@ fn hostile_ir_is_refused_without_a_crash() {
     assert!(ok > 0 && bad > 0, "{ok} mutants compiled, {bad} refused");
     let huge = vec![0u8; MAX_IR_BYTES + 1];
     assert!(matches!(
-        compile(&engine, &huge),
+        compile(&engine, &engine, &huge),
         Err(CompileError::Invalid(_))
     ));
 }
 
 #[test]
 fn the_compiled_tier_refuses_what_does_not_compile_and_auto_says_why() {
-    let src = "def is_in_constraints_w(x, y, z):\n    n = 0\n    while n < 3:\n        n += 1\n    return x > n\n";
+    // A while loop whose iterations depend on the point cannot be unrolled.
+    let src = "def is_in_constraints_w(x, y, z):\n    n = 0\n    while n < x:\n        n += 1\n    return n > 3\n";
     let sb = sandbox(Tier::Compiled);
     let err = sb
         .load(src, None)
         .err()
-        .expect("a while loop does not compile");
+        .expect("a point-dependent while loop does not compile");
     let msg = err.audit.message.clone().unwrap_or_default();
     assert!(msg.contains("compiled tier was asked for"), "{msg}");
     let p = sb.load_with_tier(src, None, Tier::Auto).unwrap();
@@ -375,4 +387,57 @@ fn compiled_errors_carry_pythons_message_and_limits_still_hold() {
             r.tier_reason()
         );
     }
+}
+
+/// The compiled tier's inline exp (runtime/src/compiled/codegen.rs) against
+/// stpr_ir::mathlib::exp, which the interpreted tier's math.exp calls: the same bits
+/// over the whole range, subnormal results and the overflow edge included.
+#[test]
+fn the_inline_exp_gives_mathlibs_bits() {
+    let src = "import math\ndef is_in_constraints_e(x, y, z):\n    return math.exp(x) == y\n";
+    let auto = sandbox(Tier::Auto);
+    let mut p = auto.load(src, None).unwrap();
+    assert_eq!(p.tier(), TierUsed::Compiled);
+    let mut rng = Rng(0xe4b);
+    let mut pts = Vec::new();
+    for i in 0..200_000 {
+        let u = rng.unit();
+        let x = match i % 4 {
+            0 => u * 1455.0 - 745.0,
+            1 => u * 2.0 - 1.0,
+            2 => -708.0 - u * 37.0,
+            _ => 709.0 + u * 0.79,
+        };
+        pts.push([x, stpr_ir::mathlib::exp(x), 0.0]);
+    }
+    let got = in_calls(&mut p, &pts);
+    for (pt, v) in pts.iter().zip(&got) {
+        let want = if pt[1].is_infinite() {
+            Verdict::Error(PointError::Raised) // math.exp's OverflowError
+        } else {
+            Verdict::Forbidden
+        };
+        assert_eq!(*v, want, "exp({:e}): mathlib says {:e}", pt[0], pt[1]);
+    }
+}
+
+/// A module that reads a NaN's sign (copysign) runs on the engine that canonicalises
+/// NaNs, as the interpreted tier does: inf - inf is a NaN whose sign bit x86 sets,
+/// the canonical NaN's is clear. Without copysign, the fast engine.
+#[test]
+fn a_nan_sign_reader_runs_where_nans_are_canonical() {
+    let auto = sandbox(Tier::Auto);
+    let src = "import math\ndef is_in_constraints_s(x, y, z):\n    return math.copysign(1.0, x - y) > 0\n";
+    let mut c = auto.load(src, None).unwrap();
+    let mut i = auto.load_with_tier(src, None, Tier::Interpreted).unwrap();
+    assert_eq!(c.tier(), TierUsed::Compiled);
+    let inf = f64::INFINITY;
+    let pts = [
+        [inf, inf, 0.0],
+        [0.0, 1.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [-inf, -inf, 0.0],
+    ];
+    assert_eq!(c.evaluate(&pts).verdicts, i.evaluate(&pts).verdicts);
+    assert_eq!(c.evaluate(&pts).verdicts[0], Verdict::Forbidden);
 }

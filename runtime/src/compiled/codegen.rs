@@ -1,15 +1,19 @@
 //! stpr-ir → one WebAssembly module per predicate.
 //!
 //! Layout: imports only the `math` functions the IR calls (host-defined, see
-//! [`super::define_math`]); one memory of [`MEMORY_PAGES`] pages, exported as `memory`,
-//! holding the points at [`POINTS_OFFSET`] and the verdicts at [`VERDICTS_OFFSET`];
-//! exports `eval(points, n, out) -> errors` (one verdict byte per point, the guest's
-//! codes) and `bbox(out) -> status` (0 none, 1 six f64 written at `out`, 2 raised).
+//! [`super::define_math`]) except `exp`, which is emitted inline (the operations of
+//! `stpr_ir::exp`, one for one, with its table at [`EXP_TABLE_OFFSET`]); one memory of
+//! [`MEMORY_PAGES`] pages, exported as `memory`, holding the points at
+//! [`POINTS_OFFSET`] and the verdicts at [`VERDICTS_OFFSET`]; exports
+//! `eval(points, n, out) -> errors` (one verdict byte per point, the guest's codes) and
+//! `bbox(out) -> status` (0 none, 1 six f64 written at `out`, 2 raised).
 
+use stpr_ir::exp as E;
 use stpr_ir::{BinOp, Expr, Fun, Func, Module, Ret, Stmt, Ty, UnOp};
 use wasm_encoder::{
-    BlockType, CodeSection, ExportKind, ExportSection, Function, FunctionSection, ImportSection,
-    InstructionSink, MemArg, MemorySection, MemoryType, TypeSection, ValType,
+    BlockType, CodeSection, ConstExpr, DataSection, ExportKind, ExportSection, Function,
+    FunctionSection, ImportSection, InstructionSink, MemArg, MemorySection, MemoryType,
+    TypeSection, ValType,
 };
 
 /// Pages of the module's own memory (fixed: it never grows).
@@ -22,6 +26,8 @@ pub const POINTS_OFFSET: u32 = 0;
 pub const VERDICTS_OFFSET: u32 = (MAX_BATCH * 24) as u32;
 /// Where `bbox` writes its six f64.
 pub const BBOX_OFFSET: u32 = VERDICTS_OFFSET + MAX_BATCH as u32;
+/// Where the inline `exp` finds its table of 2^(j/128) (16 bytes an entry).
+pub const EXP_TABLE_OFFSET: u32 = (MEMORY_PAGES as u32) * 65536 - 4096;
 
 const VERDICT_RAISED: i32 = 2;
 const VERDICT_NOT_BOOL: i32 = 3;
@@ -41,7 +47,12 @@ fn val_type(t: Ty) -> ValType {
 
 /// The module's bytes. `m` must have passed `stpr_ir::validate`.
 pub fn generate(m: &Module) -> Vec<u8> {
-    let funs = m.funs_used();
+    // Functions called out of the module; exp is inline.
+    let funs: Vec<Fun> = m
+        .funs_used()
+        .into_iter()
+        .filter(|f| *f != Fun::Exp)
+        .collect();
     let mut types = TypeSection::new();
     let mut imports = ImportSection::new();
     for (i, f) in funs.iter().enumerate() {
@@ -56,14 +67,14 @@ pub fn generate(m: &Module) -> Vec<u8> {
         );
     }
     let base = funs.len() as u32;
-    let (t_pred, t_bbox, t_eval) = (base, base + 1, base + 2);
-    types.ty().function([ValType::F64; 3], [ValType::I32]);
-    types.ty().function([ValType::I32], [ValType::I32]);
+    let (t_eval, t_bbox) = (base, base + 1);
     types.ty().function([ValType::I32; 3], [ValType::I32]);
-    let (f_pred, f_bbox, f_eval) = (base, base + 1, base + 2);
+    types.ty().function([ValType::I32], [ValType::I32]);
+    let (f_eval, f_bbox) = (base, base + 1);
 
+    // `eval` first: the fuel bound reads the first code entry (see super::compile).
     let mut functions = FunctionSection::new();
-    functions.function(t_pred).function(t_bbox).function(t_eval);
+    functions.function(t_eval).function(t_bbox);
     let mut memory = MemorySection::new();
     memory.memory(MemoryType {
         minimum: MEMORY_PAGES,
@@ -78,7 +89,7 @@ pub fn generate(m: &Module) -> Vec<u8> {
     exports.export("bbox", ExportKind::Func, f_bbox);
 
     let mut code = CodeSection::new();
-    code.function(&Gen::function(&m.predicate, &funs, Kind::Predicate));
+    code.function(&Gen::eval(&m.predicate, &funs));
     match &m.bbox {
         Some(b) => code.function(&Gen::function(b, &funs, Kind::BBox)),
         None => {
@@ -87,7 +98,16 @@ pub fn generate(m: &Module) -> Vec<u8> {
             code.function(&f)
         }
     };
-    code.function(&eval_loop(f_pred));
+
+    let mut data = DataSection::new();
+    data.active(
+        0,
+        &ConstExpr::i32_const(EXP_TABLE_OFFSET as i32),
+        E::TABLE
+            .iter()
+            .flat_map(|w| w.to_le_bytes())
+            .collect::<Vec<u8>>(),
+    );
 
     let mut module = wasm_encoder::Module::new();
     module
@@ -96,54 +116,9 @@ pub fn generate(m: &Module) -> Vec<u8> {
         .section(&functions)
         .section(&memory)
         .section(&exports)
-        .section(&code);
+        .section(&code)
+        .section(&data);
     module.finish()
-}
-
-/// `eval(points, n, out)`: calls the predicate per point, writes verdict bytes, counts
-/// the errors (verdicts 2 and 3).
-fn eval_loop(f_pred: u32) -> Function {
-    let (points, n, out, i, errs, v, addr) = (0, 1, 2, 3, 4, 5, 6);
-    let mut f = Function::new([(4, ValType::I32)]);
-    let mem = |offset: u64| MemArg {
-        offset,
-        align: 3,
-        memory_index: 0,
-    };
-    let mut s = f.instructions();
-    s.block(BlockType::Empty).loop_(BlockType::Empty);
-    s.local_get(i).local_get(n).i32_ge_u().br_if(1);
-    s.local_get(points)
-        .local_get(i)
-        .i32_const(24)
-        .i32_mul()
-        .i32_add()
-        .local_tee(addr);
-    s.f64_load(mem(0))
-        .local_get(addr)
-        .f64_load(mem(8))
-        .local_get(addr)
-        .f64_load(mem(16));
-    s.call(f_pred).local_set(v);
-    s.local_get(out)
-        .local_get(i)
-        .i32_add()
-        .local_get(v)
-        .i32_store8(MemArg {
-            offset: 0,
-            align: 0,
-            memory_index: 0,
-        });
-    s.local_get(errs)
-        .local_get(v)
-        .i32_const(VERDICT_RAISED)
-        .i32_ge_u()
-        .i32_add()
-        .local_set(errs);
-    s.local_get(i).i32_const(1).i32_add().local_set(i).br(0);
-    s.end().end();
-    s.local_get(errs).end();
-    f
 }
 
 #[derive(Clone, Copy, PartialEq)]
@@ -203,6 +178,78 @@ impl<'a> Gen<'a> {
         f
     }
 
+    /// `eval(points, n, out) -> errors`: the predicate inlined in the loop over the
+    /// points (no call per point), its verdict byte written per point, the errors
+    /// (verdicts >= 2) counted. Every IR local is reset per point, so no value can
+    /// pass from one point to the next (Cranelift drops the resets it can prove dead).
+    fn eval(func: &Func, funs: &'a [Fun]) -> Function {
+        let (points, n, out, i, errs, addr) = (0, 1, 2, 3, 4, 5);
+        let base = 6;
+        let mut g = Gen {
+            funs,
+            kind: Kind::Predicate,
+            base,
+            labels: Vec::new(),
+            scratch: Vec::new(),
+            first_scratch: base + func.locals.len() as u32,
+        };
+        let mem = |offset: u64, align: u32| MemArg {
+            offset,
+            align,
+            memory_index: 0,
+        };
+        let mut body = Function::new([]);
+        {
+            let mut s = body.instructions();
+            s.block(BlockType::Empty).loop_(BlockType::Empty);
+            s.local_get(i).local_get(n).i32_ge_u().br_if(1);
+            s.local_get(points)
+                .local_get(i)
+                .i32_const(24)
+                .i32_mul()
+                .i32_add()
+                .local_set(addr);
+            for (k, slot) in (0..3u32).zip(base..) {
+                s.local_get(addr)
+                    .f64_load(mem(8 * k as u64, 3))
+                    .local_set(slot);
+            }
+            for (slot, t) in (base..).zip(&func.locals).skip(func.params as usize) {
+                match t {
+                    Ty::F64 => s.f64_const(0f64.into()),
+                    Ty::I64 => s.i64_const(0),
+                    Ty::Bool => s.i32_const(0),
+                };
+                s.local_set(slot);
+            }
+            // The verdict: a `return` in the body is a branch out of this block.
+            s.local_get(out).local_get(i).i32_add();
+            s.block(BlockType::Result(ValType::I32));
+            g.stmts(&mut s, &func.body);
+            s.i32_const(VERDICT_NOT_BOOL);
+            s.end();
+            s.local_tee(addr).i32_store8(mem(0, 0));
+            s.local_get(errs)
+                .local_get(addr)
+                .i32_const(VERDICT_RAISED)
+                .i32_ge_u()
+                .i32_add()
+                .local_set(errs);
+            s.local_get(i).i32_const(1).i32_add().local_set(i).br(0);
+            s.end().end();
+            s.local_get(errs);
+        }
+        let declared: Vec<ValType> = [ValType::I32; 3]
+            .into_iter()
+            .chain(func.locals.iter().map(|t| val_type(*t)))
+            .chain(g.scratch.iter().copied())
+            .collect();
+        let mut f = Function::new_with_locals_types(declared);
+        f.raw(body.into_raw_body().into_iter().skip(1));
+        f.instructions().end();
+        f
+    }
+
     fn scratch(&mut self, t: ValType) -> u32 {
         self.scratch.push(t);
         self.first_scratch + self.scratch.len() as u32 - 1
@@ -214,6 +261,9 @@ impl<'a> Gen<'a> {
                 Stmt::Set(slot, e) => {
                     self.expr(s, e);
                     s.local_set(self.base + *slot as u32);
+                }
+                Stmt::If(c, a, b) if self.kind == Kind::Predicate && branchless(a, b) => {
+                    self.select_return(s, c, a, b);
                 }
                 Stmt::If(c, a, b) => {
                     self.expr(s, c);
@@ -240,6 +290,46 @@ impl<'a> Gen<'a> {
         }
     }
 
+    /// `if c { sets; return va } else { sets; return vb }` without a branch: both
+    /// sides' assignments (pure, cheap, on disjoint slots: see [`branchless`]), then
+    /// the verdict `select(va, vb, c)`. A branch on a point's answer is mispredicted
+    /// about as often as the answer changes; this costs a few operations instead.
+    fn select_return(&mut self, s: &mut InstructionSink, c: &Expr, a: &[Stmt], b: &[Stmt]) {
+        let t = self.scratch(ValType::I32);
+        self.expr(s, c);
+        s.local_set(t);
+        for st in a.iter().chain(b) {
+            if let Stmt::Set(slot, e) = st {
+                self.expr(s, e);
+                s.local_set(self.base + *slot as u32);
+            }
+        }
+        for side in [a, b] {
+            if let Some(Stmt::Return(r)) = side.last() {
+                self.verdict(s, r);
+            }
+        }
+        s.local_get(t).select();
+        s.br(self.labels.len() as u32);
+    }
+
+    /// Pushes the predicate's verdict code for `r` (no branch).
+    fn verdict(&mut self, s: &mut InstructionSink, r: &Ret) {
+        match r {
+            // true (1) is Forbidden, false (0) Allowed: the verdict codes.
+            Ret::Value(es) => self.expr(s, &es[0]),
+            Ret::NotBool => {
+                s.i32_const(VERDICT_NOT_BOOL);
+            }
+            Ret::Raise(stpr_ir::ErrKind::IntOverflow) => {
+                s.i32_const(VERDICT_INT_OVERFLOW);
+            }
+            Ret::Raise(_) => {
+                s.i32_const(VERDICT_RAISED);
+            }
+        }
+    }
+
     /// Wasm branch depth of the n-th enclosing IR block (ifs are labels too in Wasm).
     fn exit_depth(&self, n: u32) -> u32 {
         let mut seen = 0;
@@ -256,10 +346,7 @@ impl<'a> Gen<'a> {
 
     fn ret(&mut self, s: &mut InstructionSink, r: &Ret) {
         match (r, self.kind) {
-            (Ret::Value(es), Kind::Predicate) => {
-                // true (1) is Forbidden, false (0) Allowed: the verdict codes.
-                self.expr(s, &es[0]);
-            }
+            (_, Kind::Predicate) => self.verdict(s, r),
             (Ret::Value(es), Kind::BBox) => {
                 for (i, e) in es.iter().enumerate() {
                     s.local_get(0);
@@ -272,17 +359,18 @@ impl<'a> Gen<'a> {
                 }
                 s.i32_const(1);
             }
-            (Ret::NotBool, _) => {
+            (Ret::NotBool, Kind::BBox) => {
                 s.i32_const(VERDICT_NOT_BOOL);
             }
-            (Ret::Raise(stpr_ir::ErrKind::IntOverflow), Kind::Predicate) => {
-                s.i32_const(VERDICT_INT_OVERFLOW);
-            }
-            (Ret::Raise(_), _) => {
+            (Ret::Raise(_), Kind::BBox) => {
                 s.i32_const(VERDICT_RAISED);
             }
         }
-        s.return_();
+        match self.kind {
+            // Out of the per-point block around the inlined predicate (see `eval`).
+            Kind::Predicate => s.br(self.labels.len() as u32),
+            Kind::BBox => s.return_(),
+        };
     }
 
     fn expr(&mut self, s: &mut InstructionSink, e: &Expr) {
@@ -315,6 +403,10 @@ impl<'a> Gen<'a> {
                 self.expr(s, &args[0]);
                 s.local_tee(t).local_get(t).f64_mul();
             }
+            Expr::Call(Fun::Exp, args) if args.len() == 1 => {
+                self.expr(s, &args[0]);
+                self.exp(s);
+            }
             Expr::Call(f, args) => {
                 for a in args {
                     self.expr(s, a);
@@ -329,6 +421,128 @@ impl<'a> Gen<'a> {
                 s.select();
             }
         }
+    }
+
+    /// `stpr_ir::exp::exp` of the f64 on the stack, the same operations in the same
+    /// order (so the same bits), straight-line but for its three early exits.
+    fn exp(&mut self, s: &mut InstructionSink) {
+        let f = |v: f64| wasm_encoder::Ieee64::from(v);
+        let (x, kf, r, r2, y) = (
+            self.scratch(ValType::F64),
+            self.scratch(ValType::F64),
+            self.scratch(ValType::F64),
+            self.scratch(ValType::F64),
+            self.scratch(ValType::F64),
+        );
+        let (k, e) = (self.scratch(ValType::I64), self.scratch(ValType::I64));
+        let at = self.scratch(ValType::I32);
+        let table = |offset: u64| MemArg {
+            offset: EXP_TABLE_OFFSET as u64 + offset,
+            align: 3,
+            memory_index: 0,
+        };
+        s.local_set(x);
+        s.block(BlockType::Result(ValType::F64));
+        // NaN: itself; over OVER: inf; under UNDER: 0.
+        s.local_get(x)
+            .local_get(x)
+            .local_get(x)
+            .f64_ne()
+            .br_if(0)
+            .drop();
+        s.f64_const(f(f64::INFINITY))
+            .local_get(x)
+            .f64_const(f(E::OVER))
+            .f64_gt()
+            .br_if(0)
+            .drop();
+        s.f64_const(f(0.0))
+            .local_get(x)
+            .f64_const(f(E::UNDER))
+            .f64_lt()
+            .br_if(0)
+            .drop();
+        // t = x * INV + SHIFT; kf = t - SHIFT; k = bits(t) - bits(SHIFT)
+        s.local_get(x)
+            .f64_const(f(E::INV_LN2_128))
+            .f64_mul()
+            .f64_const(f(E::SHIFT))
+            .f64_add()
+            .local_tee(y);
+        s.f64_const(f(E::SHIFT)).f64_sub().local_set(kf);
+        s.local_get(y)
+            .i64_reinterpret_f64()
+            .i64_const(E::SHIFT.to_bits() as i64)
+            .i64_sub()
+            .local_tee(k);
+        // at = (k & 127) * 16
+        s.i64_const(127)
+            .i64_and()
+            .i32_wrap_i64()
+            .i32_const(4)
+            .i32_shl()
+            .local_set(at);
+        // r = (x - kf * HI) - kf * LO
+        s.local_get(x)
+            .local_get(kf)
+            .f64_const(f(E::LN2_128_HI))
+            .f64_mul()
+            .f64_sub()
+            .local_get(kf)
+            .f64_const(f(E::LN2_128_LO))
+            .f64_mul()
+            .f64_sub()
+            .local_set(r);
+        // y = th + (tl + th * p), p = r + (r2 * (C2 + r * C3) + (r2 * r2) * (C4 + r * C5))
+        s.local_get(at).f64_load(table(0));
+        s.local_get(at).f64_load(table(8));
+        s.local_get(at).f64_load(table(0));
+        s.local_get(r);
+        s.local_get(r).local_get(r).f64_mul().local_tee(r2);
+        s.f64_const(f(E::C2))
+            .local_get(r)
+            .f64_const(f(E::C3))
+            .f64_mul()
+            .f64_add()
+            .f64_mul();
+        s.local_get(r2).local_get(r2).f64_mul();
+        s.f64_const(f(E::C4))
+            .local_get(r)
+            .f64_const(f(E::C5))
+            .f64_mul()
+            .f64_add()
+            .f64_mul();
+        s.f64_add().f64_add(); // p
+        s.f64_mul().f64_add().f64_add().local_set(y);
+        // e = k >> 7, then y * 2^e in one or two exact steps and one rounding.
+        s.local_get(k).i64_const(7).i64_shr_s().local_set(e);
+        let pow2 = |s: &mut InstructionSink, bias: i64| {
+            s.local_get(e)
+                .i64_const(bias + 1023)
+                .i64_add()
+                .i64_const(52)
+                .i64_shl()
+                .f64_reinterpret_i64();
+        };
+        s.local_get(e).i64_const(1020).i64_gt_s();
+        s.if_(BlockType::Result(ValType::F64));
+        s.local_get(y);
+        pow2(s, -2);
+        s.f64_mul().f64_const(f(4.0)).f64_mul();
+        s.else_();
+        s.local_get(e).i64_const(-1020).i64_lt_s();
+        s.if_(BlockType::Result(ValType::F64));
+        s.local_get(y);
+        pow2(s, 1000);
+        s.f64_mul()
+            .f64_const(f(f64::from_bits(((1023 - 1000) as u64) << 52)))
+            .f64_mul();
+        s.else_();
+        s.local_get(y);
+        pow2(s, 0);
+        s.f64_mul();
+        s.end().end();
+        s.end();
     }
 
     fn unop(&mut self, s: &mut InstructionSink, op: UnOp, a: &Expr) {
@@ -372,6 +586,50 @@ impl<'a> Gen<'a> {
     }
 }
 
+/// Whether `if c { a } else { b }` can run as [`Gen::select_return`]: each side is
+/// assignments then a return, with at most [`BRANCHLESS_NODES`] expression nodes in
+/// all and no calls (cheap to run both), and neither side writes a slot the other
+/// reads or writes (so running both leaves each side's values as it would have).
+fn branchless(a: &[Stmt], b: &[Stmt]) -> bool {
+    fn side(st: &[Stmt], reads: &mut Vec<u16>, writes: &mut Vec<u16>, nodes: &mut usize) -> bool {
+        let Some((Stmt::Return(r), sets)) = st.split_last() else {
+            return false;
+        };
+        let mut cheap = true;
+        let mut visit = |e: &Expr, reads: &mut Vec<u16>| {
+            stpr_ir::visit_expr(e, &mut |n| {
+                *nodes += 1;
+                match n {
+                    Expr::Local(l) => reads.push(*l),
+                    Expr::Call(..) => cheap = false,
+                    _ => {}
+                }
+            })
+        };
+        for s in sets {
+            let Stmt::Set(slot, e) = s else {
+                return false;
+            };
+            visit(e, reads);
+            writes.push(*slot);
+        }
+        if let Ret::Value(es) = r {
+            es.iter().for_each(|e| visit(e, reads));
+        }
+        cheap
+    }
+    let (mut ra, mut wa, mut rb, mut wb, mut nodes) = (vec![], vec![], vec![], vec![], 0);
+    if !side(a, &mut ra, &mut wa, &mut nodes) || !side(b, &mut rb, &mut wb, &mut nodes) {
+        return false;
+    }
+    let clash =
+        |w: &[u16], r: &[u16], w2: &[u16]| w.iter().any(|s| r.contains(s) || w2.contains(s));
+    nodes <= BRANCHLESS_NODES && !clash(&wa, &rb, &wb) && !clash(&wb, &ra, &wa)
+}
+
+/// Most expression nodes [`branchless`] runs on both sides of an `if`.
+const BRANCHLESS_NODES: usize = 32;
+
 fn binop(s: &mut InstructionSink, op: BinOp) {
     use BinOp::*;
     match op {
@@ -412,7 +670,7 @@ impl DropNothing for InstructionSink<'_> {
 mod tests {
     use super::*;
 
-    /// Calls in the predicate function (the first code entry).
+    /// Calls in the predicate (inlined in `eval`, the first code entry).
     fn calls_in_predicate(wasm: &[u8]) -> usize {
         use wasmparser::{Operator, Parser, Payload};
         for p in Parser::new(0).parse_all(wasm) {

@@ -46,22 +46,44 @@ pub struct CompiledPredicate {
     module: Module,
     /// Decode + validate + codegen + wasmparser + Cranelift.
     pub compile_time: Duration,
-    /// Most fuel one point can use: the predicate function is straight-line code (the
-    /// IR has no loops or calls other than `math` imports), so a point executes each
-    /// of its operators at most once; plus the batch loop's per-point operators.
+    /// Most fuel one point can use: `eval` is one loop over the points around the
+    /// inlined predicate, which is straight-line code (the IR has no loops or calls
+    /// other than `math` imports, whose host code uses no fuel), so one iteration
+    /// executes each of the function's operators at most once.
     pub point_fuel_bound: u64,
     /// sha256 of the IR bytes (the in-memory cache's key).
     pub ir_sha256: [u8; 32],
     /// The IR bytes (decoded and validated): the interval evaluator gets them too.
     pub ir: Vec<u8>,
+    /// Compiled for the engine that canonicalises NaNs: the module could observe a
+    /// NaN's sign ([`observes_nan_bits`]).
+    pub canonical_nans: bool,
 }
 
-/// Operators of the `eval` loop's body per point, counted with margin.
-const LOOP_FUEL_PER_POINT: u64 = 64;
+/// Whether a NaN's sign or payload could change what the module answers. The IR has
+/// no bit casts; comparisons, `select`, the math functions and the float-to-int
+/// conversion (checked for NaN first) see only whether a value is NaN. The one
+/// operation that reads a sign bit is `copysign`'s second operand, whose NaN signs
+/// differ between CPUs unless the engine canonicalises them.
+pub fn observes_nan_bits(m: &stpr_ir::Module) -> bool {
+    let mut seen = false;
+    for f in std::iter::once(&m.predicate).chain(m.bbox.as_ref()) {
+        stpr_ir::visit_stmts(&f.body, &mut |e| {
+            seen |= matches!(e, stpr_ir::Expr::Bin(stpr_ir::BinOp::FCopysign, ..));
+        });
+    }
+    seen
+}
 
-/// IR bytes → a compiled module. The bytes are untrusted: size-capped, decoded,
-/// validated, and the Wasm validated again before Cranelift sees it.
-pub fn compile(engine: &Engine, ir: &[u8]) -> Result<CompiledPredicate, CompileError> {
+/// IR bytes → a compiled module, for `canonical` or, when it cannot observe a NaN's
+/// bits, for `fast` (the same engine configuration without NaN canonicalisation).
+/// The bytes are untrusted: size-capped, decoded, validated, and the Wasm validated
+/// again before Cranelift sees it.
+pub fn compile(
+    canonical: &Engine,
+    fast: &Engine,
+    ir: &[u8],
+) -> Result<CompiledPredicate, CompileError> {
     use sha2::Digest;
     let t0 = Instant::now();
     if ir.len() > MAX_IR_BYTES {
@@ -76,8 +98,9 @@ pub fn compile(engine: &Engine, ir: &[u8]) -> Result<CompiledPredicate, CompileE
     wasmparser::Validator::new()
         .validate_all(&wasm)
         .map_err(|e| CompileError::Wasm(e.to_string()))?;
-    let point_fuel_bound =
-        predicate_operators(&wasm).map_err(CompileError::Wasm)? + LOOP_FUEL_PER_POINT;
+    let point_fuel_bound = eval_operators(&wasm).map_err(CompileError::Wasm)?;
+    let canonical_nans = observes_nan_bits(&m);
+    let engine = if canonical_nans { canonical } else { fast };
     let module = Module::new(engine, &wasm).map_err(|e| CompileError::Engine(e.to_string()))?;
     Ok(CompiledPredicate {
         object: m.object,
@@ -87,29 +110,33 @@ pub fn compile(engine: &Engine, ir: &[u8]) -> Result<CompiledPredicate, CompileE
         point_fuel_bound,
         ir_sha256: sha2::Sha256::digest(ir).into(),
         ir: ir.to_vec(),
+        canonical_nans,
     })
 }
 
-/// Operators in the predicate function (the first code entry, see codegen), counted
-/// by wasmparser in the emitted bytes, and a check that it has no loop.
-fn predicate_operators(wasm: &[u8]) -> Result<u64, String> {
+/// Operators in `eval` (the first code entry, see codegen), counted by wasmparser in
+/// the emitted bytes, and a check that its one loop (over the points) is the only one.
+fn eval_operators(wasm: &[u8]) -> Result<u64, String> {
     use wasmparser::{Operator, Parser, Payload};
     for payload in Parser::new(0).parse_all(wasm) {
         if let Payload::CodeSectionEntry(body) = payload.map_err(|e| e.to_string())? {
             let mut ops = body.get_operators_reader().map_err(|e| e.to_string())?;
-            let mut n = 0u64;
+            let (mut n, mut loops) = (0u64, 0);
             while !ops.eof() {
                 if let Operator::Loop { .. } = ops.read().map_err(|e| e.to_string())? {
-                    return Err(
-                        "the predicate function has a loop: its fuel per point is unbounded".into(),
-                    );
+                    loops += 1;
                 }
                 n += 1;
+            }
+            if loops != 1 {
+                return Err(format!(
+                    "eval has {loops} loops, not the one over the points: its fuel per point is not bounded"
+                ));
             }
             return Ok(n);
         }
     }
-    Err("the module has no predicate function".into())
+    Err("the module has no eval function".into())
 }
 
 /// Defines the `math` imports every compiled module may ask for: the same functions
@@ -164,6 +191,20 @@ pub fn define_math<T: 'static>(linker: &mut Linker<T>) -> wasmtime::Result<()> {
     Ok(())
 }
 
+/// The points as the module reads them: little-endian f64 triples. On a
+/// little-endian host that is their own memory, copied at once.
+fn write_points(dst: &mut [u8], points: &[[f64; 3]]) {
+    if cfg!(target_endian = "little") {
+        dst.copy_from_slice(bytemuck::cast_slice(points));
+    } else {
+        for (d, p) in dst.chunks_exact_mut(24).zip(points) {
+            for (b, v) in d.chunks_exact_mut(8).zip(p) {
+                b.copy_from_slice(&v.to_le_bytes());
+            }
+        }
+    }
+}
+
 /// One instance of a compiled predicate in a store.
 pub struct CompiledInstance {
     memory: Memory,
@@ -208,11 +249,7 @@ impl CompiledInstance {
         for (chunk, outs) in points.chunks(MAX_BATCH).zip(out.chunks_mut(MAX_BATCH)) {
             let mem = self.memory.data_mut(&mut *store);
             let dst = &mut mem[POINTS_OFFSET as usize..POINTS_OFFSET as usize + 24 * chunk.len()];
-            for (d, p) in dst.chunks_exact_mut(24).zip(chunk) {
-                d[0..8].copy_from_slice(&p[0].to_le_bytes());
-                d[8..16].copy_from_slice(&p[1].to_le_bytes());
-                d[16..24].copy_from_slice(&p[2].to_le_bytes());
-            }
+            write_points(dst, chunk);
             mem[VERDICTS_OFFSET as usize..VERDICTS_OFFSET as usize + chunk.len()].fill(0xFF);
             let r = self.eval.call(
                 &mut *store,
