@@ -120,15 +120,51 @@ mod math {
     }
     #[pyfunction]
     fn pow(x: ArgIntoFloat, y: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<f64> {
+        // CPython 3.11's math_pow: IEEE specials first (no errors), then libm's pow on
+        // finite operands, a NaN result a ValueError, an infinite one a ValueError
+        // from a zero base and an OverflowError otherwise.
         let (x, y) = (x.into_float(), y.into_float());
-        if x == 0.0 && y < 0.0 {
-            return Err(domain(vm));
-        }
-        if x < 0.0 && x.is_finite() && y.is_finite() && y.fract() != 0.0 {
-            return Err(domain(vm));
+        if !x.is_finite() || !y.is_finite() {
+            return Ok(if x.is_nan() {
+                if y == 0.0 {
+                    1.0
+                } else {
+                    x
+                }
+            } else if y.is_nan() {
+                if x == 1.0 {
+                    1.0
+                } else {
+                    y
+                }
+            } else if x.is_infinite() {
+                let odd_y = y.is_finite() && y.abs() % 2.0 == 1.0;
+                if y > 0.0 {
+                    if odd_y {
+                        x
+                    } else {
+                        x.abs()
+                    }
+                } else if y == 0.0 {
+                    1.0
+                } else if odd_y {
+                    0f64.copysign(x)
+                } else {
+                    0.0
+                }
+            } else if x.abs() == 1.0 {
+                1.0
+            } else if (y > 0.0 && x.abs() > 1.0) || (y < 0.0 && x.abs() < 1.0) {
+                f64::INFINITY
+            } else {
+                0.0
+            });
         }
         let r = M::pow(x, y);
-        if r.is_infinite() && x.is_finite() && y.is_finite() {
+        if r.is_nan() || (r.is_infinite() && x == 0.0) {
+            return Err(domain(vm));
+        }
+        if r.is_infinite() {
             return Err(vm.new_overflow_error("math range error".to_owned()));
         }
         Ok(r)
@@ -245,16 +281,25 @@ mod math {
         x.into_float().abs()
     }
     #[pyfunction]
-    fn floor(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<PyObjectRef> {
-        to_int(x.into_float().floor(), vm)
+    fn floor(x: PyObjectRef, vm: &VirtualMachine) -> PyResult<PyObjectRef> {
+        rounded(x, f64::floor, vm)
     }
     #[pyfunction]
-    fn ceil(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<PyObjectRef> {
-        to_int(x.into_float().ceil(), vm)
+    fn ceil(x: PyObjectRef, vm: &VirtualMachine) -> PyResult<PyObjectRef> {
+        rounded(x, f64::ceil, vm)
     }
     #[pyfunction]
-    fn trunc(x: ArgIntoFloat, vm: &VirtualMachine) -> PyResult<PyObjectRef> {
-        to_int(x.into_float().trunc(), vm)
+    fn trunc(x: PyObjectRef, vm: &VirtualMachine) -> PyResult<PyObjectRef> {
+        rounded(x, f64::trunc, vm)
+    }
+    /// floor/ceil/trunc: an int (or bool) is its own value as an int, exactly, as in
+    /// CPython (int's __floor__); anything else goes through float.
+    fn rounded(x: PyObjectRef, f: fn(f64) -> f64, vm: &VirtualMachine) -> PyResult<PyObjectRef> {
+        if let Some(i) = x.downcast_ref::<rustpython_vm::builtins::PyInt>() {
+            return Ok(vm.ctx.new_int(i.as_bigint().clone()).into());
+        }
+        let v = ArgIntoFloat::try_from_object(vm, x)?.into_float();
+        to_int(f(v), vm)
     }
     #[pyfunction]
     fn copysign(x: ArgIntoFloat, y: ArgIntoFloat) -> f64 {

@@ -345,7 +345,9 @@ pub(crate) fn call<'a>(
         "len" => {
             let [a] = one(fx, name, args)?;
             match a {
-                Lv::Tuple(items) => Ok(Lv::S(Scalar::new(PyTy::Int, Expr::I(items.len() as i64)))),
+                Lv::Tuple(items) | Lv::List(items) => {
+                    Ok(Lv::S(Scalar::new(PyTy::Int, Expr::I(items.len() as i64))))
+                }
                 Lv::Array(items) => Ok(Lv::S(Scalar::new(PyTy::Int, Expr::I(items.len() as i64)))),
                 _ => Ok(fx.raise_now(ErrKind::Type)),
             }
@@ -358,7 +360,7 @@ pub(crate) fn call<'a>(
                 return fx.refuse("sum() with other than one or two arguments".into());
             };
             let items = match a {
-                Lv::Tuple(items) => items,
+                Lv::Tuple(items) | Lv::List(items) => items,
                 Lv::Array(items) => items.into_iter().map(Lv::S).collect(),
                 _ => return fx.refuse("sum() of something other than a literal sequence".into()),
             };
@@ -371,7 +373,7 @@ pub(crate) fn call<'a>(
         "any" | "all" => {
             let [a] = one(fx, name, args)?;
             let items: Vec<Lv<'a>> = match a {
-                Lv::Tuple(items) => items,
+                Lv::Tuple(items) | Lv::List(items) => items,
                 Lv::Array(items) => items.into_iter().map(Lv::S).collect(),
                 Lv::Dead => return Ok(Lv::Dead),
                 _ => return Ok(fx.raise_now(ErrKind::Type)),
@@ -428,7 +430,7 @@ fn farg<'a>(fx: &mut Fx<'a, '_>, v: Lv<'a>) -> R<Scalar> {
             Ok(f)
         }
         Lv::Dead => Ok(Scalar::new(PyTy::Float, Expr::F(f64::NAN))),
-        Lv::None | Lv::Tuple(_) => {
+        Lv::None | Lv::Tuple(_) | Lv::List(_) => {
             fx.raise_now(ErrKind::Type);
             Ok(Scalar::new(PyTy::Float, Expr::F(f64::NAN)))
         }
@@ -485,7 +487,7 @@ fn min_max<'a>(fx: &mut Fx<'a, '_>, is_max: bool, args: Vec<Lv<'a>>) -> R<Lv<'a>
     let items = match args.len() {
         0 => return Ok(fx.raise_now(ErrKind::Type)),
         1 => match args.into_iter().next() {
-            Some(Lv::Tuple(items)) => items,
+            Some(Lv::Tuple(items) | Lv::List(items)) => items,
             _ => return fx.refuse("min/max of one argument that is not a literal sequence".into()),
         },
         _ => args,
@@ -504,7 +506,13 @@ fn min_max<'a>(fx: &mut Fx<'a, '_>, is_max: bool, args: Vec<Lv<'a>>) -> R<Lv<'a>
         let (c, cty) = fx.cmp(op, &Lv::S(s.clone()), &Lv::S(best.clone()))?;
         let _ = cty;
         let e = Expr::Select(Box::new(c), bx(&s.e), bx(&best.e));
-        let nonneg = best.nonneg && s.nonneg;
+        // max: a non-NaN constant >= 0 bounds the result from below (a NaN `best`
+        // stays, which is nonneg too); min needs both.
+        let nonneg = if is_max {
+            best.nonneg || s.konst_f().is_some_and(|v| v >= 0.0)
+        } else {
+            best.nonneg && s.nonneg
+        };
         best = fx.val(ty, e)?;
         best.nonneg = nonneg;
     }
@@ -562,7 +570,8 @@ fn math_call<'a>(
     }
     if f == "dist" {
         let mut it = args.into_iter();
-        let (Some(Lv::Tuple(p)), Some(Lv::Tuple(q)), None) = (it.next(), it.next(), it.next())
+        let (Some(Lv::Tuple(p) | Lv::List(p)), Some(Lv::Tuple(q) | Lv::List(q)), None) =
+            (it.next(), it.next(), it.next())
         else {
             return fx.refuse("math.dist of something other than two literal sequences".into());
         };
@@ -575,6 +584,15 @@ fn math_call<'a>(
             d.push(fx.val(PyTy::Float, bin(BinOp::FSub, &a.e, &b.e))?.e);
         }
         return norm(fx, d);
+    }
+    if matches!(f, "floor" | "ceil" | "trunc") && args.len() == 1 {
+        // int.__floor__/__ceil__/__trunc__: the int itself (a bool gives its int), even
+        // beyond 2**53 where a float could not hold it.
+        if let Lv::S(s) = &args[0] {
+            if s.cplx.is_none() && matches!(s.ty, PyTy::Int | PyTy::Bool) {
+                return Ok(Lv::S(fx.val(PyTy::Int, as_int(s))?));
+            }
+        }
     }
     let mut fa = Vec::new();
     for a in args {
@@ -646,10 +664,18 @@ fn math_call<'a>(
         "atan" => flt(fx, call(Fun::Atan, vec![x])),
         "atan2" => flt(fx, call(Fun::Atan2, vec![x, y])),
         "pow" => {
+            // CPython's math_pow: from finite operands, a NaN result (negative ** non-
+            // integer) or an infinite one from a zero base is EDOM (ValueError); any
+            // other infinite result is ERANGE (OverflowError). Non-finite operands
+            // follow C99 and never raise.
             let r = fx.val(PyTy::Float, call(Fun::Pow, vec![x.clone(), y.clone()]))?;
             let both_finite = and(un(UnOp::FIsFinite, &x), un(UnOp::FIsFinite, &y));
-            let bad = or(un(UnOp::FIsNan, &r.e), un(UnOp::FIsInf, &r.e));
-            fx.check(and(both_finite, bad), dom);
+            let zero = bin(BinOp::FEq, &x, &Expr::F(0.0));
+            let inf = un(UnOp::FIsInf, &r.e);
+            let domain = or(un(UnOp::FIsNan, &r.e), and(inf.clone(), zero.clone()));
+            fx.check(and(both_finite.clone(), domain), dom);
+            let range = and(inf, un(UnOp::Not, &zero));
+            fx.check(and(both_finite, range), ErrKind::Overflow);
             Ok(Lv::S(r))
         }
         "fabs" => Ok(Lv::S(Scalar {
@@ -662,7 +688,6 @@ fn math_call<'a>(
                 "ceil" => UnOp::FCeil,
                 _ => UnOp::FTrunc,
             };
-            // math.floor(int) is the int itself; here the arg was converted, so undo.
             to_int(fx, &fa[0], op).map(Lv::S)
         }
         "copysign" => flt(fx, bin(BinOp::FCopysign, &x, &y)),
@@ -765,7 +790,7 @@ fn numpy_call<'a>(fx: &mut Fx<'a, '_>, f: &str, args: Vec<Lv<'a>>) -> R<Lv<'a>> 
     match f {
         "array" | "asarray" => {
             let [a] = one(fx, f, args)?;
-            let Lv::Tuple(items) = a else {
+            let (Lv::Tuple(items) | Lv::List(items)) = a else {
                 return fx.refuse("np.array of something other than a literal sequence".into());
             };
             if items.len() < 2 || items.len() > 4 {
@@ -903,7 +928,7 @@ fn np_arg<'a>(fx: &mut Fx<'a, '_>, v: Lv<'a>) -> R<Scalar> {
 fn np_vec<'a>(fx: &mut Fx<'a, '_>, v: Lv<'a>) -> R<Vec<Scalar>> {
     match v {
         Lv::Array(items) => Ok(items),
-        Lv::Tuple(items) => items.into_iter().map(|i| np_arg(fx, i)).collect(),
+        Lv::Tuple(items) | Lv::List(items) => items.into_iter().map(|i| np_arg(fx, i)).collect(),
         other => fx.refuse(format!("a {} where numpy expects a vector", other.kind())),
     }
 }

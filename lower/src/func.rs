@@ -82,6 +82,11 @@ pub(crate) struct Fx<'a, 'g> {
     /// Names of the current (lambda) scope read from an enclosing function: unbound
     /// there is a NameError, not an UnboundLocalError.
     free: HashSet<String>,
+    /// Names of the function read inside a list comprehension: an unbound read there
+    /// is a NameError in Python 3.11 (the comprehension is a function of its own) but
+    /// an UnboundLocalError from 3.12 on (PEP 709 inlines it), and RustPython, the
+    /// interpreted tier, does the latter. Such a read is refused.
+    comp_split: HashSet<String>,
     /// Enclosing `try` statements, innermost last (across inlined helpers).
     tries: Vec<TryCx<'a>>,
     /// A refusal found where the caller cannot return one (inside `check`).
@@ -224,7 +229,7 @@ fn collect_exprs(v: &Lv, out: &mut Vec<Expr>) {
             out.push(s.e.clone());
             out.push(s.cplx.clone().unwrap_or(Expr::B(false)));
         }
-        Lv::Tuple(items) => items.iter().for_each(|i| collect_exprs(i, out)),
+        Lv::Tuple(items) | Lv::List(items) => items.iter().for_each(|i| collect_exprs(i, out)),
         Lv::Array(items) => items.iter().for_each(|s| {
             out.push(s.e.clone());
             out.push(Expr::B(false));
@@ -254,6 +259,7 @@ fn substitute<'a>(v: Lv<'a>, it: &mut impl Iterator<Item = stpr_ir::Val>) -> Lv<
             Lv::S(n)
         }
         Lv::Tuple(items) => Lv::Tuple(items.into_iter().map(|i| substitute(i, it)).collect()),
+        Lv::List(items) => Lv::List(items.into_iter().map(|i| substitute(i, it)).collect()),
         Lv::Array(items) => Lv::Array(
             items
                 .into_iter()
@@ -390,7 +396,7 @@ fn same_lit(a: &Expr, b: &Expr) -> bool {
 fn slotable(v: &Lv) -> bool {
     match v {
         Lv::S(s) => s.cplx.is_none(),
-        Lv::Tuple(items) => items.iter().all(slotable),
+        Lv::Tuple(items) | Lv::List(items) => items.iter().all(slotable),
         Lv::Array(_) | Lv::None => true,
         _ => false,
     }
@@ -430,6 +436,7 @@ impl<'a, 'g> Fx<'a, 'g> {
             next_scope: 0,
             outer: Vec::new(),
             free: HashSet::new(),
+            comp_split: HashSet::new(),
             tries: Vec::new(),
             deferred: None,
         }
@@ -581,6 +588,12 @@ impl<'a, 'g> Fx<'a, 'g> {
                         .refuse("augmented assignment to something other than a name".into());
                 };
                 let cur = self.expr(&a.target)?;
+                if matches!(cur, Lv::List(_)) {
+                    // list += extends the list in place (any alias sees it).
+                    return self.refuse(
+                        "augmented assignment to a list (it mutates the list in place)".into(),
+                    );
+                }
                 let rhs = self.expr(&a.value)?;
                 let v = self.binop(a.op, cur, rhs)?;
                 self.assign(&a.target, v)
@@ -599,6 +612,17 @@ impl<'a, 'g> Fx<'a, 'g> {
             Stmt::Pass(_) => Ok(()),
             Stmt::Raise(r) => {
                 let cls = self.raised_class(r);
+                // The exception's arguments (and the cause) are evaluated first: an
+                // exception of theirs is what propagates.
+                if cls != Cls::Unknown {
+                    if let Some(ast::Expr::Call(c)) = r.exc.as_deref() {
+                        let args = c.arguments.args.iter();
+                        let kws = c.arguments.keywords.iter().map(|k| &k.value);
+                        self.exc_args(args.chain(kws).chain(r.cause.as_deref()))?;
+                    } else {
+                        self.exc_args(r.cause.as_deref())?;
+                    }
+                }
                 let then = self.raise_stmts(ErrKind::Explicit, cls);
                 self.out.extend(then);
                 self.done = true;
@@ -606,11 +630,17 @@ impl<'a, 'g> Fx<'a, 'g> {
             }
             Stmt::Assert(a) => {
                 let c = self.cond(&a.test)?;
-                self.check_cls(
-                    Expr::Un(UnOp::Not, Box::new(c)),
-                    ErrKind::Explicit,
-                    Cls::Assertion,
-                );
+                let fails = fold(Expr::Un(UnOp::Not, Box::new(c)));
+                match a.msg.as_deref() {
+                    Some(m) if fails != Expr::B(false) && !self.tries.is_empty() => {
+                        // The message is evaluated only when the test fails; an
+                        // exception of its own replaces the AssertionError.
+                        let (mut then, _) = self.branch(|fx| fx.exc_args(Some(m)))?;
+                        then.extend(self.raise_stmts(ErrKind::Explicit, Cls::Assertion));
+                        self.emit(IStmt::If(fails, then, vec![]));
+                    }
+                    _ => self.check_cls(fails, ErrKind::Explicit, Cls::Assertion),
+                }
                 Ok(())
             }
             Stmt::Import(_) | Stmt::ImportFrom(_) => {
@@ -638,6 +668,47 @@ impl<'a, 'g> Fx<'a, 'g> {
             Stmt::ClassDef(_) => self.refuse("class definition".into()),
             _ => self.refuse("this kind of statement".into()),
         }
+    }
+
+    /// Evaluates what an exception is built from (a raised class's arguments, an
+    /// assert's message) for the exceptions it raises itself. Outside any `try` every
+    /// exception is the same Raised verdict, so it is not lowered there.
+    fn exc_args(&mut self, args: impl IntoIterator<Item = &'a ast::Expr>) -> R<()> {
+        if self.tries.is_empty() {
+            return Ok(());
+        }
+        for a in args {
+            let ast::Expr::FString(f) = a else {
+                self.expr(a)?;
+                continue;
+            };
+            // str() and repr() of the subset's values never raise; a format spec can.
+            for part in f.value.as_slice() {
+                let ast::FStringPart::FString(fs) = part else {
+                    continue;
+                };
+                for i in fs.elements.interpolations() {
+                    let v = self.expr(&i.expression)?;
+                    if let Some(spec) = &i.format_spec {
+                        if spec.elements.interpolations().next().is_some()
+                            || !plain_format_spec(
+                                &v,
+                                &spec
+                                    .elements
+                                    .literals()
+                                    .map(|l| &*l.value)
+                                    .collect::<String>(),
+                            )
+                        {
+                            return self.refuse(
+                                "a format spec in an exception message inside try/except".into(),
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        Ok(())
     }
 
     fn ret(&mut self, value: Option<&'a ast::Expr>) -> R<()> {
@@ -750,7 +821,7 @@ impl<'a, 'g> Fx<'a, 'g> {
             None => Lv::None,
         };
         let items = match v {
-            Lv::Tuple(items) if items.len() == 6 => items,
+            Lv::Tuple(items) | Lv::List(items) if items.len() == 6 => items,
             _ => {
                 self.emit(IStmt::Return(Ret::Raise(ErrKind::BadBox)));
                 self.done = true;
@@ -822,6 +893,9 @@ impl<'a, 'g> Fx<'a, 'g> {
             Lv::Tuple(items) => {
                 Lv::Tuple(items.iter().map(|i| self.fresh_like(i)).collect::<R<_>>()?)
             }
+            Lv::List(items) => {
+                Lv::List(items.iter().map(|i| self.fresh_like(i)).collect::<R<_>>()?)
+            }
             Lv::Array(items) => {
                 let mut out = Vec::new();
                 for s in items {
@@ -844,7 +918,7 @@ impl<'a, 'g> Fx<'a, 'g> {
                 }
                 Ok(true)
             }
-            (Lv::Tuple(d), Lv::Tuple(s)) if d.len() == s.len() => {
+            (Lv::Tuple(d), Lv::Tuple(s)) | (Lv::List(d), Lv::List(s)) if d.len() == s.len() => {
                 for (a, b) in d.iter().zip(s) {
                     if !self.store_into(a, b)? {
                         return Ok(false);
@@ -877,7 +951,7 @@ impl<'a, 'g> Fx<'a, 'g> {
                     return self.refuse("starred assignment".into());
                 }
                 let items = match v {
-                    Lv::Tuple(items) => items,
+                    Lv::Tuple(items) | Lv::List(items) => items,
                     Lv::Array(items) => items.into_iter().map(Lv::S).collect(),
                     _ => {
                         // Unpacking a number: TypeError on every path through here.
@@ -995,7 +1069,7 @@ impl<'a, 'g> Fx<'a, 'g> {
                     }))
                 }
             }
-            (Lv::Tuple(p), Lv::Tuple(q)) if p.len() == q.len() => {
+            (Lv::Tuple(p), Lv::Tuple(q)) | (Lv::List(p), Lv::List(q)) if p.len() == q.len() => {
                 let mut items = Vec::new();
                 for (a, b) in p.iter().zip(q) {
                     match self.join(a, xo, b, yo)? {
@@ -1003,7 +1077,11 @@ impl<'a, 'g> Fx<'a, 'g> {
                         other => return Ok(other),
                     }
                 }
-                Bind::Val(Lv::Tuple(items))
+                Bind::Val(if matches!(x, Lv::List(_)) {
+                    Lv::List(items)
+                } else {
+                    Lv::Tuple(items)
+                })
             }
             (Lv::None, Lv::None) => Bind::Val(Lv::None),
             (Lv::Module(p), Lv::Module(q)) if p == q => Bind::Val(x.clone()),
@@ -1212,6 +1290,9 @@ impl<'a, 'g> Fx<'a, 'g> {
             }
             let new = if l.paths == 0 {
                 match cur {
+                    // An expression that always raised: this path never gets here at
+                    // run time, a later path gives the shape.
+                    Some(Bind::Val(Lv::Dead)) => Some(Bind::Val(Lv::Dead)),
                     Some(Bind::Val(v)) => Some(self.land_first(&v)?),
                     other => other,
                 }
@@ -1219,6 +1300,8 @@ impl<'a, 'g> Fx<'a, 'g> {
                 match (l.names.get(n), cur) {
                     (None, None) => None,
                     (Some(Bind::Conflict), _) | (_, Some(Bind::Conflict)) => Some(Bind::Conflict),
+                    (Some(Bind::Val(d)), Some(Bind::Val(Lv::Dead))) => Some(Bind::Val(d.clone())),
+                    (Some(Bind::Val(Lv::Dead)), Some(Bind::Val(v))) => Some(self.land_first(&v)?),
                     (Some(Bind::Val(d)), Some(Bind::Val(v))) => {
                         let d = d.clone();
                         Some(if self.land_more(&d, &v)? {
@@ -1328,7 +1411,7 @@ impl<'a, 'g> Fx<'a, 'g> {
             }
         }
         match self.expr(it)? {
-            Lv::Tuple(items) => Ok(items),
+            Lv::Tuple(items) | Lv::List(items) => Ok(items),
             Lv::Dead => Ok(Vec::new()),
             Lv::Array(items) => Ok(items.into_iter().map(Lv::S).collect()),
             other => self.refuse(format!(
@@ -1389,6 +1472,13 @@ impl<'a, 'g> Fx<'a, 'g> {
             } else {
                 Cls::Unbound
             };
+            let maybe_unbound = matches!(self.env.get(n), Some(Bind::Maybe(..)) | None);
+            if maybe_unbound && self.comp_split.contains(n) {
+                return self.refuse(format!(
+                    "{n} may be unbound where a list comprehension reads it (NameError in \
+                     Python 3.11, UnboundLocalError from 3.12 on: the tiers would differ)"
+                ));
+            }
             return match self.env.get(n).cloned() {
                 Some(Bind::Val(v)) => Ok(v),
                 Some(Bind::Maybe(flag, v)) => {
@@ -1429,7 +1519,7 @@ impl<'a, 'g> Fx<'a, 'g> {
             ast::Expr::Tuple(t) => Ok(Lv::Tuple(
                 t.elts.iter().map(|e| self.expr(e)).collect::<R<_>>()?,
             )),
-            ast::Expr::List(t) => Ok(Lv::Tuple(
+            ast::Expr::List(t) => Ok(Lv::List(
                 t.elts.iter().map(|e| self.expr(e)).collect::<R<_>>()?,
             )),
             ast::Expr::BinOp(b) => {
@@ -1524,7 +1614,7 @@ impl<'a, 'g> Fx<'a, 'g> {
             return self.refuse("a subscript that is not a constant int".into());
         };
         let items: Vec<Lv<'a>> = match base {
-            Lv::Tuple(items) => items,
+            Lv::Tuple(items) | Lv::List(items) => items,
             Lv::Array(items) => items.into_iter().map(Lv::S).collect(),
             other => return self.refuse(format!("subscript of a {}", other.kind())),
         };
@@ -1558,7 +1648,7 @@ impl<'a, 'g> Fx<'a, 'g> {
                 }
             }
             Lv::None | Lv::Dead => Expr::B(false),
-            Lv::Tuple(items) => Expr::B(!items.is_empty()),
+            Lv::Tuple(items) | Lv::List(items) => Expr::B(!items.is_empty()),
             Lv::Str(t) => Expr::B(!t.is_empty()),
             Lv::Array(_) => {
                 return self.refuse("truth value of a numpy array (ambiguous in numpy)".into())
@@ -1717,7 +1807,7 @@ impl<'a, 'g> Fx<'a, 'g> {
                 return self.str_cmp(op, l, r);
             }
             CmpOp::In | CmpOp::NotIn => {
-                let Lv::Tuple(items) = r else {
+                let (Lv::Tuple(items) | Lv::List(items)) = r else {
                     return self.refuse("`in` over something other than a literal tuple".into());
                 };
                 let mut acc = Expr::B(false);
@@ -1753,6 +1843,13 @@ impl<'a, 'g> Fx<'a, 'g> {
                 return Ok((Expr::B(same == (op == CmpOp::Eq)), PyTy::Bool));
             }
             (Lv::None, _) | (_, Lv::None) => {
+                return Ok((self.raise_bool(ErrKind::Type), PyTy::Bool))
+            }
+            // A list never equals a tuple; ordering them is a TypeError.
+            (Lv::Tuple(_), Lv::List(_)) | (Lv::List(_), Lv::Tuple(_)) if eq => {
+                return Ok((Expr::B(op == CmpOp::NotEq), PyTy::Bool));
+            }
+            (Lv::Tuple(_), Lv::List(_)) | (Lv::List(_), Lv::Tuple(_)) => {
                 return Ok((self.raise_bool(ErrKind::Type), PyTy::Bool))
             }
             _ => return self.refuse(format!("comparison of a {} with a {}", l.kind(), r.kind())),
@@ -1902,6 +1999,13 @@ impl<'a, 'g> Fx<'a, 'g> {
             (Lv::Tuple(a), Lv::Tuple(b)) if op == Operator::Add => {
                 Ok(Lv::Tuple(a.into_iter().chain(b).collect()))
             }
+            (Lv::List(a), Lv::List(b)) if op == Operator::Add => {
+                Ok(Lv::List(a.into_iter().chain(b).collect()))
+            }
+            // "can only concatenate tuple (not "list") to tuple", and the reverse.
+            (Lv::Tuple(_), Lv::List(_)) | (Lv::List(_), Lv::Tuple(_)) if op == Operator::Add => {
+                Ok(self.raise_now(ErrKind::Type))
+            }
             (Lv::None, _) | (_, Lv::None) => Ok(self.raise_now(ErrKind::Type)),
             (l, r) => self.refuse(format!(
                 "operator {} on a {} and a {}",
@@ -1928,6 +2032,27 @@ impl<'a, 'g> Fx<'a, 'g> {
         let fa = self.as_float(a)?;
         let fb = self.as_float(b)?;
         let cplx = or_flags(&a.cplx, &b.cplx);
+        if let Some(c) = &cplx {
+            match op {
+                // complex has no // or %: TypeError, before any ZeroDivisionError.
+                Operator::FloorDiv | Operator::Mod => {
+                    self.check(c.clone(), ErrKind::Type);
+                    let mut r = self.float_binop(op, &fa, &fb, a, b)?;
+                    r.cplx = None;
+                    return Ok(r);
+                }
+                // complex ** raises its own errors (OverflowError "complex
+                // exponentiation", ZeroDivisionError for a zero base).
+                Operator::Pow => {
+                    return self.refuse("** with a possibly complex operand".into());
+                }
+                // A complex divisor whose parts underflowed to 0 is a ZeroDivisionError.
+                Operator::Div if b.cplx.is_some() => {
+                    return self.refuse("division by a possibly complex number".into());
+                }
+                _ => {}
+            }
+        }
         let mut r = if np {
             self.np_binop(op, &fa, &fb)?
         } else {
@@ -2123,11 +2248,15 @@ impl<'a, 'g> Fx<'a, 'g> {
         let y = || Box::new(b.e.clone());
         let and = |p: Expr, q: Expr| Expr::Bin(BinOp::BAnd, Box::new(p), Box::new(q));
         let finite = |e: Box<Expr>| Expr::Un(UnOp::FIsFinite, e);
-        // 0.0 ** negative: ZeroDivisionError.
+        // 0.0 ** negative finite: ZeroDivisionError. CPython's float_pow handles an
+        // infinite exponent before the zero base: 0.0 ** -inf is inf.
         self.check(
             and(
                 Expr::Bin(BinOp::FEq, x(), Box::new(Expr::F(0.0))),
-                Expr::Bin(BinOp::FLt, y(), Box::new(Expr::F(0.0))),
+                and(
+                    Expr::Bin(BinOp::FLt, y(), Box::new(Expr::F(0.0))),
+                    finite(y()),
+                ),
             ),
             ErrKind::ZeroDivision,
         );
@@ -2159,13 +2288,21 @@ impl<'a, 'g> Fx<'a, 'g> {
             PyTy::Float,
             Expr::Call(Fun::Pow, vec![a.e.clone(), b.e.clone()]),
         )?;
-        let mut over = and(
-            and(Expr::Un(UnOp::FIsInf, Box::new(r.e.clone())), finite(x())),
+        // Overflow from finite operands is an OverflowError, for a complex result too
+        // (complex_pow: "complex exponentiation"): its modulus is |x| ** y, and a
+        // real result's magnitude is the same.
+        let magnitude = match &cplx {
+            None => r.e.clone(),
+            Some(_) => {
+                let ax = Expr::Un(UnOp::FAbs, x());
+                self.val(PyTy::Float, Expr::Call(Fun::Pow, vec![ax, b.e.clone()]))?
+                    .e
+            }
+        };
+        let over = and(
+            and(Expr::Un(UnOp::FIsInf, Box::new(magnitude)), finite(x())),
             finite(y()),
         );
-        if let Some(c) = &cplx {
-            over = and(over, Expr::Un(UnOp::Not, Box::new(c.clone())));
-        }
         self.check(over, ErrKind::Overflow);
         let even = b.konst_f().is_some_and(|v| v.is_finite() && v % 2.0 == 0.0);
         Ok(Scalar {
@@ -2239,7 +2376,9 @@ impl<'a, 'g> Fx<'a, 'g> {
                 builtins::call(self, name, args, kw)
             }
             Lv::Unsupported(n) => self.refuse(format!("{n} is outside the compiled subset")),
-            Lv::S(_) | Lv::None | Lv::Tuple(_) | Lv::Array(_) => Ok(self.raise_now(ErrKind::Type)),
+            Lv::S(_) | Lv::None | Lv::Tuple(_) | Lv::List(_) | Lv::Array(_) => {
+                Ok(self.raise_now(ErrKind::Type))
+            }
             Lv::Module(_) => Ok(self.raise_now(ErrKind::Type)),
             Lv::Dead => Ok(Lv::Dead),
         }
@@ -2348,6 +2487,7 @@ fn relabel<'a>(v: Lv<'static>) -> Lv<'a> {
     match v {
         Lv::S(s) => Lv::S(s),
         Lv::Tuple(items) => Lv::Tuple(items.into_iter().map(relabel).collect()),
+        Lv::List(items) => Lv::List(items.into_iter().map(relabel).collect()),
         Lv::Array(a) => Lv::Array(a),
         Lv::None => Lv::None,
         Lv::Module(m) => Lv::Module(m),
@@ -2358,6 +2498,31 @@ fn relabel<'a>(v: Lv<'static>) -> Lv<'a> {
         Lv::User(_) => Lv::None,
         Lv::Dead => Lv::Dead,
     }
+}
+
+/// A format spec that `format(v, spec)` accepts for a Python number (it cannot
+/// raise): `[width][.precision][eEfFgG%]`, precision only with a float or a type code.
+fn plain_format_spec(v: &Lv, spec: &str) -> bool {
+    let Lv::S(s) = v else {
+        return false;
+    };
+    if s.cplx.is_some() || !matches!(s.ty, PyTy::Float | PyTy::Int | PyTy::Bool) {
+        return false;
+    }
+    let (body, code) = match spec.char_indices().last() {
+        Some((i, c)) if "eEfFgG%".contains(c) => (&spec[..i], Some(c)),
+        _ => (spec, None),
+    };
+    let (width, prec) = match body.split_once('.') {
+        Some((w, p)) => (w, Some(p)),
+        None => (body, None),
+    };
+    let digits = |t: &str, max: usize| t.len() <= max && t.bytes().all(|b| b.is_ascii_digit());
+    let prec_ok = match prec {
+        None => true,
+        Some(p) => !p.is_empty() && digits(p, 2) && (code.is_some() || s.ty == PyTy::Float),
+    };
+    digits(width, 3) && prec_ok
 }
 
 enum RestBoolOp<'a> {

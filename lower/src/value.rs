@@ -95,8 +95,12 @@ pub enum Modu {
 #[derive(Clone, Debug)]
 pub enum Lv<'a> {
     S(Scalar),
-    /// Tuples and list literals (never mutated: methods and item assignment are refused).
+    /// A tuple.
     Tuple(Vec<Lv<'a>>),
+    /// A list: a tuple for every use of the subset, except where Python tells them
+    /// apart (`+` of a list and a tuple, `==` between them). Never mutated: methods,
+    /// item assignment and `+=` on it are refused.
+    List(Vec<Lv<'a>>),
     /// A numpy 1-D array built from a literal sequence of scalars.
     Array(Vec<Scalar>),
     None,
@@ -121,6 +125,7 @@ impl Lv<'_> {
         match self {
             Lv::S(s) => s.ty.name().to_owned(),
             Lv::Tuple(_) => "tuple".into(),
+            Lv::List(_) => "list".into(),
             Lv::Array(_) => "numpy array".into(),
             Lv::None => "None".into(),
             Lv::Module(_) => "module".into(),

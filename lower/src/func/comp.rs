@@ -32,8 +32,9 @@ impl<'a> Guarded<'a> {
     fn is_static(&self) -> bool {
         self.0.iter().all(|(g, _)| *g == Expr::B(true))
     }
-    fn into_tuple(self) -> Lv<'a> {
-        Lv::Tuple(self.0.into_iter().map(|(_, v)| v).collect())
+    /// The elements as a Python list (what a list comprehension builds).
+    fn into_list(self) -> Lv<'a> {
+        Lv::List(self.0.into_iter().map(|(_, v)| v).collect())
     }
 }
 
@@ -44,7 +45,7 @@ fn and(a: Expr, b: Expr) -> Expr {
 impl<'a, 'g> Fx<'a, 'g> {
     /// `[elt for ...]` as a value: a tuple when no `if` depends on the point.
     pub(super) fn list_comp(&mut self, lc: &'a ast::ExprListComp) -> R<Lv<'a>> {
-        let g = self.materialize(&lc.elt, &lc.generators)?;
+        let g = self.materialize(&lc.elt, &lc.generators, true)?;
         if !g.is_static() {
             return self.refuse(
                 "a list comprehension whose `if` depends on the point, used other than as \
@@ -52,7 +53,7 @@ impl<'a, 'g> Fx<'a, 'g> {
                     .into(),
             );
         }
-        Ok(g.into_tuple())
+        Ok(g.into_list())
     }
 
     /// `any/all/min/max/sum/len` of a comprehension; None when `c` is not such a call.
@@ -83,13 +84,13 @@ impl<'a, 'g> Fx<'a, 'g> {
         }
         // Everything else consumes every element: evaluating them all first, in order,
         // raises exactly when Python's interleaved evaluation would.
-        let items = self.materialize(elt, gens)?;
+        let items = self.materialize(elt, gens, !lazy)?;
         let start = match args.get(1) {
             Some(s) => Some(self.expr(s)?),
             None => None,
         };
         if items.is_static() {
-            let mut a = vec![items.into_tuple()];
+            let mut a = vec![items.into_list()];
             a.extend(start);
             return builtins::call(self, name, a, Vec::new()).map(Some);
         }
@@ -103,13 +104,15 @@ impl<'a, 'g> Fx<'a, 'g> {
     }
 
     /// Unrolls the clauses into a list of guarded elements (eager, in order).
+    /// `list`: a list comprehension (inlined from Python 3.12 on), not a generator.
     fn materialize(
         &mut self,
         elt: &'a ast::Expr,
         gens: &'a [ast::Comprehension],
+        list: bool,
     ) -> R<Guarded<'a>> {
         let mut sink = Sink::List(Vec::new());
-        self.comprehension(elt, gens, &mut sink)?;
+        self.comprehension(elt, gens, list, &mut sink)?;
         match sink {
             Sink::List(items) => Ok(Guarded(items)),
             Sink::Short { .. } => unreachable!(),
@@ -131,7 +134,7 @@ impl<'a, 'g> Fx<'a, 'g> {
             stop_on: any,
             known: Some(!any),
         };
-        self.comprehension(elt, gens, &mut sink)?;
+        self.comprehension(elt, gens, false, &mut sink)?;
         let Sink::Short { known, .. } = sink else {
             unreachable!()
         };
@@ -148,6 +151,7 @@ impl<'a, 'g> Fx<'a, 'g> {
         &mut self,
         elt: &'a ast::Expr,
         gens: &'a [ast::Comprehension],
+        list: bool,
         sink: &mut Sink<'a>,
     ) -> R<()> {
         let Some(first) = gens.first() else {
@@ -160,8 +164,18 @@ impl<'a, 'g> Fx<'a, 'g> {
         for g in gens {
             super::collect_targets(&g.target, &mut targets);
         }
+        // CPython 3.11 runs a comprehension as a function of its own: a name of the
+        // enclosing function read in it is a free variable there, and reading it
+        // unbound is a NameError, not an UnboundLocalError.
+        let enclosing: Vec<String> = self.local_names.iter().cloned().collect();
+        if list {
+            self.comp_split.extend(enclosing.iter().cloned());
+        }
+        self.free.extend(enclosing);
         for t in targets {
             self.env.remove(&t);
+            self.free.remove(&t);
+            self.comp_split.remove(&t);
             self.local_names.insert(t);
         }
         let mut leaves = 0;

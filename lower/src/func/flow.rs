@@ -95,6 +95,7 @@ pub(crate) struct Scope<'a> {
     env: HashMap<String, Bind<'a>>,
     names: HashSet<String>,
     free: HashSet<String>,
+    comp_split: HashSet<String>,
 }
 
 /// An enclosing `try`: where each handler's code starts and the names it joins.
@@ -137,7 +138,7 @@ fn sorted(names: HashSet<String>) -> Vec<String> {
 fn is_static(v: &Lv) -> bool {
     match v {
         Lv::S(s) => s.cplx.is_none() && matches!(s.e, Expr::F(_) | Expr::I(_) | Expr::B(_)),
-        Lv::Tuple(items) => items.iter().all(is_static),
+        Lv::Tuple(items) | Lv::List(items) => items.iter().all(is_static),
         Lv::Array(items) => items
             .iter()
             .all(|s| matches!(s.e, Expr::F(_) | Expr::I(_) | Expr::B(_))),
@@ -153,6 +154,7 @@ impl<'a, 'g> Fx<'a, 'g> {
             env: self.env.clone(),
             names: self.local_names.clone(),
             free: self.free.clone(),
+            comp_split: self.comp_split.clone(),
         });
         self.next_scope += 1;
         self.scope_id = self.next_scope;
@@ -167,6 +169,7 @@ impl<'a, 'g> Fx<'a, 'g> {
         self.env = s.env;
         self.local_names = s.names;
         self.free = s.free;
+        self.comp_split = s.comp_split;
     }
 
     fn scope_env(&self, depth: usize) -> HashMap<String, Bind<'a>> {
@@ -592,10 +595,16 @@ impl<'a, 'g> Fx<'a, 'g> {
         let b = match (op, l, r) {
             (CmpOp::Eq | CmpOp::NotEq, Lv::Str(a), Lv::Str(b)) => (a == b) == (op == CmpOp::Eq),
             // A string never equals a number or None.
-            (CmpOp::Eq | CmpOp::NotEq, Lv::Str(_), Lv::S(_) | Lv::None | Lv::Tuple(_))
-            | (CmpOp::Eq | CmpOp::NotEq, Lv::S(_) | Lv::None | Lv::Tuple(_), Lv::Str(_)) => {
-                op == CmpOp::NotEq
-            }
+            (
+                CmpOp::Eq | CmpOp::NotEq,
+                Lv::Str(_),
+                Lv::S(_) | Lv::None | Lv::Tuple(_) | Lv::List(_),
+            )
+            | (
+                CmpOp::Eq | CmpOp::NotEq,
+                Lv::S(_) | Lv::None | Lv::Tuple(_) | Lv::List(_),
+                Lv::Str(_),
+            ) => op == CmpOp::NotEq,
             (CmpOp::In | CmpOp::NotIn, Lv::Str(a), Lv::Str(b)) => {
                 b.contains(a.as_str()) == (op == CmpOp::In)
             }
