@@ -8,7 +8,9 @@
 //! source again), so nothing a predicate does in one call, such as counting its calls,
 //! can change its answers in a later one. Within one call the points share one
 //! instance (until a trap replaces it): a predicate that keeps state can make a point's
-//! answer depend on the points before it in the same call.
+//! answer depend on the points before it in the same call. The compiled tier is
+//! different by construction: its code cannot keep state, so its one instance serves
+//! every call (see `evaluate_compiled`).
 //!
 //! # Time
 //! A call's deadline covers everything it does, reloads after traps included, and is
@@ -153,6 +155,15 @@ pub struct Predicate {
     compile_time: Option<Duration>,
     /// The interval evaluator's instance, made at the first box query.
     pub(crate) interval: Option<crate::interval::IntervalLive>,
+    /// The compiled module's instance, made at the first call and kept (see
+    /// `evaluate_compiled`); dropped after a trap.
+    compiled_live: Option<CompiledLive>,
+}
+
+/// A compiled predicate's store and instance between calls.
+struct CompiledLive {
+    store: wasmtime::Store<HostState>,
+    instance: crate::compiled::CompiledInstance,
 }
 
 /// Bytes per wasm page.
@@ -395,6 +406,7 @@ impl Predicate {
                     compiled,
                     compile_time,
                     interval: None,
+                    compiled_live: None,
                 })
             }
             Err((outcome, message)) => {
@@ -699,13 +711,14 @@ impl Predicate {
         first_error: Option<String>,
     ) -> Evaluation {
         let n = verdicts.len();
-        for v in &verdicts {
-            match v {
-                Verdict::Forbidden => self.audit.forbidden += 1,
-                Verdict::Allowed => self.audit.allowed += 1,
-                Verdict::Error(_) => self.audit.errors += 1,
-            }
-        }
+        let forbidden = verdicts
+            .iter()
+            .filter(|v| **v == Verdict::Forbidden)
+            .count();
+        let allowed = verdicts.iter().filter(|v| **v == Verdict::Allowed).count();
+        self.audit.forbidden += forbidden as u64;
+        self.audit.allowed += allowed as u64;
+        self.audit.errors += (n - forbidden - allowed) as u64;
         if !fuel_tallied {
             for (v, f) in verdicts.iter().zip(&fuel) {
                 if !matches!(v, Verdict::Error(PointError::NotRun | PointError::Deadline)) || *f > 0
@@ -733,9 +746,14 @@ impl Predicate {
         }
     }
 
-    /// The compiled tier's `evaluate`: one fresh store and instance per call (the
-    /// module has no state worth keeping, and a fresh one costs microseconds), under
-    /// the same fuel, memory cap, deadline and time budget as the interpreted tier.
+    /// The compiled tier's `evaluate`, under the same fuel, memory cap, deadline and
+    /// time budget as the interpreted tier.
+    ///
+    /// One instance serves every call until a trap ends it. Unlike Python code, a
+    /// compiled module cannot keep state: the IR has no memory operations, and the
+    /// only memory the generated code reads is the points the host wrote for this
+    /// call and the constant `exp` table, so no answer can depend on an earlier call.
+    /// (A fresh instance per call cost ~10 ns a point in page faults.)
     ///
     /// Fuel: the store gets the batch's fuel. A point cannot use more than the
     /// module's [`CompiledPredicate::point_fuel_bound`] (straight-line code), which the
@@ -757,14 +775,25 @@ impl Predicate {
             return self.evaluate_interpreted(points);
         };
         let inner = self.sandbox.inner.clone();
-        let setup = (|| -> Result<_> {
-            let (mut store, linker) = inner.compiled_store(&compiled)?;
-            store.set_fuel(limits.fuel_per_batch)?;
-            let instance = compiled.instantiate(&mut store, linker)?;
-            Ok((store, instance))
-        })();
-        self.audit.instances += 1;
-        let (mut store, instance) = match setup {
+        let setup = match self.compiled_live.take() {
+            Some(live) => Ok(live),
+            None => {
+                self.audit.instances += 1;
+                (|| -> Result<_> {
+                    let (mut store, linker) = inner.compiled_store(&compiled)?;
+                    let instance = compiled.instantiate(&mut store, linker)?;
+                    Ok(CompiledLive { store, instance })
+                })()
+            }
+        }
+        .and_then(|mut live| {
+            live.store.set_fuel(limits.fuel_per_batch)?;
+            Ok(live)
+        });
+        let CompiledLive {
+            mut store,
+            instance,
+        } = match setup {
             Ok(v) => v,
             Err(e) => {
                 let msg = format!("instantiating the compiled predicate: {e:#}");
@@ -857,7 +886,9 @@ impl Predicate {
             .audit
             .peak_memory_bytes
             .max(store.data().memory.peak as u64);
-        drop(store);
+        if limit_message.is_none() {
+            self.compiled_live = Some(CompiledLive { store, instance });
+        }
         if !ask.is_empty() {
             let pts: Vec<[f64; 3]> = ask.iter().map(|&k| points[k]).collect();
             let e = self.uncounted_interpreted(&pts);
