@@ -2384,23 +2384,17 @@ impl<'a, 'g> Fx<'a, 'g> {
         }
     }
 
-    fn inline_call(&mut self, def: &'a ast::StmtFunctionDef, c: &'a ast::ExprCall) -> R<Lv<'a>> {
-        let name = def.name.id.as_str().to_owned();
-        // Recursion is inlined like any call: it ends at compile time when the base
-        // case's test folds (a constant depth); otherwise the depth limit refuses it.
-        if self.inline.len() >= MAX_INLINE_DEPTH {
-            if self.inline.iter().any(|i| i.name == name) {
-                return self.refuse(format!(
-                    "recursive call of {name} more than {MAX_INLINE_DEPTH} deep (its depth \
-                     is not decided at compile time)"
-                ));
-            }
-            return self.refuse("helpers nested more than 16 deep".into());
-        }
-        let params = simple_params(def, self)?;
+    /// A call's positional then keyword arguments, evaluated in order and bound to
+    /// `params`; `Err` holds the value of a call Python refuses with a TypeError (too
+    /// many arguments, an unknown or repeated keyword).
+    pub(super) fn bind_args(
+        &mut self,
+        params: &[String],
+        c: &'a ast::ExprCall,
+    ) -> R<Result<Vec<Option<Lv<'a>>>, Lv<'a>>> {
         let mut bound: Vec<Option<Lv<'a>>> = vec![None; params.len()];
         if c.arguments.args.len() > params.len() {
-            return Ok(self.raise_now(ErrKind::Type));
+            return Ok(Err(self.raise_now(ErrKind::Type)));
         }
         for (i, a) in c.arguments.args.iter().enumerate() {
             if matches!(a, ast::Expr::Starred(_)) {
@@ -2415,9 +2409,30 @@ impl<'a, 'g> Fx<'a, 'g> {
             let v = self.expr(&k.value)?;
             match params.iter().position(|p| p == n.id.as_str()) {
                 Some(i) if bound[i].is_none() => bound[i] = Some(v),
-                _ => return Ok(self.raise_now(ErrKind::Type)),
+                _ => return Ok(Err(self.raise_now(ErrKind::Type))),
             }
         }
+        Ok(Ok(bound))
+    }
+
+    fn inline_call(&mut self, def: &'a ast::StmtFunctionDef, c: &'a ast::ExprCall) -> R<Lv<'a>> {
+        let name = def.name.id.as_str().to_owned();
+        // Recursion is inlined like any call: it ends at compile time when the base
+        // case's test folds (a constant depth); otherwise the depth limit refuses it.
+        if self.inline.len() >= MAX_INLINE_DEPTH {
+            if self.inline.iter().any(|i| i.name == name) {
+                return self.refuse(format!(
+                    "recursive call of {name} more than {MAX_INLINE_DEPTH} deep (its depth \
+                     is not decided at compile time)"
+                ));
+            }
+            return self.refuse("helpers nested more than 16 deep".into());
+        }
+        let params = simple_params(def, self)?;
+        let mut bound = match self.bind_args(&params, c)? {
+            Ok(b) => b,
+            Err(type_error) => return Ok(type_error),
+        };
         let all: Vec<&ast::ParameterWithDefault> = def
             .parameters
             .posonlyargs

@@ -56,7 +56,7 @@ pub struct Scalar {
 impl Scalar {
     pub fn new(ty: PyTy, e: Expr) -> Scalar {
         let nonneg = match e {
-            Expr::F(v) => !(v < 0.0),
+            Expr::F(v) => v >= 0.0 || v.is_nan(),
             Expr::I(v) => v >= 0,
             _ => false,
         };

@@ -1,24 +1,9 @@
 //! Subtle points of comprehensions and break/continue: what is (not) evaluated, where
 //! names end up, and what stays refused.
 
-use stpr_ir::{ErrKind, EvalVerdict as V};
+mod common;
 
-fn run(src: &str, x: f64, y: f64, z: f64) -> V {
-    let m = stpr_lower::lower_source(src, "", &stpr_lower::Options::default())
-        .unwrap_or_else(|e| panic!("{e}\n{src}"));
-    stpr_ir::eval_predicate(&m, x, y, z)
-}
-
-fn refused(src: &str) -> String {
-    match stpr_lower::lower_source(src, "", &stpr_lower::Options::default()) {
-        Ok(_) => panic!("compiled:\n{src}"),
-        Err(e) => e.reason,
-    }
-}
-
-// Python's verdict codes: True is Forbidden, False is Allowed.
-const T: V = V::Forbidden;
-const F: V = V::Allowed;
+use common::*;
 
 #[test]
 fn all_stops_at_the_first_falsy_element() {

@@ -58,7 +58,7 @@ fn points(seed: u64, n: usize) -> Vec<[f64; 3]> {
                 // On grid lines: hits `<=` boundaries and exact multiples.
                 8 => ((rng.unit() * 48.0).floor() - 24.0) * 0.25,
                 _ => {
-                    if rng.next() % 3 == 0 {
+                    if rng.next().is_multiple_of(3) {
                         EDGES[(rng.next() % 12) as usize]
                     } else {
                         rng.unit() * 12.0 - 6.0

@@ -3,27 +3,9 @@
 //! free variables in comprehensions, exception arguments and assert messages that
 //! raise, lists vs tuples, complex results).
 
-use stpr_ir::{ErrKind, EvalVerdict as V};
+mod common;
 
-fn run(src: &str, x: f64, y: f64, z: f64) -> V {
-    let m = stpr_lower::lower_source(src, "", &stpr_lower::Options::default())
-        .unwrap_or_else(|e| panic!("{e}\n{src}"));
-    stpr_ir::eval_predicate(&m, x, y, z)
-}
-
-fn refused(src: &str) -> String {
-    match stpr_lower::lower_source(src, "", &stpr_lower::Options::default()) {
-        Ok(_) => panic!("compiled:\n{src}"),
-        Err(e) => e.reason,
-    }
-}
-
-const T: V = V::Forbidden;
-const F: V = V::Allowed;
-
-fn pred(body: &str) -> String {
-    format!("import math\ndef is_in_constraints_a(x, y, z):\n{body}")
-}
+use common::*;
 
 /// `try: v = <expr> ... except ValueError: 1 except OverflowError: 2 except
 /// ZeroDivisionError: 3 except TypeError: 4`, the result as `v`-dependent verdicts:
@@ -117,15 +99,15 @@ fn comprehension_free_variable_is_a_name_error() {
     );
     let r = refused(&src);
     assert!(r.contains("list comprehension"), "{r}");
-    for comp in ["any(v > c for c in (y, 1.0))"] {
-        let src = pred(&format!(
-            "    if x > 0:\n        v = x\n    try:\n        r = {comp}\n    \
-             except UnboundLocalError:\n        return True\n    except NameError:\n        \
-             return False\n    return r\n"
-        ));
-        assert_eq!(run(&src, -1.0, 0.0, 0.0), F, "{comp}");
-        assert_eq!(run(&src, 5.0, 0.0, 0.0), T, "{comp}");
-    }
+    // In a generator (not inlined in any version) it is a free variable: NameError.
+    let comp = "any(v > c for c in (y, 1.0))";
+    let src = pred(&format!(
+        "    if x > 0:\n        v = x\n    try:\n        r = {comp}\n    \
+         except UnboundLocalError:\n        return True\n    except NameError:\n        \
+         return False\n    return r\n"
+    ));
+    assert_eq!(run(&src, -1.0, 0.0, 0.0), F);
+    assert_eq!(run(&src, 5.0, 0.0, 0.0), T);
     // Read in the first iterable, in the function itself: UnboundLocalError.
     let src = pred(
         "    if x > 0:\n        w = x\n    try:\n        r = any(c > 0 for c in (w, y))\n    \

@@ -1,28 +1,9 @@
 //! Subtle points of try/except, names unbound on some paths, while loops, lambdas,
 //! strings and recursion: which raises a handler catches, and what stays refused.
 
-use stpr_ir::{ErrKind, EvalVerdict as V};
+mod common;
 
-fn run(src: &str, x: f64, y: f64, z: f64) -> V {
-    let m = stpr_lower::lower_source(src, "", &stpr_lower::Options::default())
-        .unwrap_or_else(|e| panic!("{e}\n{src}"));
-    stpr_ir::eval_predicate(&m, x, y, z)
-}
-
-fn refused(src: &str) -> String {
-    match stpr_lower::lower_source(src, "", &stpr_lower::Options::default()) {
-        Ok(_) => panic!("compiled:\n{src}"),
-        Err(e) => e.reason,
-    }
-}
-
-// Python's verdict codes: True is Forbidden, False is Allowed.
-const T: V = V::Forbidden;
-const F: V = V::Allowed;
-
-fn pred(body: &str) -> String {
-    format!("import math\ndef is_in_constraints_a(x, y, z):\n{body}")
-}
+use common::*;
 
 #[test]
 fn value_error_handler_catches_math_domain_only() {

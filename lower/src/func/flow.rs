@@ -510,26 +510,10 @@ impl<'a, 'g> Fx<'a, 'g> {
             .flat_map(|p| p.posonlyargs.iter().chain(p.args.iter()))
             .map(|a| a.parameter.name.id.as_str().to_owned())
             .collect();
-        let mut bound: Vec<Option<Lv<'a>>> = vec![None; params.len()];
-        if c.arguments.args.len() > params.len() {
-            return Ok(self.raise_now(ErrKind::Type));
-        }
-        for (i, a) in c.arguments.args.iter().enumerate() {
-            if matches!(a, ast::Expr::Starred(_)) {
-                return self.refuse("*args in a call".into());
-            }
-            bound[i] = Some(self.expr(a)?);
-        }
-        for k in c.arguments.keywords.iter() {
-            let Some(n) = &k.arg else {
-                return self.refuse("**kwargs in a call".into());
-            };
-            let v = self.expr(&k.value)?;
-            match params.iter().position(|p| p == n.id.as_str()) {
-                Some(i) if bound[i].is_none() => bound[i] = Some(v),
-                _ => return Ok(self.raise_now(ErrKind::Type)),
-            }
-        }
+        let mut bound = match self.bind_args(&params, c)? {
+            Ok(b) => b,
+            Err(type_error) => return Ok(type_error),
+        };
         for (i, b) in bound.iter_mut().enumerate() {
             if b.is_none() {
                 match &lam.defaults[i] {
