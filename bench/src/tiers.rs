@@ -112,12 +112,21 @@ pub fn run(points: usize, rounds: usize, eval: bool) -> anyhow::Result<()> {
         .collect();
     files.sort();
     let (mut times, mut compiled, mut interpreted) = (Vec::new(), 0, 0);
+    let mut slowest = String::new();
     for f in &files {
         let src = std::fs::read_to_string(f)?;
         match fresh.load(&src, None) {
             Ok(p) if p.tier() == TierUsed::Compiled => {
                 compiled += 1;
-                times.push(p.compile_time().unwrap_or_default().as_secs_f64() * 1e3);
+                let ms = p.compile_time().unwrap_or_default().as_secs_f64() * 1e3;
+                if times.iter().all(|&t| t < ms) {
+                    slowest = f
+                        .file_name()
+                        .unwrap_or_default()
+                        .to_string_lossy()
+                        .into_owned();
+                }
+                times.push(ms);
             }
             Ok(_) => interpreted += 1,
             Err(_) => {}
@@ -126,7 +135,7 @@ pub fn run(points: usize, rounds: usize, eval: bool) -> anyhow::Result<()> {
     let mut sorted = times.clone();
     sorted.sort_by(|a, b| a.partial_cmp(b).unwrap());
     println!(
-        "\ncorpus: {} files, {compiled} compiled, {interpreted} interpreted, {} load on neither tier; lower + compile per predicate: median {:.2} ms, max {:.2} ms",
+        "\ncorpus: {} files, {compiled} compiled, {interpreted} interpreted, {} load on neither tier; lower + compile per predicate: median {:.2} ms, max {:.2} ms ({slowest})",
         files.len(),
         files.len() - compiled - interpreted,
         median(times),
