@@ -419,6 +419,17 @@ impl Predicate {
         }
     }
 
+    /// The compiled tier's generated Wasm module, when the predicate compiled (for
+    /// inspecting the code generator's output).
+    pub fn compiled_wasm(&self) -> Option<&[u8]> {
+        self.compiled.as_ref().map(|c| c.wasm.as_slice())
+    }
+
+    /// The compiled tier's IR bytes (as lowered by the guest, decoded and validated).
+    pub fn compiled_ir(&self) -> Option<&[u8]> {
+        self.compiled.as_ref().map(|c| c.ir.as_slice())
+    }
+
     /// The tier the points run on.
     pub fn tier(&self) -> TierUsed {
         self.audit.tier

@@ -256,7 +256,20 @@ impl<'a> Gen<'a> {
     }
 
     fn stmts(&mut self, s: &mut InstructionSink, body: &[Stmt]) {
-        for st in body {
+        // The predicate's statements from `cut` on run without branches (see
+        // `straight_suffixes`): every path there returns, so the verdict they push
+        // leaves the per-point block.
+        let cut = if self.kind == Kind::Predicate {
+            let straight = straight_suffixes(body);
+            (0..body.len())
+                .find(|&i| {
+                    straight[i].is_some() && body[i..].iter().any(|st| matches!(st, Stmt::If(..)))
+                })
+                .unwrap_or(body.len())
+        } else {
+            body.len()
+        };
+        for st in &body[..cut] {
             match st {
                 Stmt::Set(slot, e) => {
                     self.expr(s, e);
@@ -288,6 +301,99 @@ impl<'a> Gen<'a> {
                 Stmt::Return(r) => self.ret(s, r),
             }
         }
+        if cut < body.len() {
+            self.straight_verdict(s, &body[cut..]);
+            s.br(self.labels.len() as u32);
+        }
+    }
+
+    /// Pushes the verdict of `body` (which [`straight_suffixes`] accepted) without a
+    /// branch: each early `if c: return r` pushes r's verdict and keeps `c`, the rest
+    /// runs as if it had not returned, and one `select` per early return, innermost
+    /// first, picks the first that applies (so the first in program order wins, as it
+    /// would have). Assignments under a condition become `slot = select(new, old, c)`.
+    /// Nothing here can trap (the IR's expressions cannot; see `straight_suffixes`),
+    /// so running what the branches would have skipped changes no answer.
+    fn straight_verdict(&mut self, s: &mut InstructionSink, body: &[Stmt]) {
+        let mut pending = Vec::new();
+        for st in body {
+            match st {
+                Stmt::Set(slot, e) => {
+                    self.expr(s, e);
+                    s.local_set(self.base + *slot as u32);
+                }
+                Stmt::If(c, a, b) => {
+                    if let Some(r) = early_return(a, b) {
+                        let t = self.condition(s, c);
+                        self.verdict(s, r);
+                        pending.push(t);
+                        continue;
+                    }
+                    if a.iter().chain(b).all(|st| matches!(st, Stmt::Set(..))) {
+                        let t = self.condition(s, c);
+                        self.select_sets(s, a, b, t);
+                        continue;
+                    }
+                    // The two-way return that ends the body.
+                    if branchless(a, b) {
+                        self.branchless_verdict(s, c, a, b);
+                    } else {
+                        let t = self.condition(s, c);
+                        let (a, ra) = a.split_at(a.len() - 1);
+                        let (b, rb) = b.split_at(b.len() - 1);
+                        self.select_sets(s, a, b, t);
+                        for r in [&ra[0], &rb[0]] {
+                            if let Stmt::Return(r) = r {
+                                self.verdict(s, r);
+                            }
+                        }
+                        s.local_get(t).select();
+                    }
+                    break;
+                }
+                Stmt::Return(r) => {
+                    self.verdict(s, r);
+                    break;
+                }
+                // Refused by straight_suffixes.
+                Stmt::Block(_) | Stmt::Exit(_) => {
+                    s.i32_const(VERDICT_RAISED);
+                    break;
+                }
+            }
+        }
+        for t in pending.into_iter().rev() {
+            s.local_get(t).select();
+        }
+    }
+
+    /// `c` into a fresh i32 local.
+    fn condition(&mut self, s: &mut InstructionSink, c: &Expr) -> u32 {
+        let t = self.scratch(ValType::I32);
+        self.expr(s, c);
+        s.local_set(t);
+        t
+    }
+
+    /// `if t { a } else { b }` for assignment-only sides, as selects: a's slots take
+    /// their new value when `t`, b's when not. Each side reads what it would have read:
+    /// when `t` holds, b's selects keep a's values; when not, a's kept the old ones.
+    fn select_sets(&mut self, s: &mut InstructionSink, a: &[Stmt], b: &[Stmt], t: u32) {
+        for (side, taken) in [(a, true), (b, false)] {
+            for st in side {
+                if let Stmt::Set(slot, e) = st {
+                    let slot = self.base + *slot as u32;
+                    if taken {
+                        self.expr(s, e);
+                        s.local_get(slot);
+                    } else {
+                        s.local_get(slot);
+                        self.expr(s, e);
+                    }
+                    s.local_get(t).select().local_set(slot);
+                }
+            }
+        }
     }
 
     /// `if c { sets; return va } else { sets; return vb }` without a branch: both
@@ -295,9 +401,13 @@ impl<'a> Gen<'a> {
     /// the verdict `select(va, vb, c)`. A branch on a point's answer is mispredicted
     /// about as often as the answer changes; this costs a few operations instead.
     fn select_return(&mut self, s: &mut InstructionSink, c: &Expr, a: &[Stmt], b: &[Stmt]) {
-        let t = self.scratch(ValType::I32);
-        self.expr(s, c);
-        s.local_set(t);
+        self.branchless_verdict(s, c, a, b);
+        s.br(self.labels.len() as u32);
+    }
+
+    /// [`Gen::select_return`]'s verdict, pushed.
+    fn branchless_verdict(&mut self, s: &mut InstructionSink, c: &Expr, a: &[Stmt], b: &[Stmt]) {
+        let t = self.condition(s, c);
         for st in a.iter().chain(b) {
             if let Stmt::Set(slot, e) = st {
                 self.expr(s, e);
@@ -310,7 +420,6 @@ impl<'a> Gen<'a> {
             }
         }
         s.local_get(t).select();
-        s.br(self.labels.len() as u32);
     }
 
     /// Pushes the predicate's verdict code for `r` (no branch).
@@ -630,6 +739,112 @@ fn branchless(a: &[Stmt], b: &[Stmt]) -> bool {
 /// Most expression nodes [`branchless`] runs on both sides of an `if`.
 const BRANCHLESS_NODES: usize = 32;
 
+/// Most expression nodes (a call counts [`CALL_NODES`]) that run on every point
+/// after an early `return` of a value once its branch is gone: returns of errors are
+/// rare, so what follows them runs anyway and costs nothing extra; a `return False`
+/// outside a region's box may be taken by most points.
+const SPECULATE_NODES: usize = 96;
+const CALL_NODES: usize = 16;
+/// Most early returns folded into selects in one run of straight code.
+const MAX_EARLY_RETURNS: usize = 64;
+
+/// `if c: return r` (nothing else on either side).
+fn early_return<'s>(a: &'s [Stmt], b: &[Stmt]) -> Option<&'s Ret> {
+    match (a, b) {
+        ([Stmt::Return(r)], []) => Some(r),
+        _ => None,
+    }
+}
+
+/// Expression nodes of `e`, calls weighted.
+fn cost(e: &Expr) -> usize {
+    let mut n = 0;
+    stpr_ir::visit_expr(e, &mut |x| {
+        n += if matches!(x, Expr::Call(..)) {
+            CALL_NODES
+        } else {
+            1
+        }
+    });
+    n
+}
+
+fn has_call(e: &Expr) -> bool {
+    let mut seen = false;
+    stpr_ir::visit_expr(e, &mut |x| seen |= matches!(x, Expr::Call(..)));
+    seen
+}
+
+fn ret_cost(r: &Ret) -> usize {
+    match r {
+        Ret::Value(es) => es.iter().map(cost).sum(),
+        _ => 0,
+    }
+}
+
+/// Cost of assignment-only sides `a` and `b` run both, or None when a side holds
+/// anything else or a call, or the two cost over [`BRANCHLESS_NODES`].
+fn sets_cost(a: &[Stmt], b: &[Stmt]) -> Option<usize> {
+    let mut n = 0;
+    for st in a.iter().chain(b) {
+        let Stmt::Set(_, e) = st else { return None };
+        if has_call(e) {
+            return None;
+        }
+        n += cost(e);
+    }
+    (n <= BRANCHLESS_NODES).then_some(n)
+}
+
+/// For each `i`, whether `body[i..]` can run as straight code that pushes its verdict
+/// ([`Gen::straight_verdict`]), and what it costs (nodes, early returns): every path
+/// ends in a `return` (no fall-through, no loop labels or exits), every `if` is an
+/// early return, an assignment-only `if` or the final two-way return, and what would
+/// run only because a branch is gone stays cheap. Sound because the IR's
+/// expressions cannot trap: floats never do, ints have no division, the float-to-int
+/// conversion saturates, and the math imports are pure. Computed from the end, with
+/// no recursion (the IR is untrusted).
+fn straight_suffixes(body: &[Stmt]) -> Vec<Option<(usize, usize)>> {
+    let mut out = vec![None; body.len() + 1];
+    for i in (0..body.len()).rev() {
+        let rest = out[i + 1];
+        out[i] = match &body[i] {
+            Stmt::Return(r) => Some((ret_cost(r), 0)),
+            Stmt::Set(_, e) => rest.map(|(n, k)| (n + cost(e), k)),
+            Stmt::If(c, a, b) => {
+                if let Some(r) = early_return(a, b) {
+                    rest.filter(|&(n, k)| {
+                        k < MAX_EARLY_RETURNS
+                            && (matches!(r, Ret::Raise(_)) || n <= SPECULATE_NODES)
+                    })
+                    .map(|(n, k)| (n + cost(c) + ret_cost(r), k + 1))
+                } else if let Some(m) = sets_cost(a, b) {
+                    rest.map(|(n, k)| (n + m + cost(c), k))
+                } else {
+                    two_return_cost(a, b).map(|m| (m + cost(c), 0))
+                }
+            }
+            Stmt::Block(_) | Stmt::Exit(_) => None,
+        };
+    }
+    out
+}
+
+/// Cost of `if c { sets; return } else { sets; return }` run both ways, when both
+/// sides are that shape, call nothing and stay within [`BRANCHLESS_NODES`].
+fn two_return_cost(a: &[Stmt], b: &[Stmt]) -> Option<usize> {
+    let (Some((Stmt::Return(ra), sa)), Some((Stmt::Return(rb), sb))) =
+        (a.split_last(), b.split_last())
+    else {
+        return None;
+    };
+    let rets = [ra, rb]
+        .iter()
+        .all(|r| !matches!(r, Ret::Value(es) if es.iter().any(has_call)));
+    let n = sets_cost(sa, sb)? + ret_cost(ra) + ret_cost(rb);
+    (rets && n <= BRANCHLESS_NODES).then_some(n)
+}
+
 fn binop(s: &mut InstructionSink, op: BinOp) {
     use BinOp::*;
     match op {
@@ -684,6 +899,74 @@ mod tests {
             }
         }
         0
+    }
+
+    /// Branches in the loop of `eval` (`if`, `br_if`) other than the loop's exit.
+    fn branches_in_loop(wasm: &[u8]) -> usize {
+        use wasmparser::{Operator, Parser, Payload};
+        for p in Parser::new(0).parse_all(wasm) {
+            if let Payload::CodeSectionEntry(body) = p.unwrap() {
+                let mut ops = body.get_operators_reader().unwrap();
+                let mut n = 0;
+                while !ops.eof() {
+                    n += matches!(
+                        ops.read().unwrap(),
+                        Operator::If { .. } | Operator::BrIf { .. }
+                    ) as usize;
+                }
+                return n - 1;
+            }
+        }
+        0
+    }
+
+    /// The camera-cone shape: `ok = a or b` (an assignment-only `if`), an early
+    /// `return False`, an error check, and a two-way return.
+    #[test]
+    fn early_returns_and_short_circuits_compile_without_branches() {
+        let (x, y) = (|| Expr::Local(0), || Expr::Local(1));
+        let lt = |a: Expr, v: f64| Expr::Bin(BinOp::FLt, Box::new(a), Box::new(Expr::F(v)));
+        let body = vec![
+            Stmt::Set(3, lt(x(), 0.3)),
+            Stmt::If(
+                Expr::Un(UnOp::Not, Box::new(Expr::Local(3))),
+                vec![Stmt::Set(3, lt(Expr::Un(UnOp::FNeg, Box::new(x())), -9.0))],
+                vec![],
+            ),
+            Stmt::If(
+                Expr::Local(3),
+                vec![Stmt::Return(Ret::Value(vec![Expr::B(false)]))],
+                vec![],
+            ),
+            Stmt::If(
+                lt(y(), -100.0),
+                vec![Stmt::Return(Ret::Raise(stpr_ir::ErrKind::MathDomain))],
+                vec![],
+            ),
+            Stmt::If(
+                lt(y(), 1.0),
+                vec![Stmt::Return(Ret::Value(vec![lt(x(), 2.0)]))],
+                vec![Stmt::Return(Ret::Value(vec![Expr::Local(3)]))],
+            ),
+        ];
+        let m = |body: Vec<Stmt>| Module {
+            object: "o".into(),
+            predicate: Func {
+                params: 3,
+                locals: vec![Ty::F64, Ty::F64, Ty::F64, Ty::Bool],
+                body,
+            },
+            bbox: None,
+        };
+        assert_eq!(branches_in_loop(&generate(&m(body.clone()))), 0);
+        // A loop label keeps its branches (the exit is a branch by nature).
+        let mut looped = vec![Stmt::Block(vec![Stmt::If(
+            lt(x(), 0.0),
+            vec![Stmt::Exit(0)],
+            vec![],
+        )])];
+        looped.extend(body);
+        assert!(branches_in_loop(&generate(&m(looped))) > 0);
     }
 
     #[test]

@@ -1,0 +1,25 @@
+//! Writes a predicate's compiled module as Wasm and as wasmtime's machine code
+//! (an ELF object: `objdump -d`), for reading what the code generator emits:
+//! `cargo run --release --example dump_compiled -- FILE.py OUT_PREFIX`.
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let file = args.next().expect("a predicate file");
+    let out = args.next().unwrap_or_else(|| "/tmp/pred".into());
+    let src = std::fs::read_to_string(&file).unwrap();
+    let sb = stpr_runtime::Sandbox::new().unwrap();
+    let p = sb
+        .load_with_tier(&src, None, stpr_runtime::Tier::Compiled)
+        .unwrap();
+    let wasm = p.compiled_wasm().expect("compiled");
+    std::fs::write(format!("{out}.wasm"), wasm).unwrap();
+    let ir = stpr_ir::decode(p.compiled_ir().unwrap()).unwrap();
+    std::fs::write(format!("{out}.ir"), format!("{:#?}", ir.predicate.body)).unwrap();
+    let mut config = wasmtime::Config::new();
+    config
+        .consume_fuel(true)
+        .epoch_interruption(true)
+        .cranelift_opt_level(wasmtime::OptLevel::Speed);
+    let engine = wasmtime::Engine::new(&config).unwrap();
+    let m = wasmtime::Module::new(&engine, wasm).unwrap();
+    std::fs::write(format!("{out}.cwasm"), m.serialize().unwrap()).unwrap();
+}
