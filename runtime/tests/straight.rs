@@ -2,12 +2,13 @@
 //! final two-way return without branches (selects, see codegen's `straight_verdict`).
 //! Random programs of exactly those shapes, compiled and run under wasmtime, must
 //! answer every point as the reference evaluator does: the first return in program
-//! order wins, each side of an `if` sees what it would have seen, errors stay errors.
+//! order wins, each side of an `if` sees what it would have seen, errors stay errors,
+//! and only error checks that cannot fire are dropped (codegen's `prune`).
 
 mod common;
 
 use common::Rng;
-use stpr_ir::{BinOp, ErrKind, Expr, Func, Module, Ret, Stmt, Ty, UnOp};
+use stpr_ir::{BinOp, ErrKind, Expr, Fun, Func, Module, Ret, Stmt, Ty, UnOp};
 use stpr_runtime::compiled;
 use wasmtime::{Config, Engine, Linker, Store};
 
@@ -29,8 +30,12 @@ fn f_expr(r: &mut Rng, depth: u32) -> Expr {
             _ => Expr::Local(f_slot(r)),
         };
     }
-    match r.next() % 5 {
+    match r.next() % 9 {
         0 => Expr::Un(UnOp::FAbs, Box::new(f_expr(r, depth - 1))),
+        5 => Expr::Un(UnOp::FSqrt, Box::new(f_expr(r, depth - 1))),
+        6 => Expr::Un(UnOp::FNeg, Box::new(f_expr(r, depth - 1))),
+        7 => Expr::Call(Fun::Exp, vec![f_expr(r, depth - 1)]),
+        8 => Expr::Call(Fun::Pow, vec![f_expr(r, depth - 1), Expr::F(2.0)]),
         1 => Expr::Select(
             Box::new(b_expr(r, depth - 1)),
             Box::new(f_expr(r, depth - 1)),
@@ -91,9 +96,20 @@ fn ret(r: &mut Rng) -> Ret {
 fn program(r: &mut Rng) -> Module {
     let mut body = Vec::new();
     for _ in 0..2 + r.next() % 8 {
-        body.push(match r.next() % 3 {
+        body.push(match r.next() % 4 {
             0 => set(r),
             1 => Stmt::If(b_expr(r, 2), vec![Stmt::Return(ret(r))], vec![]),
+            // The checks the lowering writes (a domain error, an overflow), which the
+            // code generator drops where the slot's sign says they cannot fire.
+            2 => {
+                let v = Box::new(Expr::Local(3 + (r.next() % F as u64) as u16));
+                let c = if r.next().is_multiple_of(2) {
+                    Expr::Bin(BinOp::FLt, v, Box::new(Expr::F(0.0)))
+                } else {
+                    Expr::Un(UnOp::FIsInf, v)
+                };
+                Stmt::If(c, vec![Stmt::Return(Ret::Raise(ErrKind::MathDomain))], vec![])
+            }
             _ => Stmt::If(b_expr(r, 2), sets(r, 3), sets(r, 3)),
         });
     }
@@ -129,13 +145,16 @@ fn branchless_code_answers_as_the_reference_evaluator() {
     let mut linker = Linker::new(&engine);
     compiled::define_math(&mut linker).unwrap();
     let mut r = Rng(0x0005_EED0_F1F5);
-    let (mut programs, mut verdicts) = (0, [0usize; 4]);
+    let (mut programs, mut pruning, mut verdicts) = (0, 0, [0usize; 4]);
     for case in 0..400 {
         let m = program(&mut r);
         if stpr_ir::validate(&m, &stpr_ir::Limits::default()).is_err() {
             continue;
         }
         programs += 1;
+        let mut pruned = m.predicate.clone();
+        compiled::prune::prune(&mut pruned);
+        pruning += (pruned != m.predicate) as usize;
         let bytes = stpr_ir::encode(&m);
         let c = compiled::compile(&engine, &engine, &bytes).unwrap();
         let mut store = Store::new(&engine, ());
@@ -164,6 +183,7 @@ fn branchless_code_answers_as_the_reference_evaluator() {
         }
     }
     assert!(programs > 300, "only {programs} random programs validated");
+    assert!(pruning > 20, "only {pruning} programs lost a check");
     // Every kind of answer was met, so none of the select paths went untested.
     assert!(verdicts.iter().all(|&n| n > 1000), "{verdicts:?}");
 }

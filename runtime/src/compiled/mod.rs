@@ -9,6 +9,8 @@
 
 /// IR → Wasm.
 pub mod codegen;
+/// Error checks that cannot fire, removed before code generation.
+pub mod prune;
 
 use std::time::{Duration, Instant};
 
@@ -92,8 +94,9 @@ pub fn compile(
             what: format!("{} bytes of IR (the cap is {MAX_IR_BYTES})", ir.len()),
         }));
     }
-    let m = stpr_ir::decode(ir)?;
+    let mut m = stpr_ir::decode(ir)?;
     stpr_ir::validate(&m, &stpr_ir::Limits::default())?;
+    prune::prune(&mut m.predicate);
     let wasm = codegen::generate(&m);
     wasmparser::Validator::new()
         .validate_all(&wasm)
