@@ -112,12 +112,18 @@ pub fn run(points: usize, rounds: usize, eval: bool) -> anyhow::Result<()> {
         .collect();
     files.sort();
     let (mut times, mut compiled, mut interpreted) = (Vec::new(), 0, 0);
+    // Files written to be refused (`# expect: refused`) test the fallback; the share
+    // the issue asks about is of the predicates written as models write them.
+    let (mut styled, mut styled_compiled) = (0, 0);
     let mut slowest = String::new();
     for f in &files {
         let src = std::fs::read_to_string(f)?;
+        let refusal = src.starts_with("# expect: refused");
+        styled += !refusal as usize;
         match fresh.load(&src, None) {
             Ok(p) if p.tier() == TierUsed::Compiled => {
                 compiled += 1;
+                styled_compiled += !refusal as usize;
                 let ms = p.compile_time().unwrap_or_default().as_secs_f64() * 1e3;
                 if times.iter().all(|&t| t < ms) {
                     slowest = f
@@ -135,9 +141,10 @@ pub fn run(points: usize, rounds: usize, eval: bool) -> anyhow::Result<()> {
     let mut sorted = times.clone();
     sorted.sort_by(|a, b| a.partial_cmp(b).unwrap());
     println!(
-        "\ncorpus: {} files, {compiled} compiled, {interpreted} interpreted, {} load on neither tier; lower + compile per predicate: median {:.2} ms, max {:.2} ms ({slowest})",
+        "\ncorpus: {} files, {compiled} compiled, {interpreted} interpreted, {} load on neither tier; of the {styled} not written to be refused, {styled_compiled} compiled ({:.0}%); lower + compile per predicate: median {:.2} ms, max {:.2} ms ({slowest})",
         files.len(),
         files.len() - compiled - interpreted,
+        100.0 * styled_compiled as f64 / styled.max(1) as f64,
         median(times),
         sorted.last().copied().unwrap_or(0.0)
     );

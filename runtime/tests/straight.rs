@@ -108,7 +108,11 @@ fn program(r: &mut Rng) -> Module {
                 } else {
                     Expr::Un(UnOp::FIsInf, v)
                 };
-                Stmt::If(c, vec![Stmt::Return(Ret::Raise(ErrKind::MathDomain))], vec![])
+                Stmt::If(
+                    c,
+                    vec![Stmt::Return(Ret::Raise(ErrKind::MathDomain))],
+                    vec![],
+                )
             }
             _ => Stmt::If(b_expr(r, 2), sets(r, 3), sets(r, 3)),
         });
