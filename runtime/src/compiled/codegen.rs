@@ -885,15 +885,15 @@ impl DropNothing for InstructionSink<'_> {
 mod tests {
     use super::*;
 
-    /// Calls in the predicate (inlined in `eval`, the first code entry).
-    fn calls_in_predicate(wasm: &[u8]) -> usize {
-        use wasmparser::{Operator, Parser, Payload};
+    /// Operators of `eval` (the first code entry, the predicate inlined) that `pick`s.
+    fn ops_in_eval(wasm: &[u8], pick: fn(&wasmparser::Operator) -> bool) -> usize {
+        use wasmparser::{Parser, Payload};
         for p in Parser::new(0).parse_all(wasm) {
             if let Payload::CodeSectionEntry(body) = p.unwrap() {
                 let mut ops = body.get_operators_reader().unwrap();
                 let mut n = 0;
                 while !ops.eof() {
-                    n += matches!(ops.read().unwrap(), Operator::Call { .. }) as usize;
+                    n += pick(&ops.read().unwrap()) as usize;
                 }
                 return n;
             }
@@ -901,23 +901,16 @@ mod tests {
         0
     }
 
+    fn calls_in_predicate(wasm: &[u8]) -> usize {
+        ops_in_eval(wasm, |o| matches!(o, wasmparser::Operator::Call { .. }))
+    }
+
     /// Branches in the loop of `eval` (`if`, `br_if`) other than the loop's exit.
     fn branches_in_loop(wasm: &[u8]) -> usize {
-        use wasmparser::{Operator, Parser, Payload};
-        for p in Parser::new(0).parse_all(wasm) {
-            if let Payload::CodeSectionEntry(body) = p.unwrap() {
-                let mut ops = body.get_operators_reader().unwrap();
-                let mut n = 0;
-                while !ops.eof() {
-                    n += matches!(
-                        ops.read().unwrap(),
-                        Operator::If { .. } | Operator::BrIf { .. }
-                    ) as usize;
-                }
-                return n - 1;
-            }
-        }
-        0
+        use wasmparser::Operator;
+        ops_in_eval(wasm, |o| {
+            matches!(o, Operator::If { .. } | Operator::BrIf { .. })
+        }) - 1
     }
 
     /// The camera-cone shape: `ok = a or b` (an assignment-only `if`), an early
