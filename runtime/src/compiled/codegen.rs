@@ -99,15 +99,19 @@ pub fn generate(m: &Module) -> Vec<u8> {
         }
     };
 
+    // The inline exp's table, only in modules that call exp: a data segment makes
+    // wasmtime build a memory image for the module.
     let mut data = DataSection::new();
-    data.active(
-        0,
-        &ConstExpr::i32_const(EXP_TABLE_OFFSET as i32),
-        E::TABLE
-            .iter()
-            .flat_map(|w| w.to_le_bytes())
-            .collect::<Vec<u8>>(),
-    );
+    if m.funs_used().contains(&Fun::Exp) {
+        data.active(
+            0,
+            &ConstExpr::i32_const(EXP_TABLE_OFFSET as i32),
+            E::TABLE
+                .iter()
+                .flat_map(|w| w.to_le_bytes())
+                .collect::<Vec<u8>>(),
+        );
+    }
 
     let mut module = wasm_encoder::Module::new();
     module
