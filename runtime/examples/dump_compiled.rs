@@ -1,5 +1,7 @@
-//! Writes a predicate's compiled module as Wasm and as wasmtime's machine code
-//! (an ELF object: `objdump -d`), for reading what the code generator emits:
+//! Writes a predicate's compiled module as Wasm, its IR, and wasmtime's machine code
+//! (an ELF object: `objdump -d`), for reading what the code generator emits. The
+//! machine code comes from an engine with the sandbox's main settings (fuel, epochs,
+//! optimised for speed, no NaN canonicalisation), not from the sandbox's own engine:
 //! `cargo run --release --example dump_compiled -- FILE.py OUT_PREFIX`.
 fn main() {
     let mut args = std::env::args().skip(1);

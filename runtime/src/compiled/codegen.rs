@@ -48,11 +48,9 @@ fn val_type(t: Ty) -> ValType {
 /// The module's bytes. `m` must have passed `stpr_ir::validate`.
 pub fn generate(m: &Module) -> Vec<u8> {
     // Functions called out of the module; exp is inline.
-    let funs: Vec<Fun> = m
-        .funs_used()
-        .into_iter()
-        .filter(|f| *f != Fun::Exp)
-        .collect();
+    let used = m.funs_used();
+    let inline_exp = used.contains(&Fun::Exp);
+    let funs: Vec<Fun> = used.into_iter().filter(|f| *f != Fun::Exp).collect();
     let mut types = TypeSection::new();
     let mut imports = ImportSection::new();
     for (i, f) in funs.iter().enumerate() {
@@ -102,7 +100,7 @@ pub fn generate(m: &Module) -> Vec<u8> {
     // The inline exp's table, only in modules that call exp: a data segment makes
     // wasmtime build a memory image for the module.
     let mut data = DataSection::new();
-    if m.funs_used().contains(&Fun::Exp) {
+    if inline_exp {
         data.active(
             0,
             &ConstExpr::i32_const(EXP_TABLE_OFFSET as i32),
@@ -263,15 +261,17 @@ impl<'a> Gen<'a> {
         // The predicate's statements from `cut` on run without branches (see
         // `straight_suffixes`): every path there returns, so the verdict they push
         // leaves the per-point block.
-        let cut = if self.kind == Kind::Predicate {
-            let straight = straight_suffixes(body);
-            (0..body.len())
-                .find(|&i| {
-                    straight[i].is_some() && body[i..].iter().any(|st| matches!(st, Stmt::If(..)))
-                })
-                .unwrap_or(body.len())
-        } else {
-            body.len()
+        // Only worth it where an `if` is left to remove (the last one bounds the search:
+        // the IR is untrusted, so no rescan of the rest per statement).
+        let last_if = body.iter().rposition(|st| matches!(st, Stmt::If(..)));
+        let cut = match last_if {
+            Some(last) if self.kind == Kind::Predicate => {
+                let straight = straight_suffixes(body);
+                (0..=last)
+                    .find(|&i| straight[i].is_some())
+                    .unwrap_or(body.len())
+            }
+            _ => body.len(),
         };
         for st in &body[..cut] {
             match st {
