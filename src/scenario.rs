@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 use stpr_planner::body::Body;
-use stpr_planner::world::{load_world, ModelPath, World};
+use stpr_planner::world::{load_world_cached, ModelPath, World};
 
 use crate::InputError;
 
@@ -219,7 +219,7 @@ impl Scenario {
     pub fn load_with_world(path: &Path) -> Result<(Scenario, World), InputError> {
         let s = Scenario::load(path)?;
         let wp = s.world_path();
-        let world = load_world(&wp, &ModelPath::for_file(&wp, &s.model_paths()))
+        let world = load_world_cached(&wp, &ModelPath::for_file(&wp, &s.model_paths()))
             .map_err(|e| InputError(format!("{} (field `world` of {})", e, path.display())))?;
         Ok((s, world))
     }

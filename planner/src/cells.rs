@@ -15,10 +15,9 @@
 use serde::Serialize;
 
 use crate::body::Body;
-use crate::footprint::Footprint;
 use crate::geometry::{Aabb, Point};
 use crate::region::{BoxVerdict, Region};
-use crate::shape::Shape;
+use crate::statics::Statics;
 
 /// Metres added to every "keeps away" test and taken from every "too close" test. It
 /// covers the rounding of distances and of segment clipping, and makes every point
@@ -154,21 +153,11 @@ pub enum Blocker {
     },
 }
 
-/// A static shape as the body sees it, with a cheap box to skip it by.
-struct Static {
-    name: String,
-    shape: Shape,
-    /// The cylinder's view: the shape's part in the band, projected to the plane.
-    footprint: Option<Footprint>,
-    /// Holds everything of the shape the body can meet (plane box for the cylinder).
-    reach: Option<Aabb>,
-}
-
 /// Labels cells against regions and static shapes, counting box queries.
 pub struct Labeller<'r, 'a> {
     /// The regions (static shapes can also come in as regions).
     pub regions: &'r mut [&'a mut dyn Region],
-    statics: Vec<Static>,
+    statics: &'r Statics,
     /// The robot's body.
     pub body: Body,
     /// The planning height (the sphere's centre height).
@@ -186,41 +175,19 @@ pub struct Labeller<'r, 'a> {
 }
 
 impl<'r, 'a> Labeller<'r, 'a> {
-    /// A labeller for `body` at `planning_height` (probe settings as in
-    /// [`crate::certified::CertifiedConfig`]). For the cylinder each static shape is cut
-    /// to the body's band once, here.
+    /// A labeller for the body and planning height `statics` were prepared for (probe
+    /// settings as in [`crate::certified::CertifiedConfig`]).
     pub fn new(
         regions: &'r mut [&'a mut dyn Region],
-        shapes: &[(String, Shape)],
-        body: Body,
-        planning_height: f64,
+        statics: &'r Statics,
         probe_min: f64,
         probe_budget: usize,
     ) -> Labeller<'r, 'a> {
-        let statics = shapes
-            .iter()
-            .map(|(name, shape)| {
-                let (footprint, reach) = match body {
-                    Body::Sphere { .. } => (None, Some(shape.aabb())),
-                    Body::Cylinder { z_min, z_max, .. } => {
-                        let f = Footprint::of(shape, z_min, z_max);
-                        let b = f.plane_box(0.0);
-                        (Some(f), b)
-                    }
-                };
-                Static {
-                    name: name.clone(),
-                    shape: shape.clone(),
-                    footprint,
-                    reach,
-                }
-            })
-            .collect();
         Labeller {
             regions,
             statics,
-            body,
-            planning_height,
+            body: statics.body(),
+            planning_height: statics.planning_height(),
             probe_min,
             probe_budget,
             box_queries: 0,
@@ -236,33 +203,12 @@ impl Labeller<'_, '_> {
         (a - SLACK, b + SLACK)
     }
 
-    /// The distance the body's metric gives from the state at `(x, y)` to static shape
-    /// `i` (3D from the planning height for the sphere, horizontal to the band's part
-    /// for the cylinder), exact below `cap`, else some value at least `cap`. Either
-    /// way 1-Lipschitz in `(x, y)`, which is what both labels rest on.
-    fn static_distance(&self, i: usize, x: f64, y: f64, cap: f64) -> f64 {
-        let st = &self.statics[i];
-        let far = |b: &Aabb| {
-            let p = match st.footprint {
-                Some(_) => Point::new(x, y, 0.5 * (b.min.z + b.max.z)),
-                None => Point::new(x, y, self.planning_height),
-            };
-            b.distance(&p) >= cap
-        };
-        match (&st.footprint, &st.reach) {
-            (_, None) => f64::INFINITY,
-            (_, Some(b)) if far(b) => cap,
-            (Some(f), _) => f.distance(&Point::new(x, y, 0.0), cap),
-            (None, _) => st.shape.distance(&Point::new(x, y, self.planning_height)),
-        }
-    }
-
     /// Static shapes keep more than `R` from every state in `c`: the distance at the
     /// centre exceeds the half-diagonal plus `R`.
     fn shapes_clear(&self, c: &Rect) -> bool {
         let (cx, cy) = c.centre();
         let need = c.half_diag() + self.body.radius() + SLACK;
-        (0..self.statics.len()).all(|i| self.static_distance(i, cx, cy, need * 2.0) > need)
+        self.statics.all_farther(cx, cy, need)
     }
 
     /// A static shape within `R` of every state of `c`: the distance at the centre plus
@@ -273,10 +219,10 @@ impl Labeller<'_, '_> {
         if room <= 0.0 {
             return None;
         }
-        (0..self.statics.len())
-            .find(|&i| self.static_distance(i, cx, cy, room) < room)
+        self.statics
+            .first_closer(cx, cy, room)
             .map(|i| Blocker::Shape {
-                name: self.statics[i].name.clone(),
+                name: self.statics.name(i).to_string(),
             })
     }
 

@@ -21,9 +21,7 @@
 //! swept along each segment with boxes on which every region answers Allowed.
 
 use std::collections::{BinaryHeap, HashMap, HashSet};
-use std::hash::BuildHasherDefault;
 
-use rustc_hash::FxHasher;
 use std::time::{Duration, Instant};
 
 use serde::Serialize;
@@ -32,7 +30,7 @@ use crate::body::Body;
 use crate::cells::{dist, Blocker, CellLabel, Labeller, Rect, SLACK};
 use crate::geometry::{Aabb, Point};
 use crate::region::{BoxVerdict, Region};
-use crate::shape::Shape;
+use crate::statics::Statics;
 use crate::status::{path_length, secs};
 
 /// Initial cells per side of the blocks asked first (see [`plan_certified`]).
@@ -76,8 +74,8 @@ pub struct CertifiedProblem<'r, 'a> {
     pub planning_height: f64,
     /// The robot's body.
     pub body: Body,
-    /// Static shapes with exact distances.
-    pub shapes: &'r [(String, Shape)],
+    /// Static shapes with exact distances, prepared for `body` at `planning_height`.
+    pub statics: &'r Statics,
     /// Forbidden space that only answers point and box queries.
     pub regions: &'r mut [&'a mut dyn Region],
 }
@@ -290,19 +288,19 @@ struct Leaf {
     /// Regions (bit k) that allow this cell's whole neighbourhood: its children's too.
     allowed: u64,
     blocker: Option<Blocker>,
-    alive: bool,
-    /// Index of the initial grid cell it lies in.
-    home: usize,
+    /// Index of its first child once split (the four are consecutive); `NONE` while a leaf.
+    kids: usize,
 }
 
+const NONE: usize = usize::MAX;
+
+/// The cells as a forest of quadtrees, one per cell of the initial grid: leaf `k < nx *
+/// ny` is the root of initial cell `k`, and a split cell keeps its place with its four
+/// children appended. Split midpoints are computed once, so cells that share an edge
+/// share its coordinate bit for bit, and neighbours are found by descending the trees
+/// next to an edge (no hashing, no per-cell lists to keep up to date).
 struct Tree {
     leaves: Vec<Leaf>,
-    /// Alive leaves per initial grid cell.
-    homes: Vec<Vec<usize>>,
-    /// Alive leaves by (side, exact coordinate of that side, home): sides are x0, x1,
-    /// y0, y1. Split midpoints are computed once, so neighbours share coordinates bit
-    /// for bit and an edge neighbour is found by an exact lookup.
-    sides: HashMap<(u8, u64, usize), Vec<usize>, BuildHasherDefault<FxHasher>>,
     nx: usize,
     ny: usize,
     x: Vec<f64>,
@@ -310,6 +308,10 @@ struct Tree {
 }
 
 impl Tree {
+    fn alive(&self, l: usize) -> bool {
+        self.leaves[l].kids == NONE
+    }
+
     fn home_of(&self, px: f64, py: f64) -> Vec<usize> {
         // The initial cells whose closed rectangle holds the point (1, 2 or 4).
         let find = |v: &[f64], p: f64| -> Vec<usize> {
@@ -328,110 +330,132 @@ impl Tree {
 
     fn leaves_at(&self, px: f64, py: f64) -> Vec<usize> {
         let mut out = Vec::new();
-        for h in self.home_of(px, py) {
-            for &l in &self.homes[h] {
-                if self.leaves[l].rect.contains(px, py) {
-                    out.push(l);
-                }
+        let mut stack = self.home_of(px, py);
+        while let Some(l) = stack.pop() {
+            if !self.leaves[l].rect.contains(px, py) {
+                continue;
+            }
+            match self.leaves[l].kids {
+                NONE => out.push(l),
+                k => stack.extend(k..k + 4),
             }
         }
+        out.sort_unstable();
         out
     }
 
-    fn side_keys(&self, l: usize) -> [(u8, u64, usize); 4] {
-        let (r, h) = (self.leaves[l].rect, self.leaves[l].home);
-        [
-            (0, r.x0.to_bits(), h),
-            (1, r.x1.to_bits(), h),
-            (2, r.y0.to_bits(), h),
-            (3, r.y1.to_bits(), h),
-        ]
-    }
-
     fn add(&mut self, leaf: Leaf) {
-        let (home, l) = (leaf.home, self.leaves.len());
         self.leaves.push(leaf);
-        self.homes[home].push(l);
-        for k in self.side_keys(l) {
-            self.sides.entry(k).or_default().push(l);
-        }
     }
 
-    fn remove(&mut self, l: usize) {
-        self.leaves[l].alive = false;
-        let home = self.leaves[l].home;
-        self.homes[home].retain(|&m| m != l);
-        for k in self.side_keys(l) {
-            if let Some(v) = self.sides.get_mut(&k) {
-                v.retain(|&m| m != l);
-            }
-        }
-    }
-
-    /// Leaves sharing an edge segment of positive length with leaf `l`: across its
-    /// right edge, leaves whose left side is at its x1, in its home or the next one
-    /// (positive overlap keeps them in the same row of homes); likewise for the others.
-    fn neighbours(&self, l: usize) -> Vec<usize> {
+    /// Leaves sharing an edge segment of positive length with leaf `l`, in creation
+    /// order (the order A* breaks ties in; it matters for its speed), into `out`.
+    fn neighbours_into(&self, l: usize, out: &mut Vec<usize>) {
+        out.clear();
         let a = self.leaves[l].rect;
-        let h = self.leaves[l].home;
+        let h = l_home(self, a);
         let (hx, hy) = (h % self.nx, h / self.nx);
-        let mut out = Vec::new();
-        // (side the neighbour has there, coordinate, the home across, vertical edge?)
-        let across = [
-            (1u8, a.x0, (hx > 0).then(|| h - 1), true),
-            (0u8, a.x1, (hx + 1 < self.nx).then(|| h + 1), true),
-            (3u8, a.y0, (hy > 0).then(|| h - self.nx), false),
-            (2u8, a.y1, (hy + 1 < self.ny).then(|| h + self.nx), false),
+        // (axis of the edge's coordinate, the coordinate, neighbours lie above it?, the
+        // initial cell across when the edge is on its home's border)
+        let sides = [
+            (
+                0,
+                a.x0,
+                false,
+                (a.x0 == self.x[hx] && hx > 0).then(|| h - 1),
+            ),
+            (
+                0,
+                a.x1,
+                true,
+                (a.x1 == self.x[hx + 1] && hx + 1 < self.nx).then(|| h + 1),
+            ),
+            (
+                1,
+                a.y0,
+                false,
+                (a.y0 == self.y[hy] && hy > 0).then(|| h - self.nx),
+            ),
+            (
+                1,
+                a.y1,
+                true,
+                (a.y1 == self.y[hy + 1] && hy + 1 < self.ny).then(|| h + self.nx),
+            ),
         ];
-        for (side, v, other) in across.iter().map(|&(s, v, o, _)| (s, v, o)) {
-            for home in std::iter::once(h).chain(other) {
-                let Some(list) = self.sides.get(&(side, v.to_bits(), home)) else {
-                    continue;
+        let mut stack = Vec::new();
+        for (axis, v, above, across) in sides {
+            stack.clear();
+            stack.push(across.unwrap_or(h));
+            while let Some(m) = stack.pop() {
+                let b = self.leaves[m].rect;
+                let (lo, hi, olo, ohi, alo, ahi) = if axis == 0 {
+                    (b.x0, b.x1, b.y0, b.y1, a.y0, a.y1)
+                } else {
+                    (b.y0, b.y1, b.x0, b.x1, a.x0, a.x1)
                 };
-                for &m in list {
-                    let b = self.leaves[m].rect;
-                    let overlap = if side < 2 {
-                        a.y0.max(b.y0) < a.y1.min(b.y1)
-                    } else {
-                        a.x0.max(b.x0) < a.x1.min(b.x1)
-                    };
-                    if m != l && overlap {
-                        out.push(m);
+                // Reaches the edge from the right side, with positive overlap along it.
+                let touches = if above {
+                    lo <= v && v < hi
+                } else {
+                    lo < v && v <= hi
+                };
+                if !touches || alo.max(olo) >= ahi.min(ohi) {
+                    continue;
+                }
+                match self.leaves[m].kids {
+                    NONE => {
+                        // A leaf reaching across the edge would overlap `a`: the edge
+                        // is its side.
+                        if m != l && (if above { lo == v } else { hi == v }) {
+                            out.push(m);
+                        }
                     }
+                    k => stack.extend(k..k + 4),
                 }
             }
         }
-        // In creation order: the order A* breaks ties in (it matters for its speed).
         out.sort_unstable();
+    }
+
+    fn neighbours(&self, l: usize) -> Vec<usize> {
+        let mut out = Vec::new();
+        self.neighbours_into(l, &mut out);
         out
     }
 
     /// Splits each leaf of `ls` into its quadrants, labelling all of them in one batch.
     fn split_all(&mut self, ls: &[usize], lab: &mut Labeller) {
         let mut kids = Vec::with_capacity(4 * ls.len());
-        let mut homes = Vec::with_capacity(4 * ls.len());
         let mut masks = Vec::with_capacity(4 * ls.len());
         for &l in ls {
-            let home = self.leaves[l].home;
-            self.remove(l);
             for k in self.leaves[l].rect.split4() {
                 kids.push(k);
-                homes.push(home);
                 masks.push(self.leaves[l].allowed);
             }
         }
         let labels = lab.label(&kids, &masks);
-        for ((rect, home), (label, blocker, allowed)) in kids.iter().zip(homes).zip(labels) {
+        let base = self.leaves.len();
+        for (i, &l) in ls.iter().enumerate() {
+            self.leaves[l].kids = base + 4 * i;
+        }
+        for (rect, (label, blocker, allowed)) in kids.into_iter().zip(labels) {
             self.add(Leaf {
-                rect: *rect,
+                rect,
                 label,
                 allowed,
                 blocker,
-                alive: true,
-                home,
+                kids: NONE,
             });
         }
     }
+}
+
+/// The initial cell a rectangle of the tree lies in (its centre's).
+fn l_home(t: &Tree, a: Rect) -> usize {
+    let (cx, cy) = a.centre();
+    let find = |v: &[f64], p: f64| v.partition_point(|&e| e <= p).clamp(1, v.len() - 1) - 1;
+    find(&t.y, cy) * t.nx + find(&t.x, cx)
 }
 
 /// Is the segment `a`–`b` inside the union of `cells`? Clips it to each (Liang–Barsky)
@@ -487,6 +511,7 @@ fn route(
     let mut parent = vec![usize::MAX; n];
     let mut closed = vec![false; n];
     let mut open = BinaryHeap::new();
+    let mut around = Vec::new();
     let h = |l: usize| {
         let (cx, cy) = tree.leaves[l].rect.centre();
         dist(cx - goal.0, cy - goal.1)
@@ -514,7 +539,8 @@ fn route(
         }
         let gl = g[l];
         let (ax, ay) = tree.leaves[l].rect.centre();
-        for m in tree.neighbours(l) {
+        tree.neighbours_into(l, &mut around);
+        for &m in &around {
             let lm = tree.leaves[m].label;
             if !ok(lm) || closed[m] {
                 continue;
@@ -653,11 +679,10 @@ pub fn plan_certified(
     cfg: &CertifiedConfig,
 ) -> CertifiedResult {
     let t0 = Instant::now();
+    debug_assert_eq!(problem.statics.body(), problem.body);
     let mut lab = Labeller::new(
         problem.regions,
-        problem.shapes,
-        problem.body,
-        problem.planning_height,
+        problem.statics,
         cfg.probe_min,
         cfg.probe_budget,
     );
@@ -677,11 +702,11 @@ pub fn plan_certified(
             free_cells = t
                 .leaves
                 .iter()
-                .filter(|l| l.alive && l.label == CellLabel::Free)
+                .filter(|l| l.kids == NONE && l.label == CellLabel::Free)
                 .map(|l| l.rect)
                 .collect();
             st.min_cell = f64::INFINITY;
-            for l in t.leaves.iter().filter(|l| l.alive) {
+            for l in t.leaves.iter().filter(|l| l.kids == NONE) {
                 st.cells += 1;
                 st.min_cell = st.min_cell.min(l.rect.size());
                 match l.label {
@@ -786,21 +811,18 @@ pub fn plan_certified(
     let labels = lab.label(&rects, &inherited);
     let mut tree = Tree {
         leaves: Vec::new(),
-        homes: vec![Vec::new(); nx * ny],
-        sides: HashMap::default(),
         nx,
         ny,
         x: xs,
         y: ys,
     };
-    for (k, (rect, (label, blocker, allowed))) in rects.into_iter().zip(labels).enumerate() {
+    for (rect, (label, blocker, allowed)) in rects.into_iter().zip(labels) {
         tree.add(Leaf {
             rect,
             label,
             allowed,
             blocker,
-            alive: true,
-            home: k,
+            kids: NONE,
         });
     }
 
@@ -853,11 +875,11 @@ pub fn plan_certified(
                     .2
                     .iter()
                     .flat_map(|&l| tree.neighbours(l))
-                    .filter(|&m| tree.leaves[m].alive && splittable(&tree, m))
+                    .filter(|&m| tree.alive(m) && splittable(&tree, m))
                     .collect();
                 todo.sort_unstable();
                 todo.dedup();
-                let alive = tree.leaves.iter().filter(|l| l.alive).count();
+                let alive = tree.leaves.iter().filter(|l| l.kids == NONE).count();
                 if todo.is_empty()
                     || alive + 3 * todo.len() > cfg.max_cells
                     || t0.elapsed() > cfg.time_limit
@@ -933,7 +955,7 @@ pub fn plan_certified(
                 .filter(|&l| splittable(&tree, l))
                 .collect();
         }
-        let alive = tree.leaves.iter().filter(|l| l.alive).count();
+        let alive = tree.leaves.iter().filter(|l| l.kids == NONE).count();
         let out_of = if todo.is_empty() {
             Some(format!(
                 "every MIXED cell in the way is at the minimum size {} m",

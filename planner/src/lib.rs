@@ -27,6 +27,7 @@ pub mod rrtstar;
 pub mod sampling;
 pub mod search;
 pub mod shape;
+pub mod statics;
 pub mod status;
 pub mod trimesh;
 pub mod validity;

@@ -11,6 +11,7 @@ use stpr_planner::certified::{
 use stpr_planner::geometry::{pose_xyz_rpy, Aabb, Point, Vector};
 use stpr_planner::region::{BoxVerdict, FnBoxRegion, Region, ShapeRegion};
 use stpr_planner::shape::Shape;
+use stpr_planner::statics::Statics;
 
 /// A closed axis-aligned box of forbidden space, with its exact box test.
 #[derive(Clone, Copy)]
@@ -117,7 +118,7 @@ fn plan(
         bounds: Aabb::from_bounds([bounds[0], bounds[1], bounds[2], bounds[3], -1.0, 1.0]),
         planning_height: H,
         body,
-        shapes,
+        statics: &Statics::new(shapes, body, H),
         regions,
     };
     plan_certified(problem, Point::new(s.0, s.1, H), Point::new(g.0, g.1, H), c)

@@ -4,8 +4,8 @@
 //! # Isolation between calls
 //! Every [`Predicate::evaluate`] call starts from a fresh instance (the load's own
 //! instance for the first call; after that a new instance given the memory image
-//! taken right after the load, see `Pristine`, or if there is none one that loads the
-//! source again), so nothing a predicate does in one call, such as counting its calls,
+//! of the load's instance before any point ran on it, see `Pristine` and `Snapshot`,
+//! or if there is none one that loads the source again), so nothing a predicate does in one call, such as counting its calls,
 //! can change its answers in a later one. Within one call the points share one
 //! instance (until a trap replaces it): a predicate that keeps state can make a point's
 //! answer depend on the points before it in the same call. The compiled tier is
@@ -148,7 +148,7 @@ pub struct Predicate {
     /// Wall time used so far against `Limits::predicate_time`.
     pub(crate) spent: Duration,
     /// The state right after loading, to start later instances from.
-    pristine: Option<Pristine>,
+    pristine: Snapshot,
     /// The compiled module when the points run on the compiled tier.
     pub(crate) compiled: Option<Arc<CompiledPredicate>>,
     /// Lowering (in the guest) plus compiling, when it was tried and succeeded.
@@ -168,6 +168,18 @@ struct CompiledLive {
 
 /// Bytes per wasm page.
 const WASM_PAGE: usize = 64 << 10;
+
+/// When a predicate's [`Pristine`] state is taken: at the load for an interpreted
+/// predicate, at the first interpreted call for a compiled one, which most never make
+/// (comparing the guest's memory with a fresh instance's is most of a load's time).
+/// Either way it is taken from the load's own instance before any point ran on it.
+enum Snapshot {
+    /// Not taken yet; the load's instance is untouched.
+    Pending,
+    Taken(Pristine),
+    /// None: later instances load the source again (slower, the same answers).
+    Off,
+}
 
 /// A predicate's state right after its load, as the linear-memory pages that differ
 /// from a fresh instance's. Writing them into a new (copy-on-write) instance gives the
@@ -350,9 +362,6 @@ impl Predicate {
             };
             on_guest_stack(&limits, || {
                 let (live, info) = instantiate_and_load(&sandbox, source, object, &mut audit, &budget)?;
-                // Without a snapshot later calls load the source again: slower,
-                // the same answers.
-                let pristine = Pristine::capture(&sandbox, &live).ok();
                 // The interpreted load comes first even for the compiled tier: it is
                 // what says the source is a valid predicate, it gives the bounding box
                 // the compiled one must equal, and it explains compiled points' errors.
@@ -376,6 +385,10 @@ impl Predicate {
                         audit.tier_reason = Some(why);
                         None
                     }
+                };
+                let pristine = match compiled {
+                    Some(_) => Snapshot::Pending,
+                    None => Pristine::capture(&sandbox, &live).map_or(Snapshot::Off, Snapshot::Taken),
                 };
                 Ok((live, info, pristine, compiled))
             })
@@ -517,6 +530,14 @@ impl Predicate {
         let call = CallDeadline::new(&limits, self.spent, started);
         let deadline = call.at;
         let deadline_text = |i: usize| call.text(i, n);
+        if matches!(self.pristine, Snapshot::Pending) {
+            self.pristine = match &self.live {
+                Some(live) if !live.used => {
+                    Pristine::capture(&self.sandbox, live).map_or(Snapshot::Off, Snapshot::Taken)
+                }
+                _ => Snapshot::Off,
+            };
+        }
         // A fresh instance for every call: the load's own is fresh until points ran.
         if self.live.as_ref().is_some_and(|l| l.used) {
             self.retire_live();
@@ -545,8 +566,8 @@ impl Predicate {
                 };
                 let before = self.audit.load_fuel;
                 let reload = match &self.pristine {
-                    Some(p) => p.restore(&self.sandbox, &mut self.audit, deadline),
-                    None => instantiate_and_load(
+                    Snapshot::Taken(p) => p.restore(&self.sandbox, &mut self.audit, deadline),
+                    _ => instantiate_and_load(
                         &self.sandbox,
                         &self.source,
                         self.object.as_deref(),
@@ -1738,7 +1759,7 @@ mod tests {
         let mut p = (0..5)
             .find_map(|_| sb.load(src, None).ok())
             .expect("the calibrated load never fit its deadline");
-        p.pristine = None;
+        p.pristine = Snapshot::Off;
         let started = Instant::now();
         let e = p.evaluate(&[[0.0; 3]; 40]);
         let took = started.elapsed();
@@ -1765,7 +1786,7 @@ mod tests {
         })
         .load(src, None)
         .unwrap();
-        p.pristine = None;
+        p.pristine = Snapshot::Off;
         let before = p.audit();
         let e = p.evaluate(&[[0.0; 3]; 32]);
         let a = p.audit();
@@ -1786,12 +1807,9 @@ mod tests {
         let src = "import math\nT = [math.sin(i) for i in range(5000)]\nC = [0]\ndef is_in_constraints_o(x, y, z):\n    C[0] += 1\n    return T[int(abs(x)) % 5000] > 0 and C[0] < 15\n";
         let pts: Vec<[f64; 3]> = (0..20).map(|i| [i as f64 * 37.0, 0.0, 0.0]).collect();
         let mut restored = sandbox(Limits::default()).load(src, None).unwrap();
-        assert!(restored
-            .pristine
-            .as_ref()
-            .is_some_and(|p| !p.pages.is_empty()));
+        assert!(matches!(&restored.pristine, Snapshot::Taken(p) if !p.pages.is_empty()));
         let mut reloaded = sandbox(Limits::default()).load(src, None).unwrap();
-        reloaded.pristine = None;
+        reloaded.pristine = Snapshot::Off;
         let first = restored.evaluate(&pts).verdicts;
         for _ in 0..3 {
             assert_eq!(restored.evaluate(&pts).verdicts, first);

@@ -15,7 +15,6 @@ use stpr_planner::certified::{
 use stpr_planner::geometry::Point;
 use stpr_planner::region::Region;
 use stpr_planner::rrtstar;
-use stpr_planner::shape::Shape;
 use stpr_planner::status::{Plan, PlanStatus};
 use stpr_planner::world::World;
 
@@ -78,11 +77,7 @@ pub fn plan_proved(
     regions: &mut [SandboxRegion],
     opts: &PlanOptions,
 ) -> Proved {
-    let shapes: Vec<(String, Shape)> = world
-        .collisions
-        .iter()
-        .map(|c| (c.name.clone(), c.shape.clone()))
-        .collect();
+    let statics = world.statics(problem.body, problem.height);
     let cfg = CertifiedConfig {
         min_cell: opts.min_cell,
         max_cells: defaults::MAX_CELLS,
@@ -101,7 +96,7 @@ pub fn plan_proved(
                 bounds: problem.bounds,
                 planning_height: problem.height,
                 body: problem.body,
-                shapes: &shapes,
+                statics: &statics,
                 regions: &mut dyn_regions,
             },
             problem.start,

@@ -1,11 +1,14 @@
 //! Gazebo SDF (1.6-1.8) worlds: every `<collision>` with its world pose and geometry.
 
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
 
 use serde::Serialize;
 
+use crate::body::Body;
 use crate::geometry::{pose_xyz_rpy, Aabb, Point, Pose, Vector};
 use crate::shape::Shape;
+use crate::statics::Statics;
 use crate::world::mesh_file;
 
 /// One collision element of the world.
@@ -29,9 +32,58 @@ pub struct World {
     /// Things skipped, each naming the element and why (unresolvable includes,
     /// unreadable meshes, planes, unknown geometry).
     pub warnings: Vec<String>,
+    /// Every file the world was read from and every directory a name was looked up
+    /// in (the model path included), for a cache that must notice a change.
+    #[serde(skip)]
+    pub sources: Vec<PathBuf>,
+    /// The collisions prepared for a body ([`World::statics`]), shared by clones.
+    #[serde(skip)]
+    prepared: Arc<Mutex<Vec<Prepared>>>,
 }
 
+/// One preparation of the collisions: for this body, height and collision count.
+#[derive(Debug)]
+struct Prepared {
+    body: Body,
+    height: f64,
+    collisions: usize,
+    statics: Arc<Statics>,
+}
+
+/// Preparations kept per world (a planner asks for one or two bodies).
+const PREPARED_KEPT: usize = 4;
+
 impl World {
+    /// The collisions prepared for `body` at `height` (footprints cut to the band, a
+    /// spatial index): made on first use and kept, since planning again in the same
+    /// world is the common case. Made again when the collisions were added to since.
+    pub fn statics(&self, body: Body, height: f64) -> Arc<Statics> {
+        let mut kept = self.prepared.lock().unwrap_or_else(|e| e.into_inner());
+        let n = self.collisions.len();
+        if let Some(p) = kept
+            .iter()
+            .find(|p| p.body == body && p.height.to_bits() == height.to_bits() && p.collisions == n)
+        {
+            return p.statics.clone();
+        }
+        let shapes: Vec<(String, Shape)> = self
+            .collisions
+            .iter()
+            .map(|c| (c.name.clone(), c.shape.clone()))
+            .collect();
+        let statics = Arc::new(Statics::new(&shapes, body, height));
+        if kept.len() >= PREPARED_KEPT {
+            kept.remove(0);
+        }
+        kept.push(Prepared {
+            body,
+            height,
+            collisions: n,
+            statics: statics.clone(),
+        });
+        statics
+    }
+
     /// The box holding every collision.
     pub fn bounds(&self) -> Option<Aabb> {
         self.collisions
@@ -133,6 +185,8 @@ pub fn load_world(path: &Path, model_path: &ModelPath) -> Result<World, WorldErr
         });
     }
     let mut world = World::default();
+    world.sources.push(path.to_owned());
+    world.sources.extend(model_path.0.iter().cloned());
     let mut loader = Loader {
         model_path,
         world: &mut world,
@@ -250,6 +304,8 @@ impl Loader<'_> {
             });
         }
         let sdf_file = model_sdf_file(&dir);
+        let sources = &mut self.world.sources;
+        sources.extend([dir.clone(), dir.join("model.config"), sdf_file.clone()]);
         let text = std::fs::read_to_string(&sdf_file).map_err(|e| WorldError::Read {
             path: sdf_file.clone(),
             source: e,
@@ -395,6 +451,7 @@ impl Loader<'_> {
                     ));
                     return Ok(());
                 };
+                self.world.sources.push(mesh_file.clone());
                 let built = mesh_file::read_mesh(&mesh_file).and_then(|raw| {
                     let world: Vec<Point> = raw
                         .vertices

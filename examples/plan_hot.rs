@@ -1,0 +1,65 @@
+//! Plans one scenario over and over in the certified mode, stage by stage, for a
+//! profiler: `cargo run --release --example plan_hot -- scenarios/tb3_house_fireplace.toml 50 [stage]`
+//! where stage is `all` (default), `world`, `generate`, `load` or `run`.
+use std::path::Path;
+use std::time::Instant;
+
+use stpr::pipeline::{plan_scenario, PlanOptions, Sampling};
+use stpr::scenario::Scenario;
+
+fn main() -> anyhow::Result<()> {
+    let mut args = std::env::args().skip(1);
+    let path = args
+        .next()
+        .unwrap_or_else(|| "scenarios/tb3_house_fireplace.toml".into());
+    let path = Path::new(&path);
+    let runs: usize = args.next().map(|n| n.parse()).transpose()?.unwrap_or(50);
+    let stage = args.next().unwrap_or_else(|| "all".into());
+    let sandbox = stpr_runtime::Sandbox::new()?;
+    let llm = stpr::llm::LlmConfig::default();
+    let opts = PlanOptions {
+        sampling: Sampling::Certified,
+        ..Default::default()
+    };
+    let (scenario, world) = Scenario::load_with_world(path)?;
+    let (results, transcript) =
+        stpr::generate::generate_predicates(&scenario, &world, &llm, &sandbox)?;
+    let generated: Vec<_> = results
+        .into_iter()
+        .collect::<Result<_, _>>()
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut times = Vec::new();
+    for _ in 0..runs {
+        let t = Instant::now();
+        match stage.as_str() {
+            "world" => drop(Scenario::load_with_world(path)?),
+            "generate" => drop(stpr::generate::generate_predicates(
+                &scenario, &world, &llm, &sandbox,
+            )?),
+            "load" => drop(stpr::pipeline::regions::load_regions(&generated, &sandbox)?),
+            "run" => {
+                let mut regions = stpr::pipeline::regions::load_regions(&generated, &sandbox)?;
+                let t = Instant::now();
+                let r = stpr::pipeline::run(
+                    &scenario,
+                    &world,
+                    &mut regions,
+                    transcript.prompting_seconds,
+                    &opts,
+                );
+                std::hint::black_box(&r);
+                times.push(t.elapsed().as_secs_f64());
+                continue;
+            }
+            _ => drop(plan_scenario(path, &llm, &opts, &sandbox)?),
+        }
+        times.push(t.elapsed().as_secs_f64());
+    }
+    times.sort_by(f64::total_cmp);
+    eprintln!(
+        "{stage}: median {:.2} ms, min {:.2} ms over {runs} runs",
+        1e3 * times[times.len() / 2],
+        1e3 * times[0]
+    );
+    Ok(())
+}
