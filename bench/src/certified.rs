@@ -6,7 +6,10 @@
 //! "End to end, excluding the LLM": for stpr, everything `plan_scenario` does with
 //! replayed replies (reading the scenario and world, validating the predicates in the
 //! sandbox, loading and compiling them, the quadtree with its interval box queries,
-//! the certificate), the sandbox itself made once before; for CPython, its exec,
+//! the certificate), the sandbox itself made once before. The rows after the first
+//! round find the world and the predicate's load kept in the process (as `stpr eval`
+//! or a planning service would); the cold row is each round's first plan with neither
+//! (a new sandbox, the kept worlds forgotten). For CPython, its exec,
 //! sampling, tree and A*, timed inside the script (interpreter start-up and imports
 //! are not counted against it, and it gets the static world as a ready point cloud).
 
@@ -45,6 +48,7 @@ pub fn run(rounds: usize) -> anyhow::Result<()> {
     let mut py_out = serde_json::Value::Null;
     let mut stpr_times = [Vec::new(), Vec::new()];
     let mut stpr_rows = [String::new(), String::new()];
+    let mut cold_times = Vec::new();
     for _ in 0..rounds {
         // Interleaved, so both see the same machine load.
         let o = Command::new("python3")
@@ -58,6 +62,21 @@ pub fn run(rounds: usize) -> anyhow::Result<()> {
         );
         py_out = serde_json::from_slice(&o.stdout)?;
         python.push(py_out["total"].as_f64().unwrap_or(f64::NAN));
+        // Cold: the first plan of a process (a new sandbox, made untimed; no kept world
+        // or load), as a one-shot `stpr plan` does after its sandbox start-up.
+        {
+            stpr_planner::world::forget_kept_worlds();
+            let fresh = stpr_runtime::Sandbox::new()?;
+            let opts = PlanOptions {
+                sampling: Sampling::Certified,
+                body: Some(BodyModel::Cylinder),
+                ..Default::default()
+            };
+            let t = Instant::now();
+            let ran = plan_scenario(&path, &llm, &opts, &fresh)?;
+            cold_times.push(t.elapsed().as_secs_f64());
+            anyhow::ensure!(ran.report.mode == PlanMode::Certified, "not certified");
+        }
         for (i, body) in [BodyModel::Sphere, BodyModel::Cylinder]
             .into_iter()
             .enumerate()
@@ -102,8 +121,13 @@ pub fn run(rounds: usize) -> anyhow::Result<()> {
     );
     for (row, times) in stpr_rows.iter().zip(stpr_times) {
         let t = median(times);
-        println!("{row} {t:.3} s ({:.0}x faster) |", py / t);
+        println!("{row} {t:.4} s ({:.0}x faster) |", py / t);
     }
+    let cold = median(cold_times);
+    println!(
+        "| stpr certified A*, cylinder, cold (first plan in the process) | | | | {cold:.4} s ({:.0}x faster) |",
+        py / cold
+    );
     println!("\nCPython stages (last round): {py_out}");
     let _ = std::fs::remove_file(&input_file);
 

@@ -158,6 +158,8 @@ pub struct Predicate {
     /// The compiled module's instance, made at the first call and kept (see
     /// `evaluate_compiled`); dropped after a trap.
     compiled_live: Option<CompiledLive>,
+    /// What the guest printed during a kept load (there is no instance to ask).
+    kept_output: String,
 }
 
 /// A compiled predicate's store and instance between calls.
@@ -169,12 +171,44 @@ struct CompiledLive {
 /// Bytes per wasm page.
 const WASM_PAGE: usize = 64 << 10;
 
+/// A compiled predicate's load, kept by its sandbox (see `Inner::loads`): loading the
+/// same source again (validation and then planning, a plan repeated in one process)
+/// runs no guest code. Only successful compiled loads are kept, and a sandbox's limits
+/// never change, so a kept load is what loading again would give (fuel and memory are
+/// deterministic; a load that ran out of time is not kept). Its interpreted instance
+/// is made at the first interpreted call, if one comes.
+pub(crate) struct KeptLoad {
+    info: LoadInfo,
+    compiled: Arc<CompiledPredicate>,
+    compile_time: Option<Duration>,
+    audit: Audit,
+    spent: Duration,
+    output: String,
+}
+
+/// Loads kept per sandbox at most (then all are dropped rather than grow).
+const KEPT_LOADS: usize = 256;
+
+fn load_key(source: &str, object: Option<&str>, tier: Tier) -> [u8; 32] {
+    let mut h = Sha256::new();
+    for part in [
+        format!("{tier:?}").as_bytes(),
+        object.unwrap_or("").as_bytes(),
+        source.as_bytes(),
+    ] {
+        h.update((part.len() as u64).to_le_bytes());
+        h.update(part);
+    }
+    h.finalize().into()
+}
+
 /// When a predicate's [`Pristine`] state is taken: at the load for an interpreted
 /// predicate, at the first interpreted call for a compiled one, which most never make
 /// (comparing the guest's memory with a fresh instance's is most of a load's time).
 /// Either way it is taken from the load's own instance before any point ran on it.
 enum Snapshot {
-    /// Not taken yet; the load's instance is untouched.
+    /// Not taken yet; the load's instance is untouched, or there is none yet (a kept
+    /// load: the first interpreted call loads one, and it is taken from that).
     Pending,
     Taken(Pristine),
     /// None: later instances load the source again (slower, the same answers).
@@ -347,6 +381,33 @@ impl Predicate {
             box_queries: 0,
             box_fuel: 0,
         };
+        let key = load_key(source, object, tier);
+        if tier != Tier::Interpreted {
+            let kept = sandbox
+                .inner
+                .loads
+                .lock()
+                .ok()
+                .and_then(|k| k.get(&key).cloned());
+            if let Some(k) = kept {
+                return Ok(Predicate {
+                    sandbox,
+                    source: source.to_owned(),
+                    object: object.map(str::to_owned),
+                    info: k.info.clone(),
+                    live: None,
+                    audit: k.audit.clone(),
+                    fuel_samples: Default::default(),
+                    spent: k.spent,
+                    pristine: Snapshot::Pending,
+                    compiled: Some(k.compiled.clone()),
+                    compile_time: k.compile_time,
+                    interval: None,
+                    compiled_live: None,
+                    kept_output: k.output.clone(),
+                });
+            }
+        }
         let result = if object.is_some_and(has_unsafe_char) {
             Err((
                 Outcome::LoadError,
@@ -406,6 +467,22 @@ impl Predicate {
                     Some((c, t)) => (Some(c), Some(t)),
                     None => (None, None),
                 };
+                if let (Some(c), Ok(mut kept)) = (&compiled, sandbox.inner.loads.lock()) {
+                    if kept.len() >= KEPT_LOADS {
+                        kept.clear();
+                    }
+                    kept.insert(
+                        key,
+                        Arc::new(KeptLoad {
+                            info: info.clone(),
+                            compiled: c.clone(),
+                            compile_time,
+                            audit: audit.clone(),
+                            spent,
+                            output: String::from_utf8_lossy(&live.store.data().output).into_owned(),
+                        }),
+                    );
+                }
                 Ok(Predicate {
                     sandbox,
                     source: source.to_owned(),
@@ -420,6 +497,7 @@ impl Predicate {
                     compile_time,
                     interval: None,
                     compiled_live: None,
+                    kept_output: String::new(),
                 })
             }
             Err((outcome, message)) => {
@@ -479,10 +557,10 @@ impl Predicate {
     /// What the guest printed (capped by `Limits::output_bytes`) on its current
     /// instance. Guest text: escape it ([`crate::escape_for_terminal`]) before printing.
     pub fn output(&self) -> String {
-        self.live
-            .as_ref()
-            .map(|l| String::from_utf8_lossy(&l.store.data().output).into_owned())
-            .unwrap_or_default()
+        match &self.live {
+            Some(l) => String::from_utf8_lossy(&l.store.data().output).into_owned(),
+            None => self.kept_output.clone(),
+        }
     }
 
     /// Evaluates every point, on a fresh instance (see the module docs: no state
@@ -535,7 +613,9 @@ impl Predicate {
                 Some(live) if !live.used => {
                     Pristine::capture(&self.sandbox, live).map_or(Snapshot::Off, Snapshot::Taken)
                 }
-                _ => Snapshot::Off,
+                // A kept load: taken from the instance the loop below loads.
+                None => Snapshot::Pending,
+                Some(_) => Snapshot::Off,
             };
         }
         // A fresh instance for every call: the load's own is fresh until points ran.
@@ -578,7 +658,13 @@ impl Predicate {
                 };
                 batch_left = batch_left.saturating_sub(self.audit.load_fuel - before);
                 match reload {
-                    Ok(live) => self.live = Some(live),
+                    Ok(live) => {
+                        if matches!(self.pristine, Snapshot::Pending) {
+                            self.pristine = Pristine::capture(&self.sandbox, &live)
+                                .map_or(Snapshot::Off, Snapshot::Taken);
+                        }
+                        self.live = Some(live)
+                    }
                     Err((o, m)) => {
                         // The same source loaded before; failing now means a limit.
                         let kind = match o {
@@ -1800,6 +1886,48 @@ mod tests {
             e.count(|v| *v == Verdict::Error(PointError::NotRun)) > 0,
             "the batch never stopped"
         );
+    }
+
+    #[test]
+    fn a_kept_load_runs_no_guest_code_and_answers_as_the_first() {
+        let src = "def is_in_constraints_o(x, y, z):\n    return 1.0 / x > 0.5\ndef get_bounding_box_o():\n    return (0, 1, 0, 1, 0, 1)\n";
+        let sb = sandbox(Limits::default());
+        let mut first = sb.load(src, Some("o")).unwrap();
+        assert_eq!(first.tier(), TierUsed::Compiled);
+        let mut kept = sb.load(src, Some("o")).unwrap();
+        assert!(
+            first.live.is_some() && kept.live.is_none(),
+            "the second load ran the guest"
+        );
+        assert_eq!(kept.info(), first.info());
+        assert_eq!(kept.audit().load_fuel, first.audit().load_fuel);
+        assert!(kept.audit().load_fuel > 0);
+        // The error's explanation comes from the interpreted tier: a real load for the
+        // kept one, whose snapshot is taken from it.
+        let pts = [
+            [0.0, 0.5, 0.5],
+            [1.0, 0.0, 0.0],
+            [4.0, 0.0, 0.0],
+            [0.25, 0.0, 0.0],
+        ];
+        let (a, b) = (first.evaluate(&pts), kept.evaluate(&pts));
+        assert_eq!(a.verdicts, b.verdicts);
+        assert_eq!(a.message, b.message);
+        assert!(
+            a.message.as_deref().unwrap_or("").contains("ZeroDivision"),
+            "{:?}",
+            a.message
+        );
+        assert!(matches!(kept.pristine, Snapshot::Taken(_)));
+        assert_eq!(kept.evaluate(&pts).verdicts, a.verdicts);
+        // Another tier, another source or another object is another load.
+        let other = sb
+            .load_with_tier(src, Some("o"), Tier::Interpreted)
+            .unwrap();
+        assert!(other.live.is_some());
+        let other = sb.load(&src.replace("0.5", "0.25"), Some("o")).unwrap();
+        assert!(other.live.is_some());
+        assert!(sb.load(src, Some("p")).is_err());
     }
 
     #[test]

@@ -122,6 +122,9 @@ pub(crate) struct Inner {
     /// Compiled predicate modules by the sha256 of their IR: a predicate loaded again
     /// (fuzz, sampling, plans) skips Cranelift.
     pub compiled_cache: Mutex<HashMap<[u8; 32], Arc<CompiledPredicate>>>,
+    /// Compiled predicates' loads by the sha256 of (tier, object, source): see
+    /// `predicate::KeptLoad`.
+    pub loads: Mutex<HashMap<[u8; 32], Arc<crate::predicate::KeptLoad>>>,
     /// The artifact cache's directory (the interval guest is cached there too).
     cache_dir: Option<PathBuf>,
     /// The interval guest, compiled at the first box query of any predicate.
@@ -260,6 +263,7 @@ impl Sandbox {
                 compiled_linker,
                 fast_linker,
                 compiled_cache: Mutex::new(HashMap::new()),
+                loads: Mutex::new(HashMap::new()),
                 cache_dir: opts.cache_dir.clone(),
                 interval: OnceLock::new(),
                 _ticker: ticker,

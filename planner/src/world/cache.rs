@@ -72,6 +72,14 @@ pub fn load_world_cached(path: &Path, model_path: &ModelPath) -> Result<World, W
     Ok(world)
 }
 
+/// Drops every kept world (the next load of each reads its files again).
+pub fn forget_kept_worlds() {
+    KEPT_WORLDS
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .clear();
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
