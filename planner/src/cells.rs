@@ -166,6 +166,10 @@ pub struct Labeller<'r, 'a> {
     pub probe_min: f64,
     /// Box queries allowed per region in one search for a forbidden box.
     pub probe_budget: usize,
+    /// The same for the first search when a cell is labelled: most blockers are found
+    /// within a few queries, and a cell a route needs gets the full search later
+    /// ([`Labeller::deep_blockers`]).
+    pub quick_budget: usize,
     /// Box queries asked so far.
     pub box_queries: usize,
     /// Search the regions for blockers of cells that are not free (off: such cells
@@ -182,6 +186,7 @@ impl<'r, 'a> Labeller<'r, 'a> {
         statics: &'r Statics,
         probe_min: f64,
         probe_budget: usize,
+        quick_budget: usize,
     ) -> Labeller<'r, 'a> {
         Labeller {
             regions,
@@ -190,6 +195,7 @@ impl<'r, 'a> Labeller<'r, 'a> {
             planning_height: statics.planning_height(),
             probe_min,
             probe_budget,
+            quick_budget: quick_budget.min(probe_budget),
             box_queries: 0,
             search_blockers: true,
         }
@@ -252,7 +258,7 @@ impl Labeller<'_, '_> {
     /// longest side down to `probe_min`, at most `probe_budget` queries per region.
     pub fn region_blocker(&mut self, c: &Rect) -> Option<Blocker> {
         let all = vec![vec![false; self.regions.len()]];
-        self.region_blockers(std::slice::from_ref(c), &all)
+        self.region_blockers(std::slice::from_ref(c), &all, self.probe_budget)
             .remove(0)
     }
 
@@ -261,7 +267,12 @@ impl Labeller<'_, '_> {
     /// cell, so cannot block it). Each cell's search is the same depth-first search;
     /// the searches advance in lockstep so that each step asks a region about one box
     /// of every cell in a single batch (a box query crosses into the sandbox).
-    fn region_blockers(&mut self, cells: &[Rect], skip: &[Vec<bool>]) -> Vec<Option<Blocker>> {
+    fn region_blockers(
+        &mut self,
+        cells: &[Rect],
+        skip: &[Vec<bool>],
+        budget: usize,
+    ) -> Vec<Option<Blocker>> {
         let mut found: Vec<Option<Blocker>> = vec![None; cells.len()];
         let r = self.body.radius() - SLACK;
         if r <= 0.0 {
@@ -292,7 +303,7 @@ impl Labeller<'_, '_> {
                 let mut batch = Vec::new();
                 let mut owners = Vec::new();
                 for (si, (i, stack, asked)) in searches.iter_mut().enumerate() {
-                    if found[*i].is_some() || *asked >= self.probe_budget {
+                    if found[*i].is_some() || *asked >= budget {
                         continue;
                     }
                     while let Some(b) = stack.pop() {
@@ -347,6 +358,23 @@ impl Labeller<'_, '_> {
             }
         }
         found
+    }
+
+    /// Does labelling give cells the full blocker search (the quick one is as long)?
+    pub fn searches_fully(&self) -> bool {
+        self.search_blockers && self.quick_budget >= self.probe_budget
+    }
+
+    /// The full search ([`Labeller::probe_budget`] queries per region) for blockers of
+    /// cells that the quick search at labelling left MIXED, skipping for cell `i` the
+    /// regions set in `masks[i]` (they allow its whole neighbourhood).
+    pub fn deep_blockers(&mut self, cells: &[Rect], masks: &[u64]) -> Vec<Option<Blocker>> {
+        let n = self.regions.len();
+        let skip: Vec<Vec<bool>> = masks
+            .iter()
+            .map(|m| (0..n).map(|k| k < 64 && m & (1 << k) != 0).collect())
+            .collect();
+        self.region_blockers(cells, &skip, self.probe_budget)
     }
 
     /// Why the state at `(x, y)` is proved unsafe, if it is.
@@ -452,9 +480,10 @@ impl Labeller<'_, '_> {
             .collect();
         let open_cells: Vec<Rect> = open.iter().map(|&i| cells[i]).collect();
         let open_skip: Vec<Vec<bool>> = open.iter().map(|&i| allowed[i].clone()).collect();
+        let quick = self.quick_budget;
         for (i, b) in open
             .into_iter()
-            .zip(self.region_blockers(&open_cells, &open_skip))
+            .zip(self.region_blockers(&open_cells, &open_skip, quick))
         {
             if let Some(b) = b {
                 out[i] = (CellLabel::Blocked, Some(b));

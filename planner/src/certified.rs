@@ -49,6 +49,9 @@ pub struct CertifiedConfig {
     pub probe_min: f64,
     /// Box queries per region per blocker search.
     pub probe_budget: usize,
+    /// Box queries per region in the first, quick blocker search of a new cell (the
+    /// full search comes when a route needs the cell, before it is split).
+    pub quick_probe_budget: usize,
     /// Rounds of splitting the MIXED cells along a found corridor, for a shorter path.
     pub tighten_rounds: usize,
 }
@@ -61,6 +64,7 @@ impl Default for CertifiedConfig {
             time_limit: Duration::from_secs(30),
             probe_min: 1e-4,
             probe_budget: 150,
+            quick_probe_budget: 8,
             tighten_rounds: 3,
         }
     }
@@ -288,6 +292,8 @@ struct Leaf {
     /// Regions (bit k) that allow this cell's whole neighbourhood: its children's too.
     allowed: u64,
     blocker: Option<Blocker>,
+    /// Had the full blocker search, or needs none (not MIXED).
+    searched: bool,
     /// Index of its first child once split (the four are consecutive); `NONE` while a leaf.
     kids: usize,
 }
@@ -444,6 +450,7 @@ impl Tree {
                 rect,
                 label,
                 allowed,
+                searched: label != CellLabel::Mixed || lab.searches_fully(),
                 blocker,
                 kids: NONE,
             });
@@ -556,6 +563,34 @@ fn route(
         }
     }
     None
+}
+
+/// The full blocker search for the MIXED cells among `cells` that had only the quick
+/// one (see [`CertifiedConfig::quick_probe_budget`]). Did it block any?
+fn deepen(tree: &mut Tree, lab: &mut Labeller, cells: &[usize]) -> bool {
+    if !lab.search_blockers {
+        return false;
+    }
+    let shallow: Vec<usize> = cells
+        .iter()
+        .copied()
+        .filter(|&l| tree.leaves[l].label == CellLabel::Mixed && !tree.leaves[l].searched)
+        .collect();
+    if shallow.is_empty() {
+        return false;
+    }
+    let rects: Vec<Rect> = shallow.iter().map(|&l| tree.leaves[l].rect).collect();
+    let masks: Vec<u64> = shallow.iter().map(|&l| tree.leaves[l].allowed).collect();
+    let mut blocked = false;
+    for (&l, b) in shallow.iter().zip(lab.deep_blockers(&rects, &masks)) {
+        tree.leaves[l].searched = true;
+        if let Some(b) = b {
+            tree.leaves[l].label = CellLabel::Blocked;
+            tree.leaves[l].blocker = Some(b);
+            blocked = true;
+        }
+    }
+    blocked
 }
 
 /// Leaves reachable from `starts` through leaves whose label passes `ok`.
@@ -685,6 +720,7 @@ pub fn plan_certified(
         problem.statics,
         cfg.probe_min,
         cfg.probe_budget,
+        cfg.quick_probe_budget,
     );
     let b = problem.bounds;
     let (s, g) = ((start.x, start.y), (goal.x, goal.y));
@@ -821,6 +857,7 @@ pub fn plan_certified(
             rect,
             label,
             allowed,
+            searched: label != CellLabel::Mixed || lab.searches_fully(),
             blocker,
             kids: NONE,
         });
@@ -937,6 +974,11 @@ pub fn plan_certified(
             };
             return finish(st, &lab, Some(&tree), rounds);
         };
+        // The route's MIXED cells that had only the quick search get the full one
+        // before any is split; one found blocked sends the next round round it.
+        if deepen(&mut tree, &mut lab, &best) {
+            continue;
+        }
         let on_route: Vec<usize> = best
             .iter()
             .copied()
@@ -949,8 +991,13 @@ pub fn plan_certified(
             .collect();
         if todo.is_empty() {
             // The best route is stuck on minimum-size cells: refine the rest of the
-            // component that separates or joins start and goal.
-            todo = reachable(&tree, &sl, open)
+            // component that separates or joins start and goal, after the full blocker
+            // search of its cells (a blocked one may already separate them).
+            let component = reachable(&tree, &sl, open);
+            if deepen(&mut tree, &mut lab, &component) {
+                continue;
+            }
+            todo = component
                 .into_iter()
                 .filter(|&l| splittable(&tree, l))
                 .collect();

@@ -174,6 +174,72 @@ fn corridor_walls() -> Vec<(String, Shape)> {
     vec![("south".into(), wall(0.5)), ("north".into(), wall(2.5))]
 }
 
+/// The first blocker search of a cell is short and a cell a route needs gets the full
+/// one later: that moves work, never an answer. Every problem here is decided the same
+/// way with a quick search of 1, 8 or the full 150 queries.
+#[test]
+fn the_quick_blocker_search_changes_no_answer() {
+    let walls = corridor_walls();
+    for quick in [150, 8, 1] {
+        let c = CertifiedConfig {
+            quick_probe_budget: quick,
+            ..cfg(0.005)
+        };
+        // A 2 mm sheet across the only passage: infeasible.
+        let mut sheet = Slab([2.999, 3.001, 1.0, 2.0, -5.0, 5.0]).region("sheet");
+        let r = plan(
+            [0.0, 6.0, 0.0, 3.0],
+            &walls,
+            &mut [&mut sheet],
+            sphere(),
+            (1.0, 1.5),
+            (5.0, 1.5),
+            &c,
+        );
+        assert_eq!(r.status.name(), "infeasible", "quick {quick}: the sheet");
+        // A ring round the goal: infeasible.
+        let mut ring = Ring {
+            c: (5.0, 3.0),
+            r_in: 1.0,
+            r_out: 1.01,
+        }
+        .region("ring");
+        let r = plan(
+            [0.0, 8.0, 0.0, 6.0],
+            &[],
+            &mut [&mut ring],
+            sphere(),
+            (1.0, 1.0),
+            (5.0, 3.0),
+            &c,
+        );
+        assert_eq!(r.status.name(), "infeasible", "quick {quick}: the ring");
+        // A door 2R + 1 cm wide between two slabs: found at 1 mm cells (at 5 mm cells
+        // it is undecided whatever the search), and the path keeps R.
+        let c = CertifiedConfig {
+            quick_probe_budget: quick,
+            ..cfg(0.001)
+        };
+        let w = 2.0 * R + 0.01;
+        let south = Slab([2.8, 3.2, 0.0, 1.5 - w / 2.0, -5.0, 5.0]);
+        let north = Slab([2.8, 3.2, 1.5 + w / 2.0, 3.0, -5.0, 5.0]);
+        let (mut a, mut b) = (south.region("south"), north.region("north"));
+        let r = plan(
+            [0.0, 6.0, 0.0, 3.0],
+            &[],
+            &mut [&mut a, &mut b],
+            sphere(),
+            (1.0, 1.5),
+            (5.0, 1.5),
+            &c,
+        );
+        assert_eq!(r.status.name(), "found", "quick {quick}: the door");
+        check_found(&r, (1.0, 1.5), (5.0, 1.5), [0.0, 6.0, 0.0, 3.0], &|p| {
+            south.distance(p).min(north.distance(p))
+        });
+    }
+}
+
 #[test]
 fn sheets_across_the_only_passage_are_proved_infeasible() {
     let walls = corridor_walls();
