@@ -1,6 +1,7 @@
 //! Plans one scenario over and over in the certified mode, stage by stage, for a
 //! profiler: `cargo run --release --example plan_hot -- scenarios/tb3_house_fireplace.toml 50 [stage]`
-//! where stage is `all` (default), `world`, `generate`, `load` or `run`.
+//! where stage is `all` (default), `sphere` (all, the sphere body), `world`, `generate`,
+//! `load` or `run`.
 use std::path::Path;
 use std::time::Instant;
 
@@ -51,6 +52,15 @@ fn main() -> anyhow::Result<()> {
                 times.push(t.elapsed().as_secs_f64());
                 continue;
             }
+            "sphere" => drop(plan_scenario(
+                path,
+                &llm,
+                &PlanOptions {
+                    body: Some(stpr::scenario::BodyModel::Sphere),
+                    ..opts.clone()
+                },
+                &sandbox,
+            )?),
             _ => drop(plan_scenario(path, &llm, &opts, &sandbox)?),
         }
         times.push(t.elapsed().as_secs_f64());

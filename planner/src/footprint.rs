@@ -63,6 +63,13 @@ impl Poly {
     }
 }
 
+/// `sqrt(dx² + dy²)`, as [`crate::cells::dist`]: within an ulp of `hypot` at world
+/// scales and several times faster; the cells' `SLACK` covers the ulp.
+#[inline]
+fn plane_dist(dx: f64, dy: f64) -> f64 {
+    (dx * dx + dy * dy).sqrt()
+}
+
 fn area2(c: &[[f64; 2]]) -> f64 {
     let mut a = 0.0;
     for i in 0..c.len() {
@@ -80,7 +87,7 @@ fn segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     } else {
         0.0
     };
-    (p[0] - a[0] - t * d[0]).hypot(p[1] - a[1] - t * d[1])
+    plane_dist(p[0] - a[0] - t * d[0], p[1] - a[1] - t * d[1])
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -109,7 +116,7 @@ impl Box2 {
     fn distance(&self, p: [f64; 2]) -> f64 {
         let dx = (self.min[0] - p[0]).max(p[0] - self.max[0]).max(0.0);
         let dy = (self.min[1] - p[1]).max(p[1] - self.max[1]).max(0.0);
-        dx.hypot(dy)
+        plane_dist(dx, dy)
     }
     fn contains(&self, p: [f64; 2]) -> bool {
         (0..2).all(|a| p[a] >= self.min[a] && p[a] <= self.max[a])
@@ -342,7 +349,7 @@ impl Footprint {
     pub(crate) fn distance(&self, p: &Point, cap: f64) -> f64 {
         match self {
             Footprint::Empty => f64::INFINITY,
-            Footprint::Disc { c, r } => ((p.x - c[0]).hypot(p.y - c[1]) - r).max(0.0),
+            Footprint::Disc { c, r } => (plane_dist(p.x - c[0], p.y - c[1]) - r).max(0.0),
             Footprint::Polygons { bvh, solids, z_mid } => {
                 let q = [p.x, p.y];
                 let d = bvh.nearest(q, cap);

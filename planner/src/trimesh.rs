@@ -17,11 +17,103 @@ use parry3d_f64::shape::TriMesh;
 
 use crate::geometry::{Aabb, Point, Vector};
 
-/// One closed connected component: its triangles (indices into the mesh) and box.
+/// One closed connected component: its triangles (indices into the mesh), box, and
+/// the triangles binned by their extent across the inside test's ray.
 #[derive(Clone)]
 pub(crate) struct ClosedPart {
     pub(crate) triangles: Vec<u32>,
     pub(crate) aabb: Aabb,
+    bins: RayBins,
+}
+
+/// The inside test's ray runs along +x with a slight slope (see [`RAY`]); a triangle it
+/// crosses must overlap, in y and z, the strip the ray sweeps inside the part's box.
+/// Triangles are binned on a grid over (y, z) by their (padded) extents, so a test asks
+/// only the triangles in the bins under that strip; the others cannot be crossed, and
+/// the count, hence the answer, is the same as over all of them.
+#[derive(Clone)]
+struct RayBins {
+    origin: [f64; 2],
+    side: [f64; 2],
+    n: [usize; 2],
+    /// Positions in `ClosedPart::triangles`, per bin (y major).
+    bins: Vec<Vec<u32>>,
+}
+
+/// The inside test's ray direction: unlikely to graze an edge or a vertex of
+/// axis-aligned geometry.
+const RAY: [f64; 3] = [1.0, 0.000_713_7, 0.000_391_3];
+/// Metres added around every extent, far above the rounding of the ray test.
+const RAY_PAD: f64 = 1e-7;
+/// Bins per axis at most.
+const RAY_BINS: usize = 64;
+
+impl RayBins {
+    fn new(corners: &[[Point; 3]], aabb: &Aabb) -> RayBins {
+        let per_axis = ((corners.len() as f64 / 2.0).sqrt().ceil() as usize).clamp(1, RAY_BINS);
+        let origin = [aabb.min.y - RAY_PAD, aabb.min.z - RAY_PAD];
+        let span = [
+            aabb.max.y - aabb.min.y + 2.0 * RAY_PAD,
+            aabb.max.z - aabb.min.z + 2.0 * RAY_PAD,
+        ];
+        let n = [per_axis, per_axis];
+        let side = [span[0] / n[0] as f64, span[1] / n[1] as f64];
+        let mut b = RayBins {
+            origin,
+            side,
+            n,
+            bins: vec![Vec::new(); n[0] * n[1]],
+        };
+        for (k, t) in corners.iter().enumerate() {
+            let lo = |a: usize| t.iter().map(|p| p[a]).fold(f64::INFINITY, f64::min) - RAY_PAD;
+            let hi = |a: usize| t.iter().map(|p| p[a]).fold(f64::NEG_INFINITY, f64::max) + RAY_PAD;
+            let (j0, j1) = b.range(0, lo(1), hi(1));
+            let (i0, i1) = b.range(1, lo(2), hi(2));
+            for j in j0..=j1 {
+                for i in i0..=i1 {
+                    b.bins[j * n[1] + i].push(k as u32);
+                }
+            }
+        }
+        b
+    }
+
+    /// The bins along axis `a` (0: y, 1: z) that `[lo, hi]` overlaps, clamped.
+    fn range(&self, a: usize, lo: f64, hi: f64) -> (usize, usize) {
+        let f = |v: f64| {
+            let k = ((v - self.origin[a]) / self.side[a]).floor();
+            if k.is_nan() || k < 0.0 {
+                0
+            } else {
+                (k as usize).min(self.n[a] - 1)
+            }
+        };
+        (f(lo), f(hi))
+    }
+
+    /// Positions of the triangles the ray from `p` can cross inside `aabb`, sorted.
+    fn candidates(&self, p: &Point, aabb: &Aabb) -> Vec<u32> {
+        let reach = aabb.max.x - p.x;
+        if reach.is_nan() || reach < 0.0 {
+            return Vec::new();
+        }
+        let (y0, y1) = (p.y - RAY_PAD, p.y + RAY[1] * reach + RAY_PAD);
+        let (z0, z1) = (p.z - RAY_PAD, p.z + RAY[2] * reach + RAY_PAD);
+        if y1 < aabb.min.y || y0 > aabb.max.y || z1 < aabb.min.z || z0 > aabb.max.z {
+            return Vec::new();
+        }
+        let (j0, j1) = self.range(0, y0, y1);
+        let (i0, i1) = self.range(1, z0, z1);
+        let mut out = Vec::new();
+        for j in j0..=j1 {
+            for i in i0..=i1 {
+                out.extend_from_slice(&self.bins[j * self.n[1] + i]);
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
 }
 
 /// A triangle mesh placed in the world (scale and pose applied).
@@ -136,13 +228,13 @@ impl TriangleMesh {
     }
 
     pub(crate) fn inside_part(&self, part: &ClosedPart, p: &Point) -> bool {
-        // An even-odd count along a ray whose direction is unlikely to graze an edge or
-        // a vertex of axis-aligned geometry.
-        let dir = Vector::new(1.0, 0.000_713_7, 0.000_391_3);
+        // An even-odd count along the ray, over the triangles it can cross.
+        let dir = Vector::new(RAY[0], RAY[1], RAY[2]);
         let hits = part
-            .triangles
-            .iter()
-            .filter(|&&t| ray_hits(p, &dir, &self.triangle(t as usize)))
+            .bins
+            .candidates(p, &part.aabb)
+            .into_iter()
+            .filter(|&k| ray_hits(p, &dir, &self.triangle(part.triangles[k as usize] as usize)))
             .count();
         hits % 2 == 1
     }
@@ -269,9 +361,15 @@ fn components(v: &[Point], tris: &[[u32; 3]]) -> (usize, Vec<ClosedPart>) {
                     .flat_map(|&t| tris[t as usize].iter().map(|&k| &v[k as usize])),
             )
             .expect("a component has triangles");
+            let corners: Vec<[Point; 3]> = ts
+                .iter()
+                .map(|&t| tris[t as usize].map(|k| v[k as usize]))
+                .collect();
+            let bins = RayBins::new(&corners, &aabb);
             closed.push(ClosedPart {
                 triangles: ts,
                 aabb,
+                bins,
             });
         }
     }
@@ -310,6 +408,65 @@ pub fn box_triangles(size: &Vector) -> (Vec<Point>, Vec<[u32; 3]>) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The binned inside test counts the same crossings as a scan of every triangle.
+    #[test]
+    fn the_binned_inside_test_agrees_with_counting_every_triangle() {
+        // A closed, finely tessellated ball (a UV sphere) and a closed box.
+        let (mut v, mut t) = (Vec::new(), Vec::new());
+        let (rings, segs) = (24usize, 48usize);
+        v.push(Point::new(0.0, 0.0, 1.0));
+        for i in 1..rings {
+            let th = std::f64::consts::PI * i as f64 / rings as f64;
+            for j in 0..segs {
+                let ph = 2.0 * std::f64::consts::PI * j as f64 / segs as f64;
+                v.push(Point::new(
+                    th.sin() * ph.cos(),
+                    th.sin() * ph.sin(),
+                    th.cos(),
+                ));
+            }
+        }
+        v.push(Point::new(0.0, 0.0, -1.0));
+        let at = |i: usize, j: usize| (1 + (i - 1) * segs + j % segs) as u32;
+        for j in 0..segs {
+            t.push([0, at(1, j), at(1, j + 1)]);
+            t.push([(v.len() - 1) as u32, at(rings - 1, j + 1), at(rings - 1, j)]);
+        }
+        for i in 1..rings - 1 {
+            for j in 0..segs {
+                t.push([at(i, j), at(i + 1, j), at(i + 1, j + 1)]);
+                t.push([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
+            }
+        }
+        let ball = TriangleMesh::new(v, t).unwrap();
+        let (bv, bt) = box_triangles(&Vector::new(2.0, 1.0, 0.5));
+        let cube = TriangleMesh::new(bv, bt).unwrap();
+        let dir = Vector::new(RAY[0], RAY[1], RAY[2]);
+        let mut inside = 0;
+        for m in [&ball, &cube] {
+            assert_eq!(m.closed_component_count(), 1);
+            let part = &m.closed_parts()[0];
+            let mut rng = 0x2545_f491_4f6c_dd1du64;
+            let mut next = || {
+                rng ^= rng << 13;
+                rng ^= rng >> 7;
+                rng ^= rng << 17;
+                (rng >> 11) as f64 / (1u64 << 53) as f64 * 2.6 - 1.3
+            };
+            for _ in 0..4000 {
+                let p = Point::new(next(), next(), next());
+                let all = part
+                    .triangles
+                    .iter()
+                    .filter(|&&k| ray_hits(&p, &dir, &m.triangle(k as usize)))
+                    .count();
+                assert_eq!(m.inside_part(part, &p), all % 2 == 1, "{p:?}");
+                inside += usize::from(all % 2 == 1);
+            }
+        }
+        assert!(inside > 1000, "too few points inside: {inside}");
+    }
 
     #[test]
     fn a_closed_box_has_an_inside_and_an_open_one_does_not() {
