@@ -291,7 +291,7 @@ struct Leaf {
     label: CellLabel,
     /// Regions (bit k) that allow this cell's whole neighbourhood: its children's too.
     allowed: u64,
-    blocker: Option<Blocker>,
+    blocker: Option<Box<Blocker>>,
     /// Had the full blocker search, or needs none (not MIXED).
     searched: bool,
     /// Index of its first child once split (the four are consecutive); `NONE` while a leaf.
@@ -446,6 +446,7 @@ impl Tree {
             self.leaves[l].kids = base + 4 * i;
         }
         for (rect, (label, blocker, allowed)) in kids.into_iter().zip(labels) {
+            let blocker = blocker.map(Box::new);
             self.add(Leaf {
                 rect,
                 label,
@@ -469,7 +470,7 @@ fn l_home(t: &Tree, a: Rect) -> usize {
 /// and checks the parameter intervals cover `[0, 1]` without a gap.
 pub fn segment_covered(a: (f64, f64), b: (f64, f64), cells: &[Rect]) -> bool {
     let mut spans: Vec<(f64, f64)> = cells.iter().filter_map(|c| clip(a, b, c)).collect();
-    spans.sort_by(|x, y| x.0.total_cmp(&y.0));
+    spans.sort_unstable_by(|x, y| x.0.total_cmp(&y.0));
     let mut reach = 0.0f64;
     let mut started = false;
     for (t0, t1) in spans {
@@ -586,7 +587,7 @@ fn deepen(tree: &mut Tree, lab: &mut Labeller, cells: &[usize]) -> bool {
         tree.leaves[l].searched = true;
         if let Some(b) = b {
             tree.leaves[l].label = CellLabel::Blocked;
-            tree.leaves[l].blocker = Some(b);
+            tree.leaves[l].blocker = Some(Box::new(b));
             blocked = true;
         }
     }
@@ -853,6 +854,7 @@ pub fn plan_certified(
         y: ys,
     };
     for (rect, (label, blocker, allowed)) in rects.into_iter().zip(labels) {
+        let blocker = blocker.map(Box::new);
         tree.add(Leaf {
             rect,
             label,
@@ -877,7 +879,7 @@ pub fn plan_certified(
         {
             let st = CertifiedStatus::InvalidStart {
                 reason: "the start lies in a blocked cell".into(),
-                blocker: tree.leaves[l].blocker.clone(),
+                blocker: tree.leaves[l].blocker.as_deref().cloned(),
             };
             return finish(st, &lab, Some(&tree), rounds);
         }
@@ -887,7 +889,7 @@ pub fn plan_certified(
         {
             let st = CertifiedStatus::InvalidGoal {
                 reason: "the goal lies in a blocked cell".into(),
-                blocker: tree.leaves[l].blocker.clone(),
+                blocker: tree.leaves[l].blocker.as_deref().cloned(),
             };
             return finish(st, &lab, Some(&tree), rounds);
         }
@@ -956,7 +958,7 @@ pub fn plan_certified(
             for &l in &comp {
                 for m in tree.neighbours(l) {
                     if !compset.contains(&m) && wall_seen.insert(m) {
-                        if let Some(bl) = &tree.leaves[m].blocker {
+                        if let Some(bl) = tree.leaves[m].blocker.as_deref() {
                             wall.push((tree.leaves[m].rect, bl.clone()));
                         }
                     }

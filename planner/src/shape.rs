@@ -140,6 +140,15 @@ impl Shape {
             Shape::Mesh { mesh, .. } => mesh.distance(p),
         }
     }
+
+    /// [`Shape::distance`] when it is below `cap`, else `cap` (a mesh's search stops at
+    /// `cap`; the other shapes cost the same either way).
+    pub fn distance_capped(&self, p: &Point, cap: f64) -> f64 {
+        match self {
+            Shape::Mesh { mesh, .. } => mesh.distance_capped(p, cap),
+            _ => self.distance(p).min(cap),
+        }
+    }
 }
 
 #[cfg(test)]
@@ -188,5 +197,27 @@ mod tests {
             radius: 1.0,
         };
         assert!((s.distance(&Point::new(0.0, 3.0, 0.0)) - 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_capped_distance_is_exact_below_the_cap() {
+        let (v, t) = crate::trimesh::box_triangles(&Vector::new(2.0, 1.0, 0.5));
+        let m = Shape::mesh(v, t).unwrap();
+        for k in 0..400 {
+            let p = Point::new(
+                (k % 20) as f64 * 0.31 - 3.0,
+                (k / 20) as f64 * 0.27 - 2.5,
+                0.1,
+            );
+            let d = m.distance(&p);
+            for cap in [0.05, 0.5, 1.0, 10.0] {
+                let c = m.distance_capped(&p, cap);
+                if d < cap {
+                    assert!((c - d).abs() < 1e-12, "{p:?} {cap}: {c} vs {d}");
+                } else {
+                    assert_eq!(c, cap, "{p:?} {cap}: {c} vs {d}");
+                }
+            }
+        }
     }
 }

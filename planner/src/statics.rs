@@ -188,7 +188,9 @@ impl Statics {
             (_, None) => f64::INFINITY,
             (_, Some(b)) if far(b) => cap,
             (Some(f), _) => f.distance(&Point::new(x, y, 0.0), cap),
-            (None, _) => st.shape.distance(&Point::new(x, y, self.planning_height)),
+            (None, _) => st
+                .shape
+                .distance_capped(&Point::new(x, y, self.planning_height), cap),
         }
     }
 

@@ -239,6 +239,20 @@ impl TriangleMesh {
         hits % 2 == 1
     }
 
+    /// [`TriangleMesh::distance`] when it is below `cap`, else `cap`: the search of
+    /// the hierarchy stops at `cap`.
+    pub fn distance_capped(&self, p: &Point, cap: f64) -> f64 {
+        if self.contains(p) {
+            return 0.0;
+        }
+        match &self.surface {
+            Some(s) => s
+                .project_local_point_with_max_dist(p, false, cap)
+                .map_or(cap, |proj| (proj.point - p).norm().min(cap)),
+            None => self.distance(p).min(cap),
+        }
+    }
+
     /// Euclidean distance from `p` to the mesh: 0 inside a closed component, else to
     /// the nearest triangle.
     pub fn distance(&self, p: &Point) -> f64 {
