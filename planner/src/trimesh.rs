@@ -461,13 +461,9 @@ mod tests {
         for m in [&ball, &cube] {
             assert_eq!(m.closed_component_count(), 1);
             let part = &m.closed_parts()[0];
-            let mut rng = 0x2545_f491_4f6c_dd1du64;
-            let mut next = || {
-                rng ^= rng << 13;
-                rng ^= rng >> 7;
-                rng ^= rng << 17;
-                (rng >> 11) as f64 / (1u64 << 53) as f64 * 2.6 - 1.3
-            };
+            use rand::{Rng, SeedableRng};
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+            let mut next = || rng.random_range(-1.3..1.3);
             for _ in 0..4000 {
                 let p = Point::new(next(), next(), next());
                 let all = part
