@@ -300,6 +300,26 @@ struct Leaf {
 
 const NONE: usize = usize::MAX;
 
+impl Leaf {
+    /// Not split (yet).
+    fn is_leaf(&self) -> bool {
+        self.kids == NONE
+    }
+
+    /// A new leaf with what [`Labeller::label`] said of it.
+    fn new(rect: Rect, labelled: (CellLabel, Option<Blocker>, u64), lab: &Labeller) -> Leaf {
+        let (label, blocker, allowed) = labelled;
+        Leaf {
+            rect,
+            label,
+            allowed,
+            searched: label != CellLabel::Mixed || lab.searches_fully(),
+            blocker: blocker.map(Box::new),
+            kids: NONE,
+        }
+    }
+}
+
 /// The cells as a forest of quadtrees, one per cell of the initial grid: leaf `k < nx *
 /// ny` is the root of initial cell `k`, and a split cell keeps its place with its four
 /// children appended. Split midpoints are computed once, so cells that share an edge
@@ -315,7 +335,7 @@ struct Tree {
 
 impl Tree {
     fn alive(&self, l: usize) -> bool {
-        self.leaves[l].kids == NONE
+        self.leaves[l].is_leaf()
     }
 
     fn home_of(&self, px: f64, py: f64) -> Vec<usize> {
@@ -348,10 +368,6 @@ impl Tree {
         }
         out.sort_unstable();
         out
-    }
-
-    fn add(&mut self, leaf: Leaf) {
-        self.leaves.push(leaf);
     }
 
     /// Leaves sharing an edge segment of positive length with leaf `l`, in creation
@@ -445,16 +461,8 @@ impl Tree {
         for (i, &l) in ls.iter().enumerate() {
             self.leaves[l].kids = base + 4 * i;
         }
-        for (rect, (label, blocker, allowed)) in kids.into_iter().zip(labels) {
-            let blocker = blocker.map(Box::new);
-            self.add(Leaf {
-                rect,
-                label,
-                allowed,
-                searched: label != CellLabel::Mixed || lab.searches_fully(),
-                blocker,
-                kids: NONE,
-            });
+        for (rect, labelled) in kids.into_iter().zip(labels) {
+            self.leaves.push(Leaf::new(rect, labelled, lab));
         }
     }
 }
@@ -739,11 +747,11 @@ pub fn plan_certified(
             free_cells = t
                 .leaves
                 .iter()
-                .filter(|l| l.kids == NONE && l.label == CellLabel::Free)
+                .filter(|l| l.is_leaf() && l.label == CellLabel::Free)
                 .map(|l| l.rect)
                 .collect();
             st.min_cell = f64::INFINITY;
-            for l in t.leaves.iter().filter(|l| l.kids == NONE) {
+            for l in t.leaves.iter().filter(|l| l.is_leaf()) {
                 st.cells += 1;
                 st.min_cell = st.min_cell.min(l.rect.size());
                 match l.label {
@@ -853,16 +861,8 @@ pub fn plan_certified(
         x: xs,
         y: ys,
     };
-    for (rect, (label, blocker, allowed)) in rects.into_iter().zip(labels) {
-        let blocker = blocker.map(Box::new);
-        tree.add(Leaf {
-            rect,
-            label,
-            allowed,
-            searched: label != CellLabel::Mixed || lab.searches_fully(),
-            blocker,
-            kids: NONE,
-        });
+    for (rect, labelled) in rects.into_iter().zip(labels) {
+        tree.leaves.push(Leaf::new(rect, labelled, &lab));
     }
 
     let splittable = |t: &Tree, l: usize| {
@@ -918,7 +918,7 @@ pub fn plan_certified(
                     .collect();
                 todo.sort_unstable();
                 todo.dedup();
-                let alive = tree.leaves.iter().filter(|l| l.kids == NONE).count();
+                let alive = tree.leaves.iter().filter(|l| l.is_leaf()).count();
                 if todo.is_empty()
                     || alive + 3 * todo.len() > cfg.max_cells
                     || t0.elapsed() > cfg.time_limit
@@ -1004,7 +1004,7 @@ pub fn plan_certified(
                 .filter(|&l| splittable(&tree, l))
                 .collect();
         }
-        let alive = tree.leaves.iter().filter(|l| l.kids == NONE).count();
+        let alive = tree.leaves.iter().filter(|l| l.is_leaf()).count();
         let out_of = if todo.is_empty() {
             Some(format!(
                 "every MIXED cell in the way is at the minimum size {} m",

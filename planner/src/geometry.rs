@@ -142,6 +142,17 @@ impl Aabb {
     }
 }
 
+/// The cell of a uniform grid (cells of `side` from `origin`, `n` of them) holding
+/// `v`, clamped into the grid (a NaN goes to the first cell).
+pub(crate) fn grid_cell(v: f64, origin: f64, side: f64, n: usize) -> usize {
+    let k = ((v - origin) / side).floor();
+    if k.is_nan() || k < 0.0 {
+        0
+    } else {
+        (k as usize).min(n - 1)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -12,7 +12,7 @@
 
 use crate::body::Body;
 use crate::footprint::Footprint;
-use crate::geometry::{Aabb, Point};
+use crate::geometry::{grid_cell, Aabb, Point};
 use crate::shape::Shape;
 
 /// Buckets per side at most (a world 100 m wide gets 1.6 m buckets).
@@ -133,15 +133,10 @@ impl Statics {
 
     /// The bucket holding `(x, y)`, clamped into the grid.
     fn bucket(&self, x: f64, y: f64) -> (usize, usize) {
-        let f = |v: f64, o: f64, n: usize| {
-            let k = ((v - o) / self.side).floor();
-            if k.is_nan() || k < 0.0 {
-                0
-            } else {
-                (k as usize).min(n - 1)
-            }
-        };
-        (f(x, self.origin[0], self.nx), f(y, self.origin[1], self.ny))
+        (
+            grid_cell(x, self.origin[0], self.side, self.nx),
+            grid_cell(y, self.origin[1], self.side, self.ny),
+        )
     }
 
     /// Calls `visit(i)` once for each shape whose plane box meets the square of

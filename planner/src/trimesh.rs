@@ -15,7 +15,7 @@ use std::fmt;
 use parry3d_f64::query::PointQuery;
 use parry3d_f64::shape::TriMesh;
 
-use crate::geometry::{Aabb, Point, Vector};
+use crate::geometry::{grid_cell, Aabb, Point, Vector};
 
 /// One closed connected component: its triangles (indices into the mesh), box, and
 /// the triangles binned by their extent across the inside test's ray.
@@ -80,14 +80,7 @@ impl RayBins {
 
     /// The bins along axis `a` (0: y, 1: z) that `[lo, hi]` overlaps, clamped.
     fn range(&self, a: usize, lo: f64, hi: f64) -> (usize, usize) {
-        let f = |v: f64| {
-            let k = ((v - self.origin[a]) / self.side[a]).floor();
-            if k.is_nan() || k < 0.0 {
-                0
-            } else {
-                (k as usize).min(self.n[a] - 1)
-            }
-        };
+        let f = |v: f64| grid_cell(v, self.origin[a], self.side[a], self.n[a]);
         (f(lo), f(hi))
     }
 

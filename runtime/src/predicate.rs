@@ -5,8 +5,8 @@
 //! Every [`Predicate::evaluate`] call starts from a fresh instance (the load's own
 //! instance for the first call; after that a new instance given the memory image
 //! of the load's instance before any point ran on it, see `Pristine` and `Snapshot`,
-//! or if there is none one that loads the source again), so nothing a predicate does in one call, such as counting its calls,
-//! can change its answers in a later one. Within one call the points share one
+//! or if there is none one that loads the source again), so nothing a predicate does
+//! in one call, such as counting its calls, can change its answers in a later one. Within one call the points share one
 //! instance (until a trap replaces it): a predicate that keeps state can make a point's
 //! answer depend on the points before it in the same call. The compiled tier is
 //! different by construction: its code cannot keep state, so its one instance serves
@@ -213,6 +213,13 @@ enum Snapshot {
     Taken(Pristine),
     /// None: later instances load the source again (slower, the same answers).
     Off,
+}
+
+impl Snapshot {
+    /// The snapshot of `live`, an instance no point has run on.
+    fn of(sandbox: &Sandbox, live: &Live) -> Snapshot {
+        Pristine::capture(sandbox, live).map_or(Snapshot::Off, Snapshot::Taken)
+    }
 }
 
 /// A predicate's state right after its load, as the linear-memory pages that differ
@@ -449,7 +456,7 @@ impl Predicate {
                 };
                 let pristine = match compiled {
                     Some(_) => Snapshot::Pending,
-                    None => Pristine::capture(&sandbox, &live).map_or(Snapshot::Off, Snapshot::Taken),
+                    None => Snapshot::of(&sandbox, &live),
                 };
                 Ok((live, info, pristine, compiled))
             })
@@ -610,9 +617,7 @@ impl Predicate {
         let deadline_text = |i: usize| call.text(i, n);
         if matches!(self.pristine, Snapshot::Pending) {
             self.pristine = match &self.live {
-                Some(live) if !live.used => {
-                    Pristine::capture(&self.sandbox, live).map_or(Snapshot::Off, Snapshot::Taken)
-                }
+                Some(live) if !live.used => Snapshot::of(&self.sandbox, live),
                 // A kept load: taken from the instance the loop below loads.
                 None => Snapshot::Pending,
                 Some(_) => Snapshot::Off,
@@ -660,8 +665,7 @@ impl Predicate {
                 match reload {
                     Ok(live) => {
                         if matches!(self.pristine, Snapshot::Pending) {
-                            self.pristine = Pristine::capture(&self.sandbox, &live)
-                                .map_or(Snapshot::Off, Snapshot::Taken);
+                            self.pristine = Snapshot::of(&self.sandbox, &live);
                         }
                         self.live = Some(live)
                     }
