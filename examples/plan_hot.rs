@@ -1,6 +1,7 @@
 //! Plans one scenario over and over in the certified mode, stage by stage, for a
 //! profiler: `cargo run --release --example plan_hot -- scenarios/tb3_house_fireplace.toml 50 [stage]`
-//! where stage is `all` (default), `sphere` (all, the sphere body), `world`, `generate`,
+//! where stage is `all` (default), `sphere` (all, the sphere body), `world` (kept),
+//! `world_cold` (read afresh), `generate`,
 //! `load` or `run`.
 use std::path::Path;
 use std::time::Instant;
@@ -34,6 +35,10 @@ fn main() -> anyhow::Result<()> {
         let t = Instant::now();
         match stage.as_str() {
             "world" => drop(Scenario::load_with_world(path)?),
+            "world_cold" => {
+                stpr_planner::world::forget_kept_worlds();
+                drop(Scenario::load_with_world(path)?)
+            }
             "generate" => drop(stpr::generate::generate_predicates(
                 &scenario, &world, &llm, &sandbox,
             )?),

@@ -833,8 +833,18 @@ pub fn expr(e: &Expr, locals: &[AVal]) -> AVal {
         Expr::Bin(BinOp::FMul, a, b) if a == b => AVal::F(fsqr(expr(a, locals).f())),
         Expr::Bin(op, a, b) => binop(*op, expr(a, locals), expr(b, locals)),
         Expr::Call(f, args) => {
-            let vals: Vec<AVal> = args.iter().map(|a| expr(a, locals)).collect();
-            call(*f, &vals)
+            // The math functions take at most four arguments: no allocation for them.
+            const ON_STACK: usize = 4;
+            if args.len() <= ON_STACK {
+                let mut vals = [AVal::F(FI::TOP); ON_STACK];
+                for (v, a) in vals.iter_mut().zip(args) {
+                    *v = expr(a, locals);
+                }
+                call(*f, &vals[..args.len()])
+            } else {
+                let vals: Vec<AVal> = args.iter().map(|a| expr(a, locals)).collect();
+                call(*f, &vals)
+            }
         }
         Expr::Select(c, a, b) => {
             let (c, a, b) = (expr(c, locals).b(), expr(a, locals), expr(b, locals));
@@ -1032,12 +1042,12 @@ struct Flow {
 fn join_locals(a: Option<Vec<AVal>>, b: Option<Vec<AVal>>) -> Option<Vec<AVal>> {
     match (a, b) {
         (None, x) | (x, None) => x,
-        (Some(a), Some(b)) => Some(
-            a.into_iter()
-                .zip(b)
-                .map(|(x, y)| AVal::join(x, y))
-                .collect(),
-        ),
+        (Some(mut a), Some(b)) => {
+            for (x, y) in a.iter_mut().zip(b) {
+                *x = AVal::join(*x, y);
+            }
+            Some(a)
+        }
     }
 }
 
@@ -1082,19 +1092,19 @@ fn read_mask(e: &Expr) -> u128 {
     m
 }
 
-/// Slots any `Set` under `body` may write.
-fn written(body: &[Stmt], out: &mut Vec<Slot>) {
+/// Bit `slot % 128` for every slot any `Set` under `body` may write (like
+/// [`read_mask`], a superset).
+fn written(body: &[Stmt]) -> u128 {
+    let mut m = 0u128;
     for s in body {
         match s {
-            Stmt::Set(slot, _) => out.push(*slot),
-            Stmt::If(_, a, b) => {
-                written(a, out);
-                written(b, out);
-            }
-            Stmt::Block(b) => written(b, out),
+            Stmt::Set(slot, _) => m |= 1u128 << (*slot % 128),
+            Stmt::If(_, a, b) => m |= written(a) | written(b),
+            Stmt::Block(b) => m |= written(b),
             _ => {}
         }
     }
+    m
 }
 
 impl<'e> Facts<'e> {
@@ -1106,8 +1116,8 @@ impl<'e> Facts<'e> {
         };
         self.known
             .iter()
-            .find(|(f, _, _)| *f == e || *f == inner)
-            .map(|&(f, v, _)| if f == e { v } else { v != negated })
+            .find(|(f, _, _)| same(f, e) || same(f, inner))
+            .map(|&(f, v, _)| if same(f, e) { v } else { v != negated })
     }
 
     /// `slot` changes: forget what read it or what it held.
@@ -1120,10 +1130,26 @@ impl<'e> Facts<'e> {
         self.holds.retain(|(s, _, m)| *s != slot && m & bit == 0);
     }
 
+    /// The slots of `mask` ([`written`]) change: forget what read or held any of them.
+    fn forget_all(&mut self, mask: u128) {
+        if mask == 0 || (self.known.is_empty() && self.holds.is_empty()) {
+            return;
+        }
+        self.known.retain(|(_, _, m)| m & mask == 0);
+        self.holds
+            .retain(|(s, _, m)| mask & (1u128 << (*s % 128)) == 0 && m & mask == 0);
+    }
+
     /// The facts of the branch where `c` is `v`, and the locals refined by them.
     fn branch(&self, c: &'e Expr, v: bool, locals: &mut [AVal]) -> Facts<'e> {
+        self.refine(c, v, locals);
         let mut f = self.clone();
         f.known.push((c, v, read_mask(c)));
+        f
+    }
+
+    /// The bool locals known to equal `c` (or its negation) where `c` is `v`.
+    fn refine(&self, c: &Expr, v: bool, locals: &mut [AVal]) {
         let (inner, negated) = match c {
             Expr::Un(UnOp::Not, a) => (&**a, true),
             _ => (c, false),
@@ -1137,14 +1163,19 @@ impl<'e> Facts<'e> {
             refine(*s, v != negated);
         }
         for &(slot, e, _) in &self.holds {
-            if e == c {
+            if same(e, c) {
                 refine(slot, v);
-            } else if e == inner {
+            } else if same(e, inner) {
                 refine(slot, v != negated);
             }
         }
-        f
     }
+}
+
+/// Structural equality, by address first (a fact is usually about the very expression
+/// asked).
+fn same(a: &Expr, b: &Expr) -> bool {
+    core::ptr::eq(a, b) || a == b
 }
 
 fn eval_known(e: &Expr, locals: &[AVal], facts: &Facts) -> AVal {
@@ -1154,8 +1185,7 @@ fn eval_known(e: &Expr, locals: &[AVal], facts: &Facts) -> AVal {
     }
 }
 
-fn stmts<'e>(body: &'e [Stmt], locals: Vec<AVal>, rets: &mut Rets, facts: &Facts<'e>) -> Flow {
-    let mut facts = facts.clone();
+fn stmts<'e>(body: &'e [Stmt], locals: Vec<AVal>, rets: &mut Rets, mut facts: Facts<'e>) -> Flow {
     let mut cur = Some(locals);
     let mut exits: Vec<Option<Vec<AVal>>> = Vec::new();
     for s in body {
@@ -1176,37 +1206,42 @@ fn stmts<'e>(body: &'e [Stmt], locals: Vec<AVal>, rets: &mut Rets, facts: &Facts
             Stmt::If(c, a, b) => {
                 let cv = eval_known(c, &l, &facts).b();
                 let mut next = None;
-                if cv.t {
-                    let mut lt = l.clone();
-                    let ft = facts.branch(c, true, &mut lt);
-                    let fl = stmts(a, lt, rets, &ft);
-                    next = join_locals(next, fl.next);
+                let mut arm = |arm: &'e [Stmt], v: bool, mut locals: Vec<AVal>| {
+                    let fl = if arm.is_empty() {
+                        // Nothing runs: only what the condition says of the locals.
+                        facts.refine(c, v, &mut locals);
+                        Flow {
+                            next: Some(locals),
+                            exits: Vec::new(),
+                        }
+                    } else {
+                        let fa = facts.branch(c, v, &mut locals);
+                        stmts(arm, locals, rets, fa)
+                    };
+                    next = join_locals(next.take(), fl.next);
                     join_exits(&mut exits, fl.exits);
-                }
-                if cv.f {
-                    let mut lf = l;
-                    let ff = facts.branch(c, false, &mut lf);
-                    let fl = stmts(b, lf, rets, &ff);
-                    next = join_locals(next, fl.next);
-                    join_exits(&mut exits, fl.exits);
+                };
+                match (cv.t, cv.f) {
+                    (true, true) => {
+                        arm(a, true, l.clone());
+                        arm(b, false, l);
+                    }
+                    (true, false) => arm(a, true, l),
+                    (false, true) => arm(b, false, l),
+                    (false, false) => {}
                 }
                 // What the branches wrote is no longer known after them.
-                let mut w = Vec::new();
-                written(a, &mut w);
-                written(b, &mut w);
-                w.into_iter().for_each(|slot| facts.forget(slot));
+                facts.forget_all(written(a) | written(b));
                 cur = next;
             }
             Stmt::Block(b) => {
-                let mut fl = stmts(b, l, rets, &facts);
+                let mut fl = stmts(b, l, rets, facts.clone());
                 let mut next = fl.next;
                 if !fl.exits.is_empty() {
                     next = join_locals(next, fl.exits.remove(0));
                 }
                 join_exits(&mut exits, fl.exits);
-                let mut w = Vec::new();
-                written(b, &mut w);
-                w.into_iter().for_each(|slot| facts.forget(slot));
+                facts.forget_all(written(b));
                 cur = next;
             }
             Stmt::Exit(n) => {
@@ -1250,7 +1285,7 @@ fn run_from(f: &Func, start: usize, mut locals: Vec<AVal>, params: &[FI]) -> Ret
         *l = AVal::F(*p);
     }
     let mut rets = Rets::default();
-    let fl = stmts(&f.body[start..], locals, &mut rets, &Facts::default());
+    let fl = stmts(&f.body[start..], locals, &mut rets, Facts::default());
     // Falling off the end (or an exit past every block) returns None: not a bool.
     if fl.next.is_some() || fl.exits.iter().any(|e| e.is_some()) {
         rets.err = true;

@@ -20,6 +20,7 @@
 //! [`certify_swept`] proves any planner's path safe by covering the disk of radius `R`
 //! swept along each segment with boxes on which every region answers Allowed.
 
+use std::cell::OnceCell;
 use std::collections::{BinaryHeap, HashMap, HashSet};
 
 use std::time::{Duration, Instant};
@@ -324,9 +325,12 @@ impl Leaf {
 /// ny` is the root of initial cell `k`, and a split cell keeps its place with its four
 /// children appended. Split midpoints are computed once, so cells that share an edge
 /// share its coordinate bit for bit, and neighbours are found by descending the trees
-/// next to an edge (no hashing, no per-cell lists to keep up to date).
+/// next to an edge (no hashing). A leaf's neighbours are found when first asked and
+/// kept until a neighbour splits: A* runs several times over mostly the same leaves.
 struct Tree {
     leaves: Vec<Leaf>,
+    /// Per leaf, its neighbours once asked for ([`Tree::neighbours_of`]).
+    around: Vec<OnceCell<Box<[usize]>>>,
     nx: usize,
     ny: usize,
     x: Vec<f64>,
@@ -371,9 +375,9 @@ impl Tree {
     }
 
     /// Leaves sharing an edge segment of positive length with leaf `l`, in creation
-    /// order (the order A* breaks ties in; it matters for its speed), into `out`.
-    fn neighbours_into(&self, l: usize, out: &mut Vec<usize>) {
-        out.clear();
+    /// order (the order A* breaks ties in; it matters for its speed).
+    fn find_neighbours(&self, l: usize) -> Vec<usize> {
+        let mut out = Vec::new();
         let a = self.leaves[l].rect;
         let h = l_home(self, a);
         let (hx, hy) = (h % self.nx, h / self.nx);
@@ -438,12 +442,17 @@ impl Tree {
             }
         }
         out.sort_unstable();
+        out
     }
 
-    fn neighbours(&self, l: usize) -> Vec<usize> {
-        let mut out = Vec::new();
-        self.neighbours_into(l, &mut out);
-        out
+    /// The neighbours of leaf `l` ([`Tree::find_neighbours`]), kept.
+    fn neighbours_of(&self, l: usize) -> &[usize] {
+        self.around[l].get_or_init(|| self.find_neighbours(l).into_boxed_slice())
+    }
+
+    fn push(&mut self, leaf: Leaf) {
+        self.leaves.push(leaf);
+        self.around.push(OnceCell::new());
     }
 
     /// Splits each leaf of `ls` into its quadrants, labelling all of them in one batch.
@@ -457,12 +466,19 @@ impl Tree {
             }
         }
         let labels = lab.label(&kids, &masks);
+        // The leaves next to a split one get new neighbours.
+        for &l in ls {
+            for i in 0..self.neighbours_of(l).len() {
+                let m = self.neighbours_of(l)[i];
+                self.around[m].take();
+            }
+        }
         let base = self.leaves.len();
         for (i, &l) in ls.iter().enumerate() {
             self.leaves[l].kids = base + 4 * i;
         }
         for (rect, labelled) in kids.into_iter().zip(labels) {
-            self.leaves.push(Leaf::new(rect, labelled, lab));
+            self.push(Leaf::new(rect, labelled, lab));
         }
     }
 }
@@ -477,11 +493,23 @@ fn l_home(t: &Tree, a: Rect) -> usize {
 /// Is the segment `a`–`b` inside the union of `cells`? Clips it to each (Liang–Barsky)
 /// and checks the parameter intervals cover `[0, 1]` without a gap.
 pub fn segment_covered(a: (f64, f64), b: (f64, f64), cells: &[Rect]) -> bool {
-    let mut spans: Vec<(f64, f64)> = cells.iter().filter_map(|c| clip(a, b, c)).collect();
+    covered_using(a, b, cells, &mut Vec::new())
+}
+
+/// [`segment_covered`] with a buffer for the spans (it is asked thousands of times per
+/// path).
+fn covered_using(
+    a: (f64, f64),
+    b: (f64, f64),
+    cells: &[Rect],
+    spans: &mut Vec<(f64, f64)>,
+) -> bool {
+    spans.clear();
+    spans.extend(cells.iter().filter_map(|c| clip(a, b, c)));
     spans.sort_unstable_by(|x, y| x.0.total_cmp(&y.0));
     let mut reach = 0.0f64;
     let mut started = false;
-    for (t0, t1) in spans {
+    for &(t0, t1) in spans.iter() {
         if t0 > reach || (!started && t0 > 0.0) {
             return false;
         }
@@ -527,7 +555,6 @@ fn route(
     let mut parent = vec![usize::MAX; n];
     let mut closed = vec![false; n];
     let mut open = BinaryHeap::new();
-    let mut around = Vec::new();
     let h = |l: usize| {
         let (cx, cy) = tree.leaves[l].rect.centre();
         dist(cx - goal.0, cy - goal.1)
@@ -555,8 +582,7 @@ fn route(
         }
         let gl = g[l];
         let (ax, ay) = tree.leaves[l].rect.centre();
-        tree.neighbours_into(l, &mut around);
-        for &m in &around {
+        for &m in tree.neighbours_of(l) {
             let lm = tree.leaves[m].label;
             if !ok(lm) || closed[m] {
                 continue;
@@ -613,7 +639,7 @@ fn reachable(tree: &Tree, starts: &[usize], ok: impl Fn(CellLabel) -> bool) -> V
     stack.iter().for_each(|&s| seen[s] = true);
     let mut v = stack.clone();
     while let Some(l) = stack.pop() {
-        for m in tree.neighbours(l) {
+        for &m in tree.neighbours_of(l) {
             if ok(tree.leaves[m].label) && !seen[m] {
                 seen[m] = true;
                 stack.push(m);
@@ -696,17 +722,18 @@ fn path_through(cells: &[Rect], start: (f64, f64), goal: (f64, f64)) -> Option<V
     // use cells i-1 ..= j (clamped), which keeps the check local.
     let cells_for = |i: usize, j: usize| &cells[i.saturating_sub(1)..j.min(cells.len())];
     let mut out = vec![w[0]];
+    let mut spans = Vec::new();
     let mut i = 0;
     while i + 1 < w.len() {
         let mut best = i + 1;
         let far = (i + 64).min(w.len() - 1);
-        for j in (i + 2..=far).rev() {
-            if segment_covered(w[i], w[j], cells_for(i, j)) {
-                best = j;
+        for j in i + 2..=far {
+            if !covered_using(w[i], w[j], cells_for(i, j), &mut spans) {
                 break;
             }
+            best = j;
         }
-        if !segment_covered(w[i], w[best], cells_for(i, best)) {
+        if !covered_using(w[i], w[best], cells_for(i, best), &mut spans) {
             return None;
         }
         out.push(w[best]);
@@ -856,13 +883,14 @@ pub fn plan_certified(
     let labels = lab.label(&rects, &inherited);
     let mut tree = Tree {
         leaves: Vec::new(),
+        around: Vec::new(),
         nx,
         ny,
         x: xs,
         y: ys,
     };
     for (rect, labelled) in rects.into_iter().zip(labels) {
-        tree.leaves.push(Leaf::new(rect, labelled, &lab));
+        tree.push(Leaf::new(rect, labelled, &lab));
     }
 
     let splittable = |t: &Tree, l: usize| {
@@ -913,7 +941,7 @@ pub fn plan_certified(
                 let mut todo: Vec<usize> = best
                     .2
                     .iter()
-                    .flat_map(|&l| tree.neighbours(l))
+                    .flat_map(|&l| tree.neighbours_of(l).iter().copied())
                     .filter(|&m| tree.alive(m) && splittable(&tree, m))
                     .collect();
                 todo.sort_unstable();
@@ -956,7 +984,7 @@ pub fn plan_certified(
             let mut wall = Vec::new();
             let mut wall_seen = HashSet::new();
             for &l in &comp {
-                for m in tree.neighbours(l) {
+                for &m in tree.neighbours_of(l) {
                     if !compset.contains(&m) && wall_seen.insert(m) {
                         if let Some(bl) = tree.leaves[m].blocker.as_deref() {
                             wall.push((tree.leaves[m].rect, bl.clone()));
