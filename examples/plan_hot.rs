@@ -1,8 +1,8 @@
 //! Plans one scenario over and over in the certified mode, stage by stage, for a
 //! profiler: `cargo run --release --example plan_hot -- scenarios/tb3_house_fireplace.toml 50 [stage]`
 //! where stage is `all` (default), `sphere` (all, the sphere body), `world` (kept),
-//! `world_cold` (read afresh), `generate`,
-//! `load` or `run`.
+//! `world_cold` (read afresh), `generate`, `load`, `load_fresh` (generate and load in a
+//! new sandbox) or `run`.
 use std::path::Path;
 use std::time::Instant;
 
@@ -43,6 +43,18 @@ fn main() -> anyhow::Result<()> {
                 &scenario, &world, &llm, &sandbox,
             )?),
             "load" => drop(stpr::pipeline::regions::load_regions(&generated, &sandbox)?),
+            "load_fresh" => {
+                // Validation and loading in a new sandbox (made untimed): nothing kept.
+                let fresh = stpr_runtime::Sandbox::new()?;
+                fresh.warm_up()?;
+                let t = Instant::now();
+                drop(stpr::generate::generate_predicates(
+                    &scenario, &world, &llm, &fresh,
+                )?);
+                drop(stpr::pipeline::regions::load_regions(&generated, &fresh)?);
+                times.push(t.elapsed().as_secs_f64());
+                continue;
+            }
             "run" => {
                 let mut regions = stpr::pipeline::regions::load_regions(&generated, &sandbox)?;
                 let t = Instant::now();

@@ -5,7 +5,9 @@
 //! RustPython is many times slower and the tests run it a lot.
 
 use std::env;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+use sha2::{Digest, Sha256};
 use std::process::Command;
 
 fn main() {
@@ -38,8 +40,10 @@ fn main() {
     // Prebuilt guests can be supplied (packaging, or a machine without the target).
     if let (Ok(path), Ok(interval)) = (env::var("STPR_GUEST_WASM"), env::var("STPR_INTERVAL_WASM"))
     {
-        println!("cargo:rustc-env=STPR_GUEST_WASM_PATH={path}");
-        println!("cargo:rustc-env=STPR_INTERVAL_WASM_PATH={interval}");
+        // Their digests are taken here: rerun when they change.
+        println!("cargo:rerun-if-changed={path}");
+        println!("cargo:rerun-if-changed={interval}");
+        hand_over(Path::new(&path), Path::new(&interval));
         return;
     }
 
@@ -89,10 +93,21 @@ fn main() {
         );
     }
     let wasm = target_dir.join("wasm32-wasip1/release/stpr_guest.wasm");
-    println!("cargo:rustc-env=STPR_GUEST_WASM_PATH={}", wasm.display());
     let interval = target_dir.join("wasm32-wasip1/release/stpr_interval_guest.wasm");
-    println!(
-        "cargo:rustc-env=STPR_INTERVAL_WASM_PATH={}",
-        interval.display()
-    );
+    hand_over(&wasm, &interval);
+}
+
+/// The guests' paths and sha256 digests for the crate: the digests are part of the
+/// artifact cache's keys, and hashing the 13 MiB guest at every start cost ~13 ms.
+fn hand_over(guest: &Path, interval: &Path) {
+    for (name, path) in [("GUEST", guest), ("INTERVAL", interval)] {
+        let bytes = std::fs::read(path)
+            .unwrap_or_else(|e| panic!("reading the built guest {}: {e}", path.display()));
+        let digest: String = Sha256::digest(&bytes)
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect();
+        println!("cargo:rustc-env=STPR_{name}_WASM_PATH={}", path.display());
+        println!("cargo:rustc-env=STPR_{name}_WASM_SHA256={digest}");
+    }
 }

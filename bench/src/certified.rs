@@ -8,8 +8,10 @@
 //! sandbox, loading and compiling them, the quadtree with its interval box queries,
 //! the certificate), the sandbox itself made once before. The rows after the first
 //! round find the world and the predicate's load kept in the process (as `stpr eval`
-//! or a planning service would); the cold row is each round's first plan with neither
-//! (a new sandbox, the kept worlds forgotten). For CPython, its exec,
+//! or a planning service would); the "predicate loaded afresh" row keeps the world but
+//! not the load (a new sandbox: the predicate is validated, lowered and compiled again,
+//! as CPython's exec is timed with its ready point cloud); the cold row is each round's
+//! first plan with neither (a new sandbox, the kept worlds forgotten). For CPython, its exec,
 //! sampling, tree and A*, timed inside the script (interpreter start-up and imports
 //! are not counted against it, and it gets the static world as a ready point cloud).
 
@@ -49,6 +51,7 @@ pub fn run(rounds: usize) -> anyhow::Result<()> {
     let mut stpr_times = [Vec::new(), Vec::new()];
     let mut stpr_rows = [String::new(), String::new()];
     let mut cold_times = Vec::new();
+    let mut fresh_load_times = Vec::new();
     for _ in 0..rounds {
         // Interleaved, so both see the same machine load.
         let o = Command::new("python3")
@@ -75,6 +78,13 @@ pub fn run(rounds: usize) -> anyhow::Result<()> {
             let t = Instant::now();
             let ran = plan_scenario(&path, &llm, &opts, &fresh)?;
             cold_times.push(t.elapsed().as_secs_f64());
+            anyhow::ensure!(ran.report.mode == PlanMode::Certified, "not certified");
+            // The world is kept now (the plan above read it); the load is not.
+            let fresh = stpr_runtime::Sandbox::new()?;
+            fresh.warm_up()?;
+            let t = Instant::now();
+            let ran = plan_scenario(&path, &llm, &opts, &fresh)?;
+            fresh_load_times.push(t.elapsed().as_secs_f64());
             anyhow::ensure!(ran.report.mode == PlanMode::Certified, "not certified");
         }
         for (i, body) in [BodyModel::Sphere, BodyModel::Cylinder]
@@ -123,6 +133,11 @@ pub fn run(rounds: usize) -> anyhow::Result<()> {
         let t = median(times);
         println!("{row} {t:.4} s ({:.0}x faster) |", py / t);
     }
+    let fresh_load = median(fresh_load_times);
+    println!(
+        "| stpr certified A*, cylinder, world kept, predicate loaded afresh | | | | {fresh_load:.4} s ({:.0}x faster) |",
+        py / fresh_load
+    );
     let cold = median(cold_times);
     println!(
         "| stpr certified A*, cylinder, cold (first plan in the process) | | | | {cold:.4} s ({:.0}x faster) |",

@@ -27,7 +27,6 @@ use std::os::unix::fs::{DirBuilderExt, MetadataExt, OpenOptionsExt};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use sha2::{Digest, Sha256};
 use wasmtime::{Engine, Module};
 
 /// Must match the `=` pin in runtime/Cargo.toml; part of every cache key.
@@ -35,6 +34,11 @@ const WASMTIME_VERSION: &str = "48.0.11";
 
 /// Largest artifact read back (the real one is ~35 MiB).
 const MAX_ARTIFACT_BYTES: u64 = 512 << 20;
+
+/// Artifacts kept per slot (engine configuration and flavour: the key's last part),
+/// the most recently used first: each new guest build stores ~40 MiB, which must not
+/// pile up over upgrades, while a few builds side by side (two checkouts) keep theirs.
+const KEPT_PER_SLOT: usize = 3;
 
 pub(crate) struct ArtifactCache {
     dir: PathBuf,
@@ -58,8 +62,10 @@ pub fn default_cache_dir() -> Option<PathBuf> {
     dirs::cache_dir().map(|d| d.join("stpr"))
 }
 
-pub(crate) fn cache_key(engine: &Engine, wasm: &[u8], flavour: &str) -> String {
-    let wasm_hash = hex::encode(&Sha256::digest(wasm)[..16]);
+/// The key of a module compiled from the wasm whose sha256 is `wasm_sha256` (hex).
+pub(crate) fn cache_key(engine: &Engine, wasm_sha256: &str, flavour: &str) -> String {
+    // The first 16 bytes of the digest.
+    let wasm_hash = wasm_sha256.get(..32).unwrap_or(wasm_sha256);
     // DefaultHasher::new() has fixed keys, so the value is stable between runs.
     let mut h = std::collections::hash_map::DefaultHasher::new();
     engine.precompile_compatibility_hash().hash(&mut h);
@@ -155,7 +161,11 @@ impl ArtifactCache {
         // directory and files belong to the current user (see the module docs for
         // what that does not cover).
         match unsafe { Module::deserialize(engine, &bytes) } {
-            Ok(m) => Lookup::Hit(m),
+            Ok(m) => {
+                // Used now: the last to be pruned from its slot.
+                touch(&artifact);
+                Lookup::Hit(m)
+            }
             Err(e) => Lookup::Refused(format!("{}: {e:#}", artifact.display())),
         }
     }
@@ -174,8 +184,44 @@ impl ArtifactCache {
         if written.is_err() {
             let _ = fs::remove_file(&tmp_a);
             let _ = fs::remove_file(&tmp_d);
+        } else {
+            self.prune(key);
         }
         written.with_context(|| format!("writing {} into {}", key, self.dir.display()))
+    }
+
+    /// Removes all but the [`KEPT_PER_SLOT`] most recently used artifacts of `key`'s
+    /// slot (by modification time, which a hit refreshes). Only our own regular files
+    /// are removed; anything unreadable is left alone.
+    fn prune(&self, key: &str) {
+        let Some((_, slot)) = key.rsplit_once('-') else {
+            return;
+        };
+        let Ok(entries) = fs::read_dir(&self.dir) else {
+            return;
+        };
+        let mut same_slot: Vec<(std::time::SystemTime, String)> = entries
+            .filter_map(|e| {
+                let e = e.ok()?;
+                let name = e.file_name().into_string().ok()?;
+                let k = name.strip_suffix(".cwasm")?;
+                if k.starts_with('.') || k.rsplit_once('-')?.1 != slot {
+                    return None;
+                }
+                let meta = fs::symlink_metadata(e.path()).ok()?;
+                (meta.is_file() && meta.uid() == euid())
+                    .then(|| Some((meta.modified().ok()?, k.to_owned())))?
+            })
+            .collect();
+        same_slot.sort_by(|a, b| b.0.cmp(&a.0).then_with(|| a.1.cmp(&b.1)));
+        for (_, old) in same_slot.into_iter().skip(KEPT_PER_SLOT) {
+            if old == key {
+                continue;
+            }
+            let (artifact, digest) = self.paths(&old);
+            let _ = fs::remove_file(artifact);
+            let _ = fs::remove_file(digest);
+        }
     }
 
     pub fn artifact_path(&self, key: &str) -> PathBuf {
@@ -212,6 +258,23 @@ fn read_own_file(path: &Path, max: u64) -> io::Result<Vec<u8>> {
         return Err(io::Error::other(format!("grew over {max} bytes")));
     }
     Ok(bytes)
+}
+
+/// Sets `path`'s modification time to now, not through a symlink (best effort).
+fn touch(path: &Path) {
+    use std::os::unix::ffi::OsStrExt;
+    let Ok(c) = std::ffi::CString::new(path.as_os_str().as_bytes()) else {
+        return;
+    };
+    // SAFETY: a valid NUL-terminated path; a null `times` means "now" for both.
+    unsafe {
+        libc::utimensat(
+            libc::AT_FDCWD,
+            c.as_ptr(),
+            std::ptr::null(),
+            libc::AT_SYMLINK_NOFOLLOW,
+        );
+    }
 }
 
 /// Creates `path` (which must not exist: no symlink is followed) and writes `bytes`.
@@ -260,6 +323,49 @@ mod tests {
         // The digest matches, so the bytes reach deserialize, which refuses them.
         let engine = Engine::default();
         assert!(matches!(cache.load(&engine, "k"), Lookup::Refused(m) if !m.contains("digest")));
+    }
+
+    #[test]
+    fn a_slot_keeps_its_most_recently_used_artifacts_and_others_are_untouched() {
+        let dir = tempfile::tempdir().unwrap();
+        fs::set_permissions(dir.path(), fs::Permissions::from_mode(0o700)).unwrap();
+        let cache = ArtifactCache::open(dir.path()).unwrap();
+        let other = "guest-ffff-wasmtime1-otherslot";
+        cache.store(other, b"x").unwrap();
+        // Stored oldest first, each with an older time than the next.
+        let keys: Vec<String> = (0..5)
+            .map(|i| format!("guest-{i:04x}-wasmtime1-slot"))
+            .collect();
+        let aged = |key: &str, secs_ago: u64| {
+            let t = std::time::SystemTime::now() - std::time::Duration::from_secs(secs_ago);
+            fs::File::options()
+                .write(true)
+                .open(cache.artifact_path(key))
+                .unwrap()
+                .set_modified(t)
+                .unwrap();
+        };
+        for (i, k) in keys.iter().enumerate() {
+            cache.store(k, b"y").unwrap();
+            aged(k, 100 - 10 * i as u64);
+        }
+        let left = |k: &str| cache.artifact_path(k).exists();
+        // The newest three of the slot remain (the fifth was stored last), with digests.
+        assert_eq!(
+            keys.iter().map(|k| left(k)).collect::<Vec<_>>(),
+            [false, false, true, true, true]
+        );
+        assert!(dir.path().join(format!("{}.blake3", keys[2])).exists());
+        assert!(!dir.path().join(format!("{}.blake3", keys[0])).exists());
+        assert!(left(other), "another slot's artifact was pruned");
+        // A use refreshes: the oldest left, touched, outlives the next store.
+        touch(&cache.artifact_path(&keys[2]));
+        cache.store("guest-0005-wasmtime1-slot", b"z").unwrap();
+        assert!(left(&keys[2]));
+        assert!(
+            !left(&keys[3]),
+            "the least recently used one should have gone"
+        );
     }
 
     #[test]

@@ -33,6 +33,8 @@ pub use stpr_ir::interval::BoxVerdict;
 
 /// The interval guest, built by build.rs from ../guest-sdk/interval.
 pub static INTERVAL_WASM: &[u8] = include_bytes!(env!("STPR_INTERVAL_WASM_PATH"));
+/// sha256 of [`INTERVAL_WASM`] (hex), taken by build.rs.
+pub(crate) const INTERVAL_WASM_SHA256: &str = env!("STPR_INTERVAL_WASM_SHA256");
 
 /// Boxes per call into the guest (its buffers hold this many).
 pub const MAX_BOXES: usize = 4096;
@@ -61,7 +63,7 @@ impl IntervalModule {
         engine: &wasmtime::Engine,
         cache: Option<&ArtifactCache>,
     ) -> Result<IntervalModule, String> {
-        let key = cache_key(engine, INTERVAL_WASM, "interval-v1");
+        let key = cache_key(engine, INTERVAL_WASM_SHA256, "interval-v1");
         let cached = match cache.map(|c| c.load(engine, &key)) {
             Some(Lookup::Hit(m)) => Some(m),
             _ => None,

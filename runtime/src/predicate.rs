@@ -48,11 +48,16 @@ const HOST_STACK_HEADROOM: usize = 4 << 20;
 /// deep wasm recursion would overflow the host's stack and abort the process. A scoped
 /// thread costs tens of microseconds: small next to a load or a batch, large next to
 /// a box query, which is why a thread with room (the main one) runs `f` itself.
+/// Native stack a thread running guest code needs (see [`on_guest_stack`]).
+fn guest_stack_size(limits: &Limits) -> usize {
+    limits.max_wasm_stack.saturating_add(HOST_STACK_HEADROOM)
+}
+
 pub(crate) fn on_guest_stack<R: Send>(
     limits: &Limits,
     f: impl FnOnce() -> R + Send,
 ) -> std::result::Result<R, String> {
-    let size = limits.max_wasm_stack.saturating_add(HOST_STACK_HEADROOM);
+    let size = guest_stack_size(limits);
     if stacker::remaining_stack().is_some_and(|left| left >= size) {
         return Ok(f());
     }
@@ -429,16 +434,35 @@ impl Predicate {
                 deadline: started + limits.deadline.min(limits.predicate_time),
             };
             on_guest_stack(&limits, || {
-                let (live, info) = instantiate_and_load(&sandbox, source, object, &mut audit, &budget)?;
-                // The interpreted load comes first even for the compiled tier: it is
-                // what says the source is a valid predicate, it gives the bounding box
-                // the compiled one must equal, and it explains compiled points' errors.
-                let compiled = match tier {
-                    Tier::Interpreted => Err("the interpreted tier was asked for".to_owned()),
-                    _ => {
+                // The interpreted load is what says the source is a valid predicate, it
+                // gives the bounding box the compiled one must equal, and it explains
+                // compiled points' errors. Lowering and compiling need nothing from it:
+                // they run beside it, on a thread of their own, and are checked against
+                // it once both are done.
+                let (loaded, lowered) = std::thread::scope(|scope| {
+                    let lowering = (tier != Tier::Interpreted).then(|| {
+                        std::thread::Builder::new()
+                            .name("stpr-lower".into())
+                            .stack_size(guest_stack_size(&limits))
+                            .spawn_scoped(scope, || lower_and_compile(&sandbox, source, object, &budget))
+                    });
+                    let loaded = instantiate_and_load(&sandbox, source, object, &mut audit, &budget);
+                    let lowered = lowering.map(|spawned| match spawned {
+                        Ok(h) => h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)),
+                        // No thread: here, after the load, then.
+                        Err(_) => lower_and_compile(&sandbox, source, object, &budget),
+                    });
+                    (loaded, lowered)
+                });
+                let (live, info) = loaded?;
+                let compiled = match lowered {
+                    None => Err("the interpreted tier was asked for".to_owned()),
+                    Some(l) => {
+                        audit.load_fuel += l.fuel;
                         let t0 = Instant::now();
-                        compile_tier(&sandbox, source, object, &info, &mut audit, &budget)
-                            .map(|c| (c, t0.elapsed()))
+                        l.compiled
+                            .and_then(|c| check_compiled(&sandbox, c, &info))
+                            .map(|c| (c, l.took + t0.elapsed()))
                     }
                 };
                 let compiled = match (compiled, tier) {
@@ -1633,18 +1657,36 @@ fn instantiate_and_load(
 /// own parser; the host never parses predicate text), then decodes, validates and
 /// compiles the IR, and checks the module against the interpreted load. `Err` is
 /// why the predicate stays interpreted.
-fn compile_tier(
+/// What [`lower_and_compile`] made, the load fuel its guest used, and how long it took.
+struct Lowered {
+    compiled: std::result::Result<Arc<CompiledPredicate>, String>,
+    fuel: u64,
+    took: Duration,
+}
+
+/// The compiled tier's first half: the guest lowers the source to IR, the host
+/// compiles it (or finds it compiled already).
+fn lower_and_compile(
     sandbox: &Sandbox,
     source: &str,
     object: Option<&str>,
-    info: &LoadInfo,
-    audit: &mut Audit,
     budget: &LoadBudget,
-) -> std::result::Result<Arc<CompiledPredicate>, String> {
+) -> Lowered {
+    let t0 = Instant::now();
+    let mut fuel = 0;
+    let compiled = lower_in_guest(sandbox, source, object.unwrap_or(""), &mut fuel, budget)
+        .and_then(|ir| compile_ir(sandbox, &ir));
+    Lowered {
+        compiled,
+        fuel,
+        took: t0.elapsed(),
+    }
+}
+
+fn compile_ir(sandbox: &Sandbox, ir: &[u8]) -> std::result::Result<Arc<CompiledPredicate>, String> {
     let inner = &sandbox.inner;
-    let ir = lower_in_guest(sandbox, source, object.unwrap_or(""), audit, budget)?;
     use sha2::Digest;
-    let key: [u8; 32] = Sha256::digest(&ir).into();
+    let key: [u8; 32] = Sha256::digest(ir).into();
     let cached = inner
         .compiled_cache
         .lock()
@@ -1654,7 +1696,7 @@ fn compile_tier(
         Some(c) => c,
         None => {
             let c = Arc::new(
-                crate::compiled::compile(&inner.engine, &inner.fast_engine, &ir)
+                crate::compiled::compile(&inner.engine, &inner.fast_engine, ir)
                     .map_err(|e| format!("the guest's IR was refused: {e}"))?,
             );
             if let Ok(mut cache) = inner.compiled_cache.lock() {
@@ -1667,6 +1709,17 @@ fn compile_tier(
             c
         }
     };
+    Ok(compiled)
+}
+
+/// The compiled tier's second half: the compiled module must be the predicate the
+/// interpreter loaded, within the limits.
+fn check_compiled(
+    sandbox: &Sandbox,
+    compiled: Arc<CompiledPredicate>,
+    info: &LoadInfo,
+) -> std::result::Result<Arc<CompiledPredicate>, String> {
+    let inner = &sandbox.inner;
     if compiled.point_fuel_bound > inner.limits.fuel_per_point {
         return Err(format!(
             "a compiled point could use up to {} fuel, over the limit of {} per point",
@@ -1686,12 +1739,12 @@ fn compile_tier(
 const PREDICATE_PREFIX: &str = "is_in_constraints_";
 
 /// The guest's `stpr_lower_ir` on its own fresh instance (a trap there costs nothing
-/// but the compiled tier). Its fuel counts as load fuel.
+/// but the compiled tier). Its fuel (added to `load_fuel`) counts as load fuel.
 fn lower_in_guest(
     sandbox: &Sandbox,
     source: &str,
     object: &str,
-    audit: &mut Audit,
+    load_fuel: &mut u64,
     budget: &LoadBudget,
 ) -> std::result::Result<Vec<u8>, String> {
     let inner = &sandbox.inner;
@@ -1745,7 +1798,7 @@ fn lower_in_guest(
         let range = guest_range(ptr, len as u64, data.len())?;
         Ok((status, data[range].to_vec()))
     })();
-    audit.load_fuel += budget.fuel.saturating_sub(store.get_fuel().unwrap_or(0));
+    *load_fuel += budget.fuel.saturating_sub(store.get_fuel().unwrap_or(0));
     match result {
         Ok((0, ir)) => Ok(ir),
         Ok((_, msg)) => {

@@ -23,6 +23,8 @@ use std::sync::Mutex;
 
 /// The guest module, built by build.rs from ../guest-sdk.
 pub static GUEST_WASM: &[u8] = include_bytes!(env!("STPR_GUEST_WASM_PATH"));
+/// sha256 of [`GUEST_WASM`] (hex), taken by build.rs.
+pub(crate) const GUEST_WASM_SHA256: &str = env!("STPR_GUEST_WASM_SHA256");
 
 /// How often the deadline clock ticks.
 pub(crate) const EPOCH_TICK: Duration = Duration::from_millis(1);
@@ -197,7 +199,7 @@ impl Sandbox {
         let engine =
             Engine::new(&engine_config(&opts.limits)).context("creating the wasmtime engine")?;
 
-        let key = cache_key(&engine, GUEST_WASM, "wizer-v2");
+        let key = cache_key(&engine, GUEST_WASM_SHA256, "wizer-v2");
         let mut notes = Vec::new();
         let cache = match opts.cache_dir.as_deref().map(ArtifactCache::open) {
             Some(Ok(c)) => Some(c),
@@ -338,6 +340,27 @@ impl Sandbox {
         Predicate::load(self.clone(), source, object, self.inner.tier)
     }
 
+    /// Does the one-time work of a sandbox's first predicate now: wasmtime builds the
+    /// guest's memory image at its first instance (a few ms of copying), the interval
+    /// guest's module is loaded at the first box query, and the first compile warms
+    /// Cranelift. A planning service calls this at start-up so that its first
+    /// instruction is answered as fast as the later ones; answers do not change.
+    pub fn warm_up(&self) -> Result<()> {
+        const WARM: &str =
+            "def is_in_constraints_warm_up(x, y, z):\n    return x * x + y * y < 1.0\n";
+        let mut p = self
+            .load_with_tier(WARM, None, Tier::Compiled)
+            .map_err(|r| anyhow::anyhow!("warming the sandbox up: {r}"))?;
+        let e = p.classify_boxes(&[[2.0, 3.0, 2.0, 3.0, 0.0, 1.0]]);
+        anyhow::ensure!(
+            e.verdicts == [crate::BoxVerdict::Allowed],
+            "warming the sandbox up: a box query answered {:?} ({})",
+            e.verdicts,
+            e.message.unwrap_or_default()
+        );
+        Ok(())
+    }
+
     /// [`Sandbox::load`] on the given tier instead of the sandbox's default.
     pub fn load_with_tier(
         &self,
@@ -400,6 +423,39 @@ mod tests {
             tier: crate::Tier::Auto,
         })
         .expect("sandbox")
+    }
+
+    #[test]
+    fn the_guests_digests_from_the_build_are_theirs() {
+        use sha2::Digest;
+        assert_eq!(
+            GUEST_WASM_SHA256,
+            hex::encode(sha2::Sha256::digest(GUEST_WASM))
+        );
+        assert_eq!(
+            crate::interval::INTERVAL_WASM_SHA256,
+            hex::encode(sha2::Sha256::digest(crate::INTERVAL_WASM))
+        );
+    }
+
+    #[test]
+    fn a_warmed_up_sandbox_has_its_interval_module_and_answers_as_before() {
+        let sb = test_sandbox();
+        assert!(sb.inner.interval.get().is_none());
+        sb.warm_up().unwrap();
+        assert!(matches!(sb.inner.interval.get(), Some(Ok(_))));
+        let src = "def is_in_constraints_disk(x, y, z):\n    return x * x + y * y < 4.0\n";
+        let mut p = sb.load_with_tier(src, None, crate::Tier::Compiled).unwrap();
+        let e = p.classify_boxes(&[
+            [0.0, 0.5, 0.0, 0.5, 0.0, 1.0],
+            [3.0, 4.0, 0.0, 1.0, 0.0, 1.0],
+        ]);
+        assert_eq!(
+            e.verdicts,
+            [crate::BoxVerdict::Forbidden, crate::BoxVerdict::Allowed]
+        );
+        let v = p.evaluate(&[[1.0, 1.0, 0.0], [2.0, 0.0, 0.0]]).verdicts;
+        assert_eq!(v, [Verdict::Forbidden, Verdict::Allowed]);
     }
 
     #[test]
