@@ -46,7 +46,10 @@ fn ns_per_point(rounds: usize, n: usize, mut f: impl FnMut()) -> f64 {
 }
 
 pub fn run(points: usize, rounds: usize, eval: bool) -> anyhow::Result<()> {
+    // Warmed up: the sandbox's one-time work (the guest's memory image, built at its
+    // first instance) is not any one predicate's lowering and compiling.
     let sandbox = Sandbox::with_options(SandboxOptions::default())?;
+    sandbox.warm_up()?;
     println!("## stpr bench compiled: ns per point, median of {rounds} rounds of {points} points (one evaluate call each: fresh instance, fuel, deadline and time budget on)\n");
     println!("| predicate | compiled | interpreted | python3 | native | compiled vs python3 | lower + compile |");
     println!("| --- | --- | --- | --- | --- | --- | --- |");
@@ -105,6 +108,7 @@ pub fn run(points: usize, rounds: usize, eval: bool) -> anyhow::Result<()> {
     // Lowering (in the guest) + compiling, every corpus file, on a fresh sandbox so
     // nothing comes from its in-memory module cache.
     let fresh = Sandbox::with_options(SandboxOptions::default())?;
+    fresh.warm_up()?;
     let dir = stpr::repo_path("tests/corpus");
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)?
         .filter_map(|e| e.ok().map(|e| e.path()))
