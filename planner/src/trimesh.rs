@@ -313,20 +313,25 @@ fn ray_hits(o: &Point, d: &Vector, t: &[Point; 3]) -> bool {
 /// normal or UV, so indices alone would split a box into six faces), and which of them
 /// are closed.
 fn components(v: &[Point], tris: &[[u32; 3]]) -> (usize, Vec<ClosedPart>) {
-    // Weld positions on a 1 µm grid.
-    let mut weld: HashMap<(i64, i64, i64), u32> = HashMap::new();
+    // Weld positions on a 1 µm grid: vertices sorted by grid key, one id per run of
+    // equal keys (sorting beats hashing here: meshes have thousands of vertices).
     let key = |p: &Point| {
         let q = |x: f64| (x * 1e6).round() as i64;
         (q(p.x), q(p.y), q(p.z))
     };
-    let welded: Vec<u32> = v
-        .iter()
-        .map(|p| {
-            let n = weld.len() as u32;
-            *weld.entry(key(p)).or_insert(n)
-        })
-        .collect();
-    let mut parent: Vec<u32> = (0..weld.len() as u32).collect();
+    let keys: Vec<(i64, i64, i64)> = v.iter().map(key).collect();
+    let mut order: Vec<u32> = (0..v.len() as u32).collect();
+    order.sort_unstable_by_key(|&i| keys[i as usize]);
+    let mut welded = vec![0u32; v.len()];
+    let mut ids = 0u32;
+    for (n, &i) in order.iter().enumerate() {
+        if n > 0 && keys[order[n - 1] as usize] != keys[i as usize] {
+            ids += 1;
+        }
+        welded[i as usize] = ids;
+    }
+    let ids = if v.is_empty() { 0 } else { ids + 1 };
+    let mut parent: Vec<u32> = (0..ids).collect();
     fn find(parent: &mut [u32], mut x: u32) -> u32 {
         while parent[x as usize] != x {
             parent[x as usize] = parent[parent[x as usize] as usize];
@@ -352,17 +357,21 @@ fn components(v: &[Point], tris: &[[u32; 3]]) -> (usize, Vec<ClosedPart>) {
     let mut closed = Vec::new();
     let mut roots: Vec<_> = by_root.into_iter().collect();
     roots.sort_by_key(|(_, ts)| ts[0]);
+    let mut edges: Vec<(u32, u32)> = Vec::new();
     for (_, ts) in roots {
-        let mut edges: HashMap<(u32, u32), u32> = HashMap::new();
+        // Closed when every (welded) edge is used an even number of times.
+        edges.clear();
         for &ti in &ts {
             let w = tris[ti as usize].map(|k| welded[k as usize]);
             for (a, b) in [(w[0], w[1]), (w[1], w[2]), (w[2], w[0])] {
                 if a != b {
-                    *edges.entry((a.min(b), a.max(b))).or_default() += 1;
+                    edges.push((a.min(b), a.max(b)));
                 }
             }
         }
-        if !edges.is_empty() && edges.values().all(|&n| n % 2 == 0) {
+        edges.sort_unstable();
+        let even = edges.chunk_by(|a, b| a == b).all(|run| run.len() % 2 == 0);
+        if !edges.is_empty() && even {
             let aabb = Aabb::from_points(
                 ts.iter()
                     .flat_map(|&t| tris[t as usize].iter().map(|&k| &v[k as usize])),

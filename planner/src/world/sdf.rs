@@ -191,6 +191,7 @@ pub fn load_world(path: &Path, model_path: &ModelPath) -> Result<World, WorldErr
         model_path,
         world: &mut world,
         depth: 0,
+        meshes: Default::default(),
     };
     let base = path.parent().unwrap_or(Path::new("."));
     if let Some(w) = child(root, "world") {
@@ -247,6 +248,9 @@ struct Loader<'a> {
     model_path: &'a ModelPath,
     world: &'a mut World,
     depth: usize,
+    /// Mesh files read so far in this load: a world places one mesh many times (the
+    /// TurtleBot3 house's two trash cans are 80% of its mesh bytes).
+    meshes: std::collections::HashMap<PathBuf, Arc<Result<crate::world::collada::RawMesh, String>>>,
 }
 
 impl Loader<'_> {
@@ -451,16 +455,28 @@ impl Loader<'_> {
                     ));
                     return Ok(());
                 };
-                self.world.sources.push(mesh_file.clone());
-                let built = mesh_file::read_mesh(&mesh_file).and_then(|raw| {
-                    let world: Vec<Point> = raw
-                        .vertices
-                        .iter()
-                        .map(|v| pose * Point::from(v.coords.component_mul(&scale)))
-                        .collect();
-                    Shape::mesh(world, raw.triangles)
-                        .map_err(|e| format!("{}: {e}", mesh_file.display()))
-                });
+                let read = match self.meshes.get(&mesh_file) {
+                    Some(r) => r.clone(),
+                    None => {
+                        self.world.sources.push(mesh_file.clone());
+                        let r = Arc::new(mesh_file::read_mesh(&mesh_file));
+                        self.meshes.insert(mesh_file.clone(), r.clone());
+                        r
+                    }
+                };
+                let built = read
+                    .as_ref()
+                    .as_ref()
+                    .map_err(Clone::clone)
+                    .and_then(|raw| {
+                        let world: Vec<Point> = raw
+                            .vertices
+                            .iter()
+                            .map(|v| pose * Point::from(v.coords.component_mul(&scale)))
+                            .collect();
+                        Shape::mesh(world, raw.triangles.clone())
+                            .map_err(|e| format!("{}: {e}", mesh_file.display()))
+                    });
                 match built {
                     Ok(shape) => shape,
                     Err(e) => {
