@@ -372,3 +372,45 @@ fn stl_obj_and_collada_give_the_distances_of_the_box_they_describe() {
         }
     }
 }
+
+#[test]
+fn a_mesh_placed_twice_is_read_once_and_placed_at_both_poses() {
+    let dir = tempfile::tempdir().unwrap();
+    let bin = box_tris([-0.2, 0.2, -0.2, 0.2, 0.0, 0.7], true);
+    std::fs::write(dir.path().join("bin.obj"), obj(&bin)).unwrap();
+    let model = |name: &str, x: f64, y: f64| {
+        format!(
+            "<model name='{name}'><static>1</static><pose>{x} {y} 0 0 0 0</pose><link name='l'>\
+             <collision name='c'><geometry><mesh><uri>bin.obj</uri></mesh></geometry>\
+             </collision></link></model>"
+        )
+    };
+    let f = dir.path().join("w.sdf");
+    std::fs::write(
+        &f,
+        format!(
+            "<sdf version='1.6'><world name='w'>{}{}</world></sdf>",
+            model("a", 1.0, 2.0),
+            model("b", -3.0, 0.5)
+        ),
+    )
+    .unwrap();
+    let w = load_world(&f, &ModelPath::default()).unwrap();
+    let centres: Vec<(f64, f64)> = w
+        .collisions
+        .iter()
+        .map(|c| {
+            let b = c.aabb;
+            (0.5 * (b.min.x + b.max.x), 0.5 * (b.min.y + b.max.y))
+        })
+        .collect();
+    assert_eq!(centres.len(), 2);
+    for (got, want) in centres.iter().zip([(1.0, 2.0), (-3.0, 0.5)]) {
+        assert!(
+            (got.0 - want.0).abs() < 1e-9 && (got.1 - want.1).abs() < 1e-9,
+            "{got:?}"
+        );
+    }
+    let reads = w.sources.iter().filter(|p| p.ends_with("bin.obj")).count();
+    assert_eq!(reads, 1, "{:?}", w.sources);
+}
