@@ -40,6 +40,9 @@ const MAX_ARTIFACT_BYTES: u64 = 512 << 20;
 /// pile up over upgrades, while a few builds side by side (two checkouts) keep theirs.
 const KEPT_PER_SLOT: usize = 3;
 
+/// Artifacts not used for this long are removed from any slot (see `prune`).
+const UNUSED_FOR: std::time::Duration = std::time::Duration::from_secs(30 * 24 * 3600);
+
 pub(crate) struct ArtifactCache {
     dir: PathBuf,
 }
@@ -191,8 +194,10 @@ impl ArtifactCache {
     }
 
     /// Removes all but the [`KEPT_PER_SLOT`] most recently used artifacts of `key`'s
-    /// slot (by modification time, which a hit refreshes). Only our own regular files
-    /// are removed; anything unreadable is left alone.
+    /// slot, and artifacts of any slot unused for [`UNUSED_FOR`] (a wasmtime upgrade or
+    /// a changed limit moves to a new slot and leaves the old one's behind). "Used" is
+    /// the modification time, which a hit refreshes. Only our own regular files are
+    /// removed; anything unreadable is left alone.
     fn prune(&self, key: &str) {
         let Some((_, slot)) = key.rsplit_once('-') else {
             return;
@@ -200,12 +205,12 @@ impl ArtifactCache {
         let Ok(entries) = fs::read_dir(&self.dir) else {
             return;
         };
-        let mut same_slot: Vec<(std::time::SystemTime, String)> = entries
+        let ours: Vec<(std::time::SystemTime, String)> = entries
             .filter_map(|e| {
                 let e = e.ok()?;
                 let name = e.file_name().into_string().ok()?;
                 let k = name.strip_suffix(".cwasm")?;
-                if k.starts_with('.') || k.rsplit_once('-')?.1 != slot {
+                if k.starts_with('.') || k == key {
                     return None;
                 }
                 let meta = fs::symlink_metadata(e.path()).ok()?;
@@ -213,12 +218,21 @@ impl ArtifactCache {
                     .then(|| Some((meta.modified().ok()?, k.to_owned())))?
             })
             .collect();
+        let now = std::time::SystemTime::now();
+        let stale = |t: std::time::SystemTime| now.duration_since(t).is_ok_and(|a| a > UNUSED_FOR);
+        let mut same_slot: Vec<&(std::time::SystemTime, String)> = ours
+            .iter()
+            .filter(|(_, k)| k.rsplit_once('-').is_some_and(|(_, s)| s == slot))
+            .collect();
+        // Newest first; `key` itself (just stored) is the newest and not listed.
         same_slot.sort_by(|a, b| b.0.cmp(&a.0).then_with(|| a.1.cmp(&b.1)));
-        for (_, old) in same_slot.into_iter().skip(KEPT_PER_SLOT) {
-            if old == key {
-                continue;
-            }
-            let (artifact, digest) = self.paths(&old);
+        let surplus = same_slot.into_iter().skip(KEPT_PER_SLOT - 1);
+        let unused = ours.iter().filter(|(t, _)| stale(*t));
+        let mut gone: Vec<&str> = surplus.chain(unused).map(|(_, k)| k.as_str()).collect();
+        gone.sort_unstable();
+        gone.dedup();
+        for old in gone {
+            let (artifact, digest) = self.paths(old);
             let _ = fs::remove_file(artifact);
             let _ = fs::remove_file(digest);
         }
@@ -366,6 +380,19 @@ mod tests {
             !left(&keys[3]),
             "the least recently used one should have gone"
         );
+        // Another slot's artifact unused for over 30 days goes at the next store;
+        // one used 29 days ago stays.
+        let (old, recent) = (
+            "guest-aaaa-wasmtime0-oldslot",
+            "guest-bbbb-wasmtime0-oldslot2",
+        );
+        cache.store(old, b"o").unwrap();
+        cache.store(recent, b"r").unwrap();
+        aged(old, 31 * 24 * 3600);
+        aged(recent, 29 * 24 * 3600);
+        cache.store("guest-0006-wasmtime1-slot", b"w").unwrap();
+        assert!(!left(old) && !dir.path().join(format!("{old}.blake3")).exists());
+        assert!(left(recent) && left(other));
     }
 
     #[test]
