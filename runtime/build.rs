@@ -97,9 +97,13 @@ fn main() {
     hand_over(&wasm, &interval);
 }
 
-/// The guests' paths and sha256 digests for the crate: the digests are part of the
-/// artifact cache's keys, and hashing the 13 MiB guest at every start cost ~13 ms.
+/// The guests for the crate, with their sha256 digests (part of the artifact cache's
+/// keys; hashing the 13 MiB guest at every start cost ~10 ms). The bytes hashed are
+/// copied into OUT_DIR and that copy is what the crate embeds: the digest can never
+/// describe other bytes (a guest rebuilt into a shared target dir without this script
+/// rerunning, or a relative prebuilt path read from another directory).
 fn hand_over(guest: &Path, interval: &Path) {
+    let out = PathBuf::from(env::var("OUT_DIR").unwrap());
     for (name, path) in [("GUEST", guest), ("INTERVAL", interval)] {
         let bytes = std::fs::read(path)
             .unwrap_or_else(|e| panic!("reading the built guest {}: {e}", path.display()));
@@ -107,7 +111,9 @@ fn hand_over(guest: &Path, interval: &Path) {
             .iter()
             .map(|b| format!("{b:02x}"))
             .collect();
-        println!("cargo:rustc-env=STPR_{name}_WASM_PATH={}", path.display());
+        let copy = out.join(format!("{}.wasm", name.to_lowercase()));
+        std::fs::write(&copy, &bytes).unwrap_or_else(|e| panic!("writing {}: {e}", copy.display()));
+        println!("cargo:rustc-env=STPR_{name}_WASM_PATH={}", copy.display());
         println!("cargo:rustc-env=STPR_{name}_WASM_SHA256={digest}");
     }
 }

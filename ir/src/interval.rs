@@ -1172,10 +1172,28 @@ impl<'e> Facts<'e> {
     }
 }
 
-/// Structural equality, by address first (a fact is usually about the very expression
-/// asked).
+/// Structural equality with float constants compared by their bits (`0.0` and `-0.0`
+/// are different programs: `atan2(0.0, -1)` is pi, `atan2(-0.0, -1)` is -pi), by
+/// address first (a fact is usually about the very expression asked).
 fn same(a: &Expr, b: &Expr) -> bool {
-    core::ptr::eq(a, b) || a == b
+    if core::ptr::eq(a, b) {
+        return true;
+    }
+    match (a, b) {
+        (Expr::F(x), Expr::F(y)) => x.to_bits() == y.to_bits(),
+        (Expr::I(x), Expr::I(y)) => x == y,
+        (Expr::B(x), Expr::B(y)) => x == y,
+        (Expr::Local(x), Expr::Local(y)) => x == y,
+        (Expr::Un(o, x), Expr::Un(p, y)) => o == p && same(x, y),
+        (Expr::Bin(o, x0, x1), Expr::Bin(p, y0, y1)) => o == p && same(x0, y0) && same(x1, y1),
+        (Expr::Call(f, xs), Expr::Call(g, ys)) => {
+            f == g && xs.len() == ys.len() && xs.iter().zip(ys).all(|(x, y)| same(x, y))
+        }
+        (Expr::Select(c, x0, x1), Expr::Select(d, y0, y1)) => {
+            same(c, d) && same(x0, y0) && same(x1, y1)
+        }
+        _ => false,
+    }
 }
 
 fn eval_known(e: &Expr, locals: &[AVal], facts: &Facts) -> AVal {

@@ -778,3 +778,33 @@ fn a_prepared_predicate_answers_exactly_as_the_plain_one() {
         }
     }
 }
+
+#[test]
+fn a_fact_about_zero_is_not_a_fact_about_minus_zero() {
+    use BinOp::*;
+    // `if atan2(0.0, x) > 0: return atan2(-0.0, x) > 0 else: return True` with x < 0:
+    // the condition is pi > 0, the returned value -pi > 0, so every point is allowed.
+    // The two expressions differ only in the sign of a zero, which a value comparison
+    // of the constants does not see: taking the first's fact for the second made the
+    // box Forbidden (intervals do not track a zero's sign: the condition is unknown).
+    let cond = |zero: f64| b(FGt, c(Fun::Atan2, vec![f(zero), l(0)]), f(0.0));
+    let m = module(
+        "signed_zero",
+        vec![],
+        vec![Stmt::If(
+            cond(0.0),
+            vec![ret(cond(-0.0))],
+            vec![ret(Expr::B(true))],
+        )],
+    );
+    let bx = [(-2.0, -1.0), (0.0, 1.0), (0.0, 1.0)];
+    let v = eval_box(&m, bx[0], bx[1], bx[2]);
+    for x in [-2.0, -1.5, -1.0] {
+        let p = eval_predicate(&m, x, 0.5, 0.5);
+        assert_eq!(p, EvalVerdict::Allowed);
+        assert!(
+            point_ok(v, p),
+            "box says {v:?}, the point ({x}, 0.5, 0.5) {p:?}"
+        );
+    }
+}

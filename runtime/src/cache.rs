@@ -32,11 +32,11 @@ use wasmtime::{Engine, Module};
 /// Must match the `=` pin in runtime/Cargo.toml; part of every cache key.
 const WASMTIME_VERSION: &str = "48.0.11";
 
-/// Largest artifact read back (the real one is ~35 MiB).
+/// Largest artifact read back (the real one is ~44 MB).
 const MAX_ARTIFACT_BYTES: u64 = 512 << 20;
 
 /// Artifacts kept per slot (engine configuration and flavour: the key's last part),
-/// the most recently used first: each new guest build stores ~40 MiB, which must not
+/// the most recently used first: each new guest build stores ~44 MB, which must not
 /// pile up over upgrades, while a few builds side by side (two checkouts) keep theirs.
 const KEPT_PER_SLOT: usize = 3;
 
@@ -210,7 +210,7 @@ impl ArtifactCache {
                 let e = e.ok()?;
                 let name = e.file_name().into_string().ok()?;
                 let k = name.strip_suffix(".cwasm")?;
-                if k.starts_with('.') || k == key {
+                if k == key || !is_our_key(k) {
                     return None;
                 }
                 let meta = fs::symlink_metadata(e.path()).ok()?;
@@ -241,6 +241,18 @@ impl ArtifactCache {
     pub fn artifact_path(&self, key: &str) -> PathBuf {
         self.paths(key).0
     }
+}
+
+/// Is `k` a key [`cache_key`] makes (`guest-<32 hex>-wasmtime<version>-<16 hex>`)?
+/// Pruning touches nothing else a user keeps in the directory.
+fn is_our_key(k: &str) -> bool {
+    let hex = |s: &str, n: usize| s.len() == n && s.bytes().all(|b| b.is_ascii_hexdigit());
+    let mut parts = k.splitn(4, '-');
+    matches!(
+        (parts.next(), parts.next(), parts.next(), parts.next()),
+        (Some("guest"), Some(w), Some(v), Some(c))
+            if hex(w, 32) && v.starts_with("wasmtime") && hex(c, 16)
+    )
 }
 
 /// A regular file of the current user's, read whole without following a symlink.
@@ -344,24 +356,24 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         fs::set_permissions(dir.path(), fs::Permissions::from_mode(0o700)).unwrap();
         let cache = ArtifactCache::open(dir.path()).unwrap();
-        let other = "guest-ffff-wasmtime1-otherslot";
-        cache.store(other, b"x").unwrap();
+        // Keys as `cache_key` makes them: guest, wasm digest, version, slot.
+        let key = |w: u32, slot: u64| format!("guest-{w:032x}-wasmtime48.0.11-{slot:016x}");
+        let other = key(0xffff, 2);
+        cache.store(&other, b"x").unwrap();
         // Stored oldest first, each with an older time than the next.
-        let keys: Vec<String> = (0..5)
-            .map(|i| format!("guest-{i:04x}-wasmtime1-slot"))
-            .collect();
-        let aged = |key: &str, secs_ago: u64| {
+        let keys: Vec<String> = (0..5).map(|i| key(i, 1)).collect();
+        let aged = |path: PathBuf, secs_ago: u64| {
             let t = std::time::SystemTime::now() - std::time::Duration::from_secs(secs_ago);
             fs::File::options()
                 .write(true)
-                .open(cache.artifact_path(key))
+                .open(path)
                 .unwrap()
                 .set_modified(t)
                 .unwrap();
         };
         for (i, k) in keys.iter().enumerate() {
             cache.store(k, b"y").unwrap();
-            aged(k, 100 - 10 * i as u64);
+            aged(cache.artifact_path(k), 100 - 10 * i as u64);
         }
         let left = |k: &str| cache.artifact_path(k).exists();
         // The newest three of the slot remain (the fifth was stored last), with digests.
@@ -371,28 +383,35 @@ mod tests {
         );
         assert!(dir.path().join(format!("{}.blake3", keys[2])).exists());
         assert!(!dir.path().join(format!("{}.blake3", keys[0])).exists());
-        assert!(left(other), "another slot's artifact was pruned");
+        assert!(left(&other), "another slot's artifact was pruned");
         // A use refreshes: the oldest left, touched, outlives the next store.
         touch(&cache.artifact_path(&keys[2]));
-        cache.store("guest-0005-wasmtime1-slot", b"z").unwrap();
+        cache.store(&key(5, 1), b"z").unwrap();
         assert!(left(&keys[2]));
         assert!(
             !left(&keys[3]),
             "the least recently used one should have gone"
         );
-        // Another slot's artifact unused for over 30 days goes at the next store;
-        // one used 29 days ago stays.
-        let (old, recent) = (
-            "guest-aaaa-wasmtime0-oldslot",
-            "guest-bbbb-wasmtime0-oldslot2",
+        // Another slot's artifact unused for over 30 days goes at the next store; one
+        // used 29 days ago stays, and so does a file that is not one of our keys.
+        let (old, recent) = (key(0xa, 3), key(0xb, 4));
+        cache.store(&old, b"o").unwrap();
+        cache.store(&recent, b"r").unwrap();
+        aged(cache.artifact_path(&old), 31 * 24 * 3600);
+        aged(cache.artifact_path(&recent), 29 * 24 * 3600);
+        let foreign = dir.path().join("mine.cwasm");
+        fs::write(&foreign, b"a user's own file").unwrap();
+        aged(foreign.clone(), 365 * 24 * 3600);
+        cache.store(&key(6, 1), b"w").unwrap();
+        assert!(!left(&old) && !dir.path().join(format!("{old}.blake3")).exists());
+        assert!(left(&recent) && left(&other));
+        assert!(
+            foreign.exists(),
+            "a file that is not a cache key was removed"
         );
-        cache.store(old, b"o").unwrap();
-        cache.store(recent, b"r").unwrap();
-        aged(old, 31 * 24 * 3600);
-        aged(recent, 29 * 24 * 3600);
-        cache.store("guest-0006-wasmtime1-slot", b"w").unwrap();
-        assert!(!left(old) && !dir.path().join(format!("{old}.blake3")).exists());
-        assert!(left(recent) && left(other));
+        assert!(
+            is_our_key(&key(1, 1)) && !is_our_key("mine") && !is_our_key("guest-1-wasmtime1-2")
+        );
     }
 
     #[test]

@@ -32,6 +32,7 @@ use crate::limits::Limits;
 use crate::sandbox::{ticks_until, Sandbox};
 use crate::tier::{Tier, TierUsed};
 use crate::verdict::{abi, PointError, Verdict};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 /// Points handed to the guest per call: bounds the guest-side buffers.
@@ -439,26 +440,33 @@ impl Predicate {
                 // compiled points' errors. Lowering and compiling need nothing from it:
                 // they run beside it, on a thread of their own, and are checked against
                 // it once both are done.
+                // A source the interpreter refuses is not compiled (its lowering may
+                // already be under way: it stops before the host compiles anything).
+                let refused = AtomicBool::new(false);
                 let (loaded, lowered) = std::thread::scope(|scope| {
                     let lowering = (tier != Tier::Interpreted).then(|| {
                         std::thread::Builder::new()
                             .name("stpr-lower".into())
                             .stack_size(guest_stack_size(&limits))
-                            .spawn_scoped(scope, || lower_and_compile(&sandbox, source, object, &budget))
+                            .spawn_scoped(scope, || {
+                                lower_and_compile(&sandbox, source, object, &budget, &refused)
+                            })
                     });
                     let loaded = instantiate_and_load(&sandbox, source, object, &mut audit, &budget);
+                    refused.store(loaded.is_err(), Ordering::Relaxed);
                     let lowered = lowering.map(|spawned| match spawned {
                         Ok(h) => h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)),
                         // No thread: here, after the load, then.
-                        Err(_) => lower_and_compile(&sandbox, source, object, &budget),
+                        Err(_) => lower_and_compile(&sandbox, source, object, &budget, &refused),
                     });
                     (loaded, lowered)
                 });
+                // The lowering's fuel was spent whether or not the load stands.
+                audit.load_fuel += lowered.as_ref().map_or(0, |l| l.fuel);
                 let (live, info) = loaded?;
                 let compiled = match lowered {
                     None => Err("the interpreted tier was asked for".to_owned()),
                     Some(l) => {
-                        audit.load_fuel += l.fuel;
                         let t0 = Instant::now();
                         l.compiled
                             .and_then(|c| check_compiled(&sandbox, c, &info))
@@ -1671,11 +1679,22 @@ fn lower_and_compile(
     source: &str,
     object: Option<&str>,
     budget: &LoadBudget,
+    refused: &AtomicBool,
 ) -> Lowered {
     let t0 = Instant::now();
     let mut fuel = 0;
-    let compiled = lower_in_guest(sandbox, source, object.unwrap_or(""), &mut fuel, budget)
-        .and_then(|ir| compile_ir(sandbox, &ir));
+    let compiled = if refused.load(Ordering::Relaxed) {
+        Err("the interpreted load failed".to_owned())
+    } else {
+        lower_in_guest(sandbox, source, object.unwrap_or(""), &mut fuel, budget)
+    };
+    let compiled = compiled.and_then(|ir| {
+        if refused.load(Ordering::Relaxed) {
+            Err("the interpreted load failed".to_owned())
+        } else {
+            compile_ir(sandbox, &ir)
+        }
+    });
     Lowered {
         compiled,
         fuel,
