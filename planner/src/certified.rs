@@ -1209,3 +1209,75 @@ pub fn certify_cells(
         box_queries,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// The kept neighbour lists are what a fresh search finds, and symmetric, after
+    /// rounds of random splits (neighbours split in the same batch included): the
+    /// cache is cleared for exactly the leaves whose neighbours change.
+    #[test]
+    fn kept_neighbour_lists_stay_those_a_fresh_search_finds() {
+        let statics = Statics::new(&[], Body::Sphere { radius: 0.2 }, 0.1);
+        let mut regions: Vec<&mut dyn Region> = Vec::new();
+        let mut lab = Labeller::new(&mut regions, &statics, 0.01, 8, 8);
+        let (nx, ny) = (5, 4);
+        let xs: Vec<f64> = (0..=nx).map(|i| i as f64 * 0.5).collect();
+        let ys: Vec<f64> = (0..=ny).map(|j| j as f64 * 0.5).collect();
+        let mut rects = Vec::new();
+        for j in 0..ny {
+            for i in 0..nx {
+                rects.push(Rect {
+                    x0: xs[i],
+                    x1: xs[i + 1],
+                    y0: ys[j],
+                    y1: ys[j + 1],
+                });
+            }
+        }
+        let masks = vec![0; rects.len()];
+        let labels = lab.label(&rects, &masks);
+        let mut tree = Tree {
+            leaves: Vec::new(),
+            around: Vec::new(),
+            nx,
+            ny,
+            x: xs,
+            y: ys,
+        };
+        for (rect, labelled) in rects.into_iter().zip(labels) {
+            tree.push(Leaf::new(rect, labelled, &lab));
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for round in 0..6 {
+            let alive: Vec<usize> = (0..tree.leaves.len()).filter(|&l| tree.alive(l)).collect();
+            // Ask every leaf first so that every list is kept before the splits.
+            for &l in &alive {
+                tree.neighbours_of(l);
+            }
+            let mut batch: Vec<usize> = alive
+                .iter()
+                .copied()
+                .filter(|_| rng.random_bool(0.3))
+                .collect();
+            // A leaf and one of its neighbours in the same batch.
+            let pair = alive[rng.random_range(0..alive.len())];
+            batch.push(pair);
+            batch.extend(tree.neighbours_of(pair).first().copied());
+            batch.sort_unstable();
+            batch.dedup();
+            tree.split_all(&batch, &mut lab);
+            for l in (0..tree.leaves.len()).filter(|&l| tree.alive(l)) {
+                let kept = tree.neighbours_of(l).to_vec();
+                assert_eq!(kept, tree.find_neighbours(l), "round {round}, leaf {l}");
+                for &m in &kept {
+                    assert!(tree.alive(m), "round {round}: {l} lists split leaf {m}");
+                    assert!(tree.find_neighbours(m).contains(&l), "{l} -> {m} one way");
+                }
+            }
+        }
+        assert!(tree.leaves.len() > 100, "{} leaves", tree.leaves.len());
+    }
+}
