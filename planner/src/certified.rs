@@ -338,6 +338,28 @@ struct Tree {
 }
 
 impl Tree {
+    /// The roots: the cells of the grid on `xs` x `ys` ([`grid_cells`]) as labelled.
+    fn new(
+        xs: Vec<f64>,
+        ys: Vec<f64>,
+        cells: Vec<Rect>,
+        labels: Vec<(CellLabel, Option<Blocker>, u64)>,
+        lab: &Labeller,
+    ) -> Tree {
+        let mut tree = Tree {
+            leaves: Vec::new(),
+            around: Vec::new(),
+            nx: xs.len() - 1,
+            ny: ys.len() - 1,
+            x: xs,
+            y: ys,
+        };
+        for (rect, labelled) in cells.into_iter().zip(labels) {
+            tree.push(Leaf::new(rect, labelled, lab));
+        }
+        tree
+    }
+
     fn alive(&self, l: usize) -> bool {
         self.leaves[l].is_leaf()
     }
@@ -481,6 +503,22 @@ impl Tree {
             self.push(Leaf::new(rect, labelled, lab));
         }
     }
+}
+
+/// The cells of the grid with lines `xs` and `ys`, row by row (cell `j * nx + i`).
+fn grid_cells(xs: &[f64], ys: &[f64]) -> Vec<Rect> {
+    let mut cells = Vec::with_capacity((xs.len() - 1) * (ys.len() - 1));
+    for y in ys.windows(2) {
+        for x in xs.windows(2) {
+            cells.push(Rect {
+                x0: x[0],
+                x1: x[1],
+                y0: y[0],
+                y1: y[1],
+            });
+        }
+    }
+    cells
 }
 
 /// The initial cell a rectangle of the tree lies in (its centre's).
@@ -852,17 +890,7 @@ pub fn plan_certified(
             }
         })
         .collect();
-    let mut rects = Vec::with_capacity(nx * ny);
-    for j in 0..ny {
-        for i in 0..nx {
-            rects.push(Rect {
-                x0: xs[i],
-                x1: xs[i + 1],
-                y0: ys[j],
-                y1: ys[j + 1],
-            });
-        }
-    }
+    let rects = grid_cells(&xs, &ys);
     // Blocks of BLOCK x BLOCK initial cells first: a region that allows a block's
     // neighbourhood allows each of its cells', so far from every region one query
     // answers for 64 cells.
@@ -881,17 +909,7 @@ pub fn plan_certified(
         .map(|k| block_masks[(k / nx / BLOCK) * bx + (k % nx) / BLOCK])
         .collect();
     let labels = lab.label(&rects, &inherited);
-    let mut tree = Tree {
-        leaves: Vec::new(),
-        around: Vec::new(),
-        nx,
-        ny,
-        x: xs,
-        y: ys,
-    };
-    for (rect, labelled) in rects.into_iter().zip(labels) {
-        tree.push(Leaf::new(rect, labelled, &lab));
-    }
+    let mut tree = Tree::new(xs, ys, rects, labels, &lab);
 
     let splittable = |t: &Tree, l: usize| {
         t.leaves[l].label == CellLabel::Mixed && t.leaves[l].rect.size() / 2.0 >= cfg.min_cell
@@ -1223,33 +1241,11 @@ mod tests {
         let statics = Statics::new(&[], Body::Sphere { radius: 0.2 }, 0.1);
         let mut regions: Vec<&mut dyn Region> = Vec::new();
         let mut lab = Labeller::new(&mut regions, &statics, 0.01, 8, 8);
-        let (nx, ny) = (5, 4);
-        let xs: Vec<f64> = (0..=nx).map(|i| i as f64 * 0.5).collect();
-        let ys: Vec<f64> = (0..=ny).map(|j| j as f64 * 0.5).collect();
-        let mut rects = Vec::new();
-        for j in 0..ny {
-            for i in 0..nx {
-                rects.push(Rect {
-                    x0: xs[i],
-                    x1: xs[i + 1],
-                    y0: ys[j],
-                    y1: ys[j + 1],
-                });
-            }
-        }
-        let masks = vec![0; rects.len()];
-        let labels = lab.label(&rects, &masks);
-        let mut tree = Tree {
-            leaves: Vec::new(),
-            around: Vec::new(),
-            nx,
-            ny,
-            x: xs,
-            y: ys,
-        };
-        for (rect, labelled) in rects.into_iter().zip(labels) {
-            tree.push(Leaf::new(rect, labelled, &lab));
-        }
+        let xs: Vec<f64> = (0..=5).map(|i| i as f64 * 0.5).collect();
+        let ys: Vec<f64> = (0..=4).map(|j| j as f64 * 0.5).collect();
+        let rects = grid_cells(&xs, &ys);
+        let labels = lab.label(&rects, &vec![0; rects.len()]);
+        let mut tree = Tree::new(xs, ys, rects, labels, &lab);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         for round in 0..6 {
             let alive: Vec<usize> = (0..tree.leaves.len()).filter(|&l| tree.alive(l)).collect();
