@@ -1116,8 +1116,8 @@ impl<'e> Facts<'e> {
         };
         self.known
             .iter()
-            .find(|(f, _, _)| same(f, e) || same(f, inner))
-            .map(|&(f, v, _)| if same(f, e) { v } else { v != negated })
+            .find(|(f, _, _)| f.same(e) || f.same(inner))
+            .map(|&(f, v, _)| if f.same(e) { v } else { v != negated })
     }
 
     /// `slot` changes: forget what read it or what it held.
@@ -1163,36 +1163,12 @@ impl<'e> Facts<'e> {
             refine(*s, v != negated);
         }
         for &(slot, e, _) in &self.holds {
-            if same(e, c) {
+            if e.same(c) {
                 refine(slot, v);
-            } else if same(e, inner) {
+            } else if e.same(inner) {
                 refine(slot, v != negated);
             }
         }
-    }
-}
-
-/// Structural equality with float constants compared by their bits (`0.0` and `-0.0`
-/// are different programs: `atan2(0.0, -1)` is pi, `atan2(-0.0, -1)` is -pi), by
-/// address first (a fact is usually about the very expression asked).
-fn same(a: &Expr, b: &Expr) -> bool {
-    if core::ptr::eq(a, b) {
-        return true;
-    }
-    match (a, b) {
-        (Expr::F(x), Expr::F(y)) => x.to_bits() == y.to_bits(),
-        (Expr::I(x), Expr::I(y)) => x == y,
-        (Expr::B(x), Expr::B(y)) => x == y,
-        (Expr::Local(x), Expr::Local(y)) => x == y,
-        (Expr::Un(o, x), Expr::Un(p, y)) => o == p && same(x, y),
-        (Expr::Bin(o, x0, x1), Expr::Bin(p, y0, y1)) => o == p && same(x0, y0) && same(x1, y1),
-        (Expr::Call(f, xs), Expr::Call(g, ys)) => {
-            f == g && xs.len() == ys.len() && xs.iter().zip(ys).all(|(x, y)| same(x, y))
-        }
-        (Expr::Select(c, x0, x1), Expr::Select(d, y0, y1)) => {
-            same(c, d) && same(x0, y0) && same(x1, y1)
-        }
-        _ => false,
     }
 }
 
@@ -1224,8 +1200,8 @@ fn stmts<'e>(body: &'e [Stmt], locals: Vec<AVal>, rets: &mut Rets, mut facts: Fa
             Stmt::If(c, a, b) => {
                 let cv = eval_known(c, &l, &facts).b();
                 let mut next = None;
-                let mut arm = |arm: &'e [Stmt], v: bool, mut locals: Vec<AVal>| {
-                    let fl = if arm.is_empty() {
+                let mut arm = |body: &'e [Stmt], v: bool, mut locals: Vec<AVal>| {
+                    let fl = if body.is_empty() {
                         // Nothing runs: only what the condition says of the locals.
                         facts.refine(c, v, &mut locals);
                         Flow {
@@ -1234,7 +1210,7 @@ fn stmts<'e>(body: &'e [Stmt], locals: Vec<AVal>, rets: &mut Rets, mut facts: Fa
                         }
                     } else {
                         let fa = facts.branch(c, v, &mut locals);
-                        stmts(arm, locals, rets, fa)
+                        stmts(body, locals, rets, fa)
                     };
                     next = join_locals(next.take(), fl.next);
                     join_exits(&mut exits, fl.exits);

@@ -49,6 +49,32 @@ pub enum Expr {
     Select(Box<Expr>, Box<Expr>, Box<Expr>),
 }
 
+impl Expr {
+    /// The same program: structural equality with float constants compared by their
+    /// bits (the derived `==` compares them by value, so `0.0 == -0.0` and NaN differs
+    /// from itself; but `atan2(0.0, -1)` is pi and `atan2(-0.0, -1)` is -pi).
+    pub fn same(&self, other: &Expr) -> bool {
+        if core::ptr::eq(self, other) {
+            return true;
+        }
+        match (self, other) {
+            (Expr::F(x), Expr::F(y)) => x.to_bits() == y.to_bits(),
+            (Expr::I(x), Expr::I(y)) => x == y,
+            (Expr::B(x), Expr::B(y)) => x == y,
+            (Expr::Local(x), Expr::Local(y)) => x == y,
+            (Expr::Un(o, x), Expr::Un(p, y)) => o == p && x.same(y),
+            (Expr::Bin(o, x0, x1), Expr::Bin(p, y0, y1)) => o == p && x0.same(y0) && x1.same(y1),
+            (Expr::Call(f, xs), Expr::Call(g, ys)) => {
+                f == g && xs.len() == ys.len() && xs.iter().zip(ys).all(|(x, y)| x.same(y))
+            }
+            (Expr::Select(c, x0, x1), Expr::Select(d, y0, y1)) => {
+                c.same(d) && x0.same(y0) && x1.same(y1)
+            }
+            _ => false,
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum UnOp {
     FNeg,

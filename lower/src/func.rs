@@ -385,13 +385,6 @@ fn loop_exits(body: &[Stmt]) -> (bool, bool) {
     (brk, cont)
 }
 
-fn same_lit(a: &Expr, b: &Expr) -> bool {
-    match (a, b) {
-        (Expr::F(x), Expr::F(y)) => x.to_bits() == y.to_bits(),
-        _ => a == b,
-    }
-}
-
 /// A value that can live in slots (what a join can store).
 fn slotable(v: &Lv) -> bool {
     match v {
@@ -1283,7 +1276,7 @@ impl<'a, 'g> Fx<'a, 'g> {
                 Some(s)
                     if l.konst
                         .get(n)
-                        .is_some_and(|k| k.ty == s.ty && same_lit(&k.e, &s.e)) => {}
+                        .is_some_and(|k| k.ty == s.ty && k.e.same(&s.e)) => {}
                 _ => {
                     l.konst.remove(n);
                 }

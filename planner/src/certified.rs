@@ -488,10 +488,14 @@ impl Tree {
             }
         }
         let labels = lab.label(&kids, &masks);
-        // The leaves next to a split one get new neighbours.
+        // The leaves next to a split one get new neighbours. (The split leaf's own list
+        // is dead once it is split: taken, not copied.)
         for &l in ls {
-            for i in 0..self.neighbours_of(l).len() {
-                let m = self.neighbours_of(l)[i];
+            let around = match self.around[l].take() {
+                Some(kept) => kept,
+                None => self.find_neighbours(l).into_boxed_slice(),
+            };
+            for &m in around.iter() {
                 self.around[m].take();
             }
         }

@@ -12,13 +12,9 @@ fn main() {
     let ir = p.compiled_ir().expect("it compiles").to_vec();
     let b = p.info().bbox.unwrap_or([-1.0, 1.0, -1.0, 1.0, -1.0, 1.0]);
     // Boxes of 1 cm to 1 m around points of the bounding box grown by half.
-    let mut s = 0x9e37_79b9_7f4a_7c15u64;
-    let mut u = || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let mut u = || rng.random::<f64>();
     let boxes: Vec<[f64; 6]> = (0..4000)
         .map(|_| {
             let mut q = [0.0; 6];

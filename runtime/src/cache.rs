@@ -288,19 +288,11 @@ fn read_own_file(path: &Path, max: u64) -> io::Result<Vec<u8>> {
 
 /// Sets `path`'s modification time to now, not through a symlink (best effort).
 fn touch(path: &Path) {
-    use std::os::unix::ffi::OsStrExt;
-    let Ok(c) = std::ffi::CString::new(path.as_os_str().as_bytes()) else {
-        return;
-    };
-    // SAFETY: a valid NUL-terminated path; a null `times` means "now" for both.
-    unsafe {
-        libc::utimensat(
-            libc::AT_FDCWD,
-            c.as_ptr(),
-            std::ptr::null(),
-            libc::AT_SYMLINK_NOFOLLOW,
-        );
-    }
+    let _ = OpenOptions::new()
+        .write(true)
+        .custom_flags(libc::O_NOFOLLOW)
+        .open(path)
+        .and_then(|f| f.set_modified(std::time::SystemTime::now()));
 }
 
 /// Creates `path` (which must not exist: no symlink is followed) and writes `bytes`.

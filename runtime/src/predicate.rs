@@ -6,9 +6,10 @@
 //! instance for the first call; after that a new instance given the memory image
 //! of the load's instance before any point ran on it, see `Pristine` and `Snapshot`,
 //! or if there is none one that loads the source again), so nothing a predicate does
-//! in one call, such as counting its calls, can change its answers in a later one. Within one call the points share one
-//! instance (until a trap replaces it): a predicate that keeps state can make a point's
-//! answer depend on the points before it in the same call. The compiled tier is
+//! in one call, such as counting its calls, can change its answers in a later one.
+//! Within one call the points share one instance (until a trap replaces it): a
+//! predicate that keeps state can make a point's answer depend on the points before it
+//! in the same call. The compiled tier is
 //! different by construction: its code cannot keep state, so its one instance serves
 //! every call (see `evaluate_compiled`).
 //!
@@ -42,6 +43,11 @@ const CHUNK: usize = 4096;
 /// and exit, libcalls, host stubs), on top of `Limits::max_wasm_stack`.
 const HOST_STACK_HEADROOM: usize = 4 << 20;
 
+/// Native stack a thread running guest code needs (see [`on_guest_stack`]).
+fn guest_stack_size(limits: &Limits) -> usize {
+    limits.max_wasm_stack.saturating_add(HOST_STACK_HEADROOM)
+}
+
 /// Runs `f` where at least `max_wasm_stack` plus headroom of native stack is free:
 /// on the calling thread when it has that much left, else on a fresh thread with a
 /// stack that large. wasmtime stops wasm at `max_wasm_stack` but does not check that
@@ -49,11 +55,6 @@ const HOST_STACK_HEADROOM: usize = 4 << 20;
 /// deep wasm recursion would overflow the host's stack and abort the process. A scoped
 /// thread costs tens of microseconds: small next to a load or a batch, large next to
 /// a box query, which is why a thread with room (the main one) runs `f` itself.
-/// Native stack a thread running guest code needs (see [`on_guest_stack`]).
-fn guest_stack_size(limits: &Limits) -> usize {
-    limits.max_wasm_stack.saturating_add(HOST_STACK_HEADROOM)
-}
-
 pub(crate) fn on_guest_stack<R: Send>(
     limits: &Limits,
     f: impl FnOnce() -> R + Send,
@@ -1661,19 +1662,18 @@ fn instantiate_and_load(
     Ok((live, info))
 }
 
-/// Lowers the source in a fresh guest instance (the guest parses it with RustPython's
-/// own parser; the host never parses predicate text), then decodes, validates and
-/// compiles the IR, and checks the module against the interpreted load. `Err` is
-/// why the predicate stays interpreted.
-/// What [`lower_and_compile`] made, the load fuel its guest used, and how long it took.
+/// What [`lower_and_compile`] made (`Err`: why the predicate stays interpreted), the
+/// load fuel its guest used, and how long it took.
 struct Lowered {
     compiled: std::result::Result<Arc<CompiledPredicate>, String>,
     fuel: u64,
     took: Duration,
 }
 
-/// The compiled tier's first half: the guest lowers the source to IR, the host
-/// compiles it (or finds it compiled already).
+/// The compiled tier's first half: the guest lowers the source to IR in a fresh
+/// instance (it parses it with RustPython's own parser; the host never parses
+/// predicate text), the host compiles the IR (or finds it compiled already). Either
+/// step is skipped once `refused` says the interpreted load failed.
 fn lower_and_compile(
     sandbox: &Sandbox,
     source: &str,
@@ -1683,18 +1683,16 @@ fn lower_and_compile(
 ) -> Lowered {
     let t0 = Instant::now();
     let mut fuel = 0;
-    let compiled = if refused.load(Ordering::Relaxed) {
-        Err("the interpreted load failed".to_owned())
-    } else {
-        lower_in_guest(sandbox, source, object.unwrap_or(""), &mut fuel, budget)
-    };
-    let compiled = compiled.and_then(|ir| {
+    let go_on = || {
         if refused.load(Ordering::Relaxed) {
             Err("the interpreted load failed".to_owned())
         } else {
-            compile_ir(sandbox, &ir)
+            Ok(())
         }
-    });
+    };
+    let compiled = go_on()
+        .and_then(|()| lower_in_guest(sandbox, source, object.unwrap_or(""), &mut fuel, budget))
+        .and_then(|ir| go_on().and_then(|()| compile_ir(sandbox, &ir)));
     Lowered {
         compiled,
         fuel,

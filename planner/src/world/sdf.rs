@@ -250,7 +250,7 @@ struct Loader<'a> {
     depth: usize,
     /// Mesh files read so far in this load: a world places one mesh many times (the
     /// TurtleBot3 house's two trash cans are 80% of its mesh bytes).
-    meshes: std::collections::HashMap<PathBuf, Arc<Result<crate::world::collada::RawMesh, String>>>,
+    meshes: std::collections::HashMap<PathBuf, Result<crate::world::collada::RawMesh, String>>,
 }
 
 impl Loader<'_> {
@@ -455,28 +455,20 @@ impl Loader<'_> {
                     ));
                     return Ok(());
                 };
-                let read = match self.meshes.get(&mesh_file) {
-                    Some(r) => r.clone(),
-                    None => {
-                        self.world.sources.push(mesh_file.clone());
-                        let r = Arc::new(mesh_file::read_mesh(&mesh_file));
-                        self.meshes.insert(mesh_file.clone(), r.clone());
-                        r
-                    }
-                };
-                let built = read
-                    .as_ref()
-                    .as_ref()
-                    .map_err(Clone::clone)
-                    .and_then(|raw| {
-                        let world: Vec<Point> = raw
-                            .vertices
-                            .iter()
-                            .map(|v| pose * Point::from(v.coords.component_mul(&scale)))
-                            .collect();
-                        Shape::mesh(world, raw.triangles.clone())
-                            .map_err(|e| format!("{}: {e}", mesh_file.display()))
-                    });
+                let sources = &mut self.world.sources;
+                let read = self.meshes.entry(mesh_file.clone()).or_insert_with(|| {
+                    sources.push(mesh_file.clone());
+                    mesh_file::read_mesh(&mesh_file)
+                });
+                let built = read.as_ref().map_err(Clone::clone).and_then(|raw| {
+                    let world: Vec<Point> = raw
+                        .vertices
+                        .iter()
+                        .map(|v| pose * Point::from(v.coords.component_mul(&scale)))
+                        .collect();
+                    Shape::mesh(world, raw.triangles.clone())
+                        .map_err(|e| format!("{}: {e}", mesh_file.display()))
+                });
                 match built {
                     Ok(shape) => shape,
                     Err(e) => {
