@@ -30,7 +30,37 @@ fn f_expr(r: &mut Rng, depth: u32) -> Expr {
             _ => Expr::Local(f_slot(r)),
         };
     }
-    match r.next() % 9 {
+    match r.next() % 15 {
+        // The operations the two-lane pass writes otherwise than as one f64x2 op.
+        9 => Expr::Bin(
+            BinOp::FDiv,
+            Box::new(f_expr(r, depth - 1)),
+            Box::new(f_expr(r, depth - 1)),
+        ),
+        10 => Expr::Bin(
+            BinOp::FCopysign,
+            Box::new(f_expr(r, depth - 1)),
+            Box::new(f_expr(r, depth - 1)),
+        ),
+        11 => {
+            let op = [UnOp::FFloor, UnOp::FNearest][(r.next() % 2) as usize];
+            Expr::Un(op, Box::new(f_expr(r, depth - 1)))
+        }
+        12 => {
+            let fun = [Fun::Atan2, Fun::Hypot][(r.next() % 2) as usize];
+            Expr::Call(fun, vec![f_expr(r, depth - 1), f_expr(r, depth - 1)])
+        }
+        13 => Expr::Call(Fun::Sin, vec![f_expr(r, depth - 1)]),
+        14 => {
+            let to_int = |e: Expr| Expr::Un(UnOp::FToI, Box::new(e));
+            let op = [BinOp::IAdd, BinOp::IMul][(r.next() % 2) as usize];
+            let sum = Expr::Bin(
+                op,
+                Box::new(to_int(f_expr(r, depth - 1))),
+                Box::new(to_int(f_expr(r, depth - 1))),
+            );
+            Expr::Un(UnOp::IToF, Box::new(sum))
+        }
         0 => Expr::Un(UnOp::FAbs, Box::new(f_expr(r, depth - 1))),
         5 => Expr::Un(UnOp::FSqrt, Box::new(f_expr(r, depth - 1))),
         6 => Expr::Un(UnOp::FNeg, Box::new(f_expr(r, depth - 1))),
@@ -56,7 +86,13 @@ fn b_expr(r: &mut Rng, depth: u32) -> Expr {
     if depth == 0 || r.next().is_multiple_of(3) {
         return Expr::Local(b_slot(r));
     }
-    match r.next() % 4 {
+    match r.next() % 6 {
+        4 => Expr::Un(UnOp::FIsNan, Box::new(f_expr(r, depth - 1))),
+        5 => Expr::Bin(
+            BinOp::BEq,
+            Box::new(b_expr(r, depth - 1)),
+            Box::new(b_expr(r, depth - 1)),
+        ),
         0 => Expr::Un(UnOp::Not, Box::new(b_expr(r, depth - 1))),
         1 => Expr::Bin(
             [BinOp::BAnd, BinOp::BOr][(r.next() % 2) as usize],
@@ -141,16 +177,124 @@ fn program(r: &mut Rng) -> Module {
     }
 }
 
-#[test]
-fn branchless_code_answers_as_the_reference_evaluator() {
+/// The sandbox's engine settings that matter here (fuel, epochs), and the `math`
+/// imports.
+fn engine() -> (Engine, Linker<()>) {
     let mut c = Config::new();
     c.consume_fuel(true).epoch_interruption(true);
     let engine = Engine::new(&c).unwrap();
     let mut linker = Linker::new(&engine);
     compiled::define_math(&mut linker).unwrap();
+    (engine, linker)
+}
+
+/// `m` compiled and instantiated, with fuel and a deadline that never run out.
+fn instance(
+    engine: &Engine,
+    linker: &Linker<()>,
+    m: &Module,
+) -> (Store<()>, compiled::CompiledInstance, bool) {
+    let c = compiled::compile(engine, engine, &stpr_ir::encode(m)).unwrap();
+    let mut store = Store::new(engine, ());
+    store.set_fuel(u64::MAX / 2).unwrap();
+    store.set_epoch_deadline(u64::MAX / 2);
+    let inst = c.instantiate(&mut store, linker).unwrap();
+    (store, inst, has_two_lane_pass(&c.wasm))
+}
+
+/// Whether the module reads points two at a time (codegen's two-lane pass).
+fn has_two_lane_pass(wasm: &[u8]) -> bool {
+    use wasmparser::{Operator, Parser, Payload};
+    Parser::new(0).parse_all(wasm).any(|p| match p {
+        Ok(Payload::CodeSectionEntry(body)) => {
+            let mut ops = body.get_operators_reader().unwrap();
+            std::iter::from_fn(|| (!ops.eof()).then(|| ops.read().unwrap()))
+                .any(|o| matches!(o, Operator::V128Load { .. }))
+        }
+        _ => false,
+    })
+}
+
+/// The two-lane `exp` gives the scalar `exp`'s bits in either lane, whatever the
+/// other lane holds: each value below is paired with every kind of neighbour (its
+/// special cases are selects there, branches in the scalar form).
+#[test]
+fn exp_in_two_lanes_gives_the_bits_of_exp() {
+    let (engine, linker) = engine();
+    // return exp(x) == y or (isnan(exp(x)) and isnan(y))
+    let e = || Expr::Call(Fun::Exp, vec![Expr::Local(0)]);
+    let y = || Box::new(Expr::Local(1));
+    let same = Expr::Bin(
+        BinOp::BOr,
+        Box::new(Expr::Bin(BinOp::FEq, Box::new(e()), y())),
+        Box::new(Expr::Bin(
+            BinOp::BAnd,
+            Box::new(Expr::Un(UnOp::FIsNan, Box::new(e()))),
+            Box::new(Expr::Un(UnOp::FIsNan, y())),
+        )),
+    );
+    let m = Module {
+        object: "exp".into(),
+        predicate: Func {
+            params: 3,
+            locals: vec![Ty::F64; 3],
+            body: vec![Stmt::Return(Ret::Value(vec![same]))],
+        },
+        bbox: None,
+    };
+    let (mut store, inst, paired) = instance(&engine, &linker, &m);
+    assert!(paired, "the exp test's module has no two-lane pass");
+    let mut xs = vec![
+        f64::NAN,
+        -f64::NAN,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        0.0,
+        -0.0,
+        1e-300,
+        -1e-300,
+        709.0,
+        709.78,
+        709.79,
+        709.8,
+        710.0,
+        710.5,
+        -708.39,
+        -708.4,
+        -720.0,
+        -744.4,
+        -745.13,
+        -745.2,
+        -746.0,
+        -746.5,
+        f64::MAX,
+        f64::MIN,
+    ];
+    let mut r = Rng(0xE4F0_2A5E);
+    xs.extend((0..200).map(|_| (r.unit() - 0.5) * 1500.0));
+    let n = xs.len();
+    // Each ordering pairs every value with others, once in each lane.
+    for shift in 0..3 {
+        let pts: Vec<[f64; 3]> = (0..n)
+            .map(|i| {
+                let x = xs[(i * 7 + shift) % n];
+                [x, stpr_ir::exp::exp(x), 0.0]
+            })
+            .collect();
+        let mut out = vec![0u8; n];
+        inst.eval(&mut store, &pts, &mut out).unwrap();
+        for (p, v) in pts.iter().zip(&out) {
+            assert_eq!(*v, 1, "exp({:e}) in two lanes is not {:e}", p[0], p[1]);
+        }
+    }
+}
+
+#[test]
+fn branchless_code_answers_as_the_reference_evaluator() {
+    let (engine, linker) = engine();
     let mut r = Rng(0x0005_EED0_F1F5);
-    let (mut programs, mut pruning, mut verdicts) = (0, 0, [0usize; 4]);
-    for case in 0..400 {
+    let (mut programs, mut pruning, mut two_lanes, mut verdicts) = (0, 0, 0, [0usize; 4]);
+    for case in 0..800 {
         let m = program(&mut r);
         if stpr_ir::validate(&m, &stpr_ir::Limits::default()).is_err() {
             continue;
@@ -159,13 +303,10 @@ fn branchless_code_answers_as_the_reference_evaluator() {
         let mut pruned = m.predicate.clone();
         compiled::prune::prune(&mut pruned);
         pruning += (pruned != m.predicate) as usize;
-        let bytes = stpr_ir::encode(&m);
-        let c = compiled::compile(&engine, &engine, &bytes).unwrap();
-        let mut store = Store::new(&engine, ());
-        store.set_fuel(u64::MAX / 2).unwrap();
-        store.set_epoch_deadline(u64::MAX / 2);
-        let inst = c.instantiate(&mut store, &linker).unwrap();
-        let pts: Vec<[f64; 3]> = (0..200)
+        let (mut store, inst, paired) = instance(&engine, &linker, &m);
+        two_lanes += paired as usize;
+        // An odd count: pairs in the two-lane pass, the last point in the scalar one.
+        let pts: Vec<[f64; 3]> = (0..201)
             .map(|_| {
                 [
                     (r.unit() - 0.5) * 4.0,
@@ -176,6 +317,13 @@ fn branchless_code_answers_as_the_reference_evaluator() {
             .collect();
         let mut out = vec![0u8; pts.len()];
         inst.eval(&mut store, &pts, &mut out).unwrap();
+        // The scalar pass alone, one point a call.
+        for (p, &paired) in pts.iter().zip(&out).take(16) {
+            let mut one = [0u8];
+            inst.eval(&mut store, std::slice::from_ref(p), &mut one)
+                .unwrap();
+            assert_eq!(one[0], paired, "case {case} at {p:?}: alone and in a pair");
+        }
         for (p, &got) in pts.iter().zip(&out) {
             let want = stpr_ir::eval_predicate(&m, p[0], p[1], p[2]).code();
             assert_eq!(
@@ -186,8 +334,12 @@ fn branchless_code_answers_as_the_reference_evaluator() {
             verdicts[want as usize] += 1;
         }
     }
-    assert!(programs > 300, "only {programs} random programs validated");
+    assert!(programs > 600, "only {programs} random programs validated");
     assert!(pruning > 20, "only {pruning} programs lost a check");
+    assert!(
+        two_lanes > 200,
+        "only {two_lanes} programs ran two points at a time"
+    );
     // Every kind of answer was met, so none of the select paths went untested.
     assert!(verdicts.iter().all(|&n| n > 1000), "{verdicts:?}");
 }

@@ -135,9 +135,19 @@ enum Label {
     Block,
 }
 
+/// How many points one pass of the generated code answers: one (scalar Wasm), or two
+/// at once in `v128` lanes (f64x2; bools as all-ones/all-zeros 64-bit lanes, verdict
+/// codes as i64 lanes), see [`Gen::eval`].
+#[derive(Clone, Copy, PartialEq)]
+enum Lanes {
+    One,
+    Two,
+}
+
 struct Gen<'a> {
     funs: &'a [Fun],
     kind: Kind,
+    lanes: Lanes,
     /// Wasm local of IR slot 0 (the bbox function has its `out` pointer first).
     base: u32,
     labels: Vec<Label>,
@@ -153,6 +163,7 @@ impl<'a> Gen<'a> {
         let mut g = Gen {
             funs,
             kind,
+            lanes: Lanes::One,
             base,
             labels: Vec::new(),
             scratch: Vec::new(),
@@ -184,12 +195,20 @@ impl<'a> Gen<'a> {
     /// points (no call per point), its verdict byte written per point, the errors
     /// (verdicts >= 2) counted. Every IR local is reset per point, so no value can
     /// pass from one point to the next (Cranelift drops the resets it can prove dead).
+    ///
+    /// A predicate that runs as straight code from its first statement (see
+    /// [`straight_suffixes`]) also gets a two-lane pass in the same loop: while two or
+    /// more points are left, one iteration answers two of them with the same
+    /// operations on `v128` lanes (same bits per lane: IEEE operations are exact per
+    /// lane, and calls go out lane by lane). One loop either way, and each iteration
+    /// runs each operator at most once, so the fuel bound per point still holds.
     fn eval(func: &Func, funs: &'a [Fun]) -> Function {
         let (points, n, out, i, errs, addr) = (0, 1, 2, 3, 4, 5);
         let base = 6;
         let mut g = Gen {
             funs,
             kind: Kind::Predicate,
+            lanes: Lanes::One,
             base,
             labels: Vec::new(),
             scratch: Vec::new(),
@@ -200,17 +219,78 @@ impl<'a> Gen<'a> {
             align,
             memory_index: 0,
         };
-        let mut body = Function::new([]);
-        {
-            let mut s = body.instructions();
-            s.block(BlockType::Empty).loop_(BlockType::Empty);
-            s.local_get(i).local_get(n).i32_ge_u().br_if(1);
+        let point_address = |s: &mut InstructionSink| {
             s.local_get(points)
                 .local_get(i)
                 .i32_const(24)
                 .i32_mul()
                 .i32_add()
                 .local_set(addr);
+        };
+        let mut body = Function::new([]);
+        {
+            let mut s = body.instructions();
+            s.block(BlockType::Empty).loop_(BlockType::Empty);
+            s.local_get(i).local_get(n).i32_ge_u().br_if(1);
+            if two_lanes(func) {
+                s.local_get(n)
+                    .local_get(i)
+                    .i32_sub()
+                    .i32_const(2)
+                    .i32_ge_u();
+                s.if_(BlockType::Empty);
+                g.lanes = Lanes::Two;
+                g.base = g.first_scratch + g.scratch.len() as u32;
+                for _ in &func.locals {
+                    g.scratch(ValType::V128);
+                }
+                point_address(&mut s);
+                // The two points' 48 bytes as three v128 (x0 y0, z0 x1, y1 z1), then
+                // each coordinate's two lanes picked out of two of them.
+                let thirds = [(); 3].map(|_| g.scratch(ValType::V128));
+                for (k, v) in thirds.iter().enumerate() {
+                    s.local_get(addr)
+                        .v128_load(mem(16 * k as u64, 3))
+                        .local_set(*v);
+                }
+                let [ab, cd, ef] = thirds;
+                for (slot, a, b, halves) in [
+                    (0, ab, cd, lane_bytes(0, 24)),
+                    (1, ab, ef, lane_bytes(8, 16)),
+                    (2, cd, ef, lane_bytes(0, 24)),
+                ] {
+                    s.local_get(a)
+                        .local_get(b)
+                        .i8x16_shuffle(halves)
+                        .local_set(g.base + slot);
+                }
+                for slot in func.params as u32..func.locals.len() as u32 {
+                    s.v128_const(0).local_set(g.base + slot);
+                }
+                g.straight_verdict(&mut s, &func.body);
+                let codes = g.scratch(ValType::V128);
+                s.local_set(codes);
+                s.local_get(out).local_get(i).i32_add().local_set(addr);
+                for lane in 0..2u8 {
+                    s.local_get(addr)
+                        .local_get(codes)
+                        .i64x2_extract_lane(lane)
+                        .i32_wrap_i64()
+                        .i32_store8(mem(lane as u64, 0));
+                    s.local_get(errs)
+                        .local_get(codes)
+                        .i64x2_extract_lane(lane)
+                        .i64_const(VERDICT_RAISED as i64)
+                        .i64_ge_u()
+                        .i32_add()
+                        .local_set(errs);
+                }
+                s.local_get(i).i32_const(2).i32_add().local_set(i).br(1);
+                s.end();
+                g.lanes = Lanes::One;
+                g.base = base;
+            }
+            point_address(&mut s);
             for (k, slot) in (0..3u32).zip(base..) {
                 s.local_get(addr)
                     .f64_load(mem(8 * k as u64, 3))
@@ -351,7 +431,8 @@ impl<'a> Gen<'a> {
                                 self.verdict(s, r);
                             }
                         }
-                        s.local_get(t).select();
+                        s.local_get(t);
+                        self.pick(s);
                     }
                     break;
                 }
@@ -361,19 +442,20 @@ impl<'a> Gen<'a> {
                 }
                 // Refused by straight_suffixes.
                 Stmt::Block(_) | Stmt::Exit(_) => {
-                    s.i32_const(VERDICT_RAISED);
+                    self.code(s, VERDICT_RAISED);
                     break;
                 }
             }
         }
         for t in pending.into_iter().rev() {
-            s.local_get(t).select();
+            s.local_get(t);
+            self.pick(s);
         }
     }
 
-    /// `c` into a fresh i32 local.
+    /// `c` into a fresh bool local (a lane mask in two lanes).
     fn condition(&mut self, s: &mut InstructionSink, c: &Expr) -> u32 {
-        let t = self.scratch(ValType::I32);
+        let t = self.scratch(self.bool_type());
         self.expr(s, c);
         s.local_set(t);
         t
@@ -394,7 +476,9 @@ impl<'a> Gen<'a> {
                         s.local_get(slot);
                         self.expr(s, e);
                     }
-                    s.local_get(t).select().local_set(slot);
+                    s.local_get(t);
+                    self.pick(s);
+                    s.local_set(slot);
                 }
             }
         }
@@ -423,23 +507,48 @@ impl<'a> Gen<'a> {
                 self.verdict(s, r);
             }
         }
-        s.local_get(t).select();
+        s.local_get(t);
+        self.pick(s);
     }
 
     /// Pushes the predicate's verdict code for `r` (no branch).
     fn verdict(&mut self, s: &mut InstructionSink, r: &Ret) {
         match r {
             // true (1) is Forbidden, false (0) Allowed: the verdict codes.
-            Ret::Value(es) => self.expr(s, &es[0]),
-            Ret::NotBool => {
-                s.i32_const(VERDICT_NOT_BOOL);
+            Ret::Value(es) => {
+                self.expr(s, &es[0]);
+                if self.lanes == Lanes::Two {
+                    // All ones (true) is -1: negated, the code 1.
+                    s.i64x2_neg();
+                }
             }
-            Ret::Raise(stpr_ir::ErrKind::IntOverflow) => {
-                s.i32_const(VERDICT_INT_OVERFLOW);
-            }
-            Ret::Raise(_) => {
-                s.i32_const(VERDICT_RAISED);
-            }
+            Ret::NotBool => self.code(s, VERDICT_NOT_BOOL),
+            Ret::Raise(stpr_ir::ErrKind::IntOverflow) => self.code(s, VERDICT_INT_OVERFLOW),
+            Ret::Raise(_) => self.code(s, VERDICT_RAISED),
+        }
+    }
+
+    /// Pushes a verdict code: an i32, or in two lanes an i64 per lane.
+    fn code(&self, s: &mut InstructionSink, code: i32) {
+        match self.lanes {
+            Lanes::One => s.i32_const(code),
+            Lanes::Two => s.v128_const(splat(code as i64 as u64)),
+        };
+    }
+
+    /// `select` of the two values under the condition on the stack (a bool, or in
+    /// two lanes a lane mask: then `bitselect`, which picks per lane).
+    fn pick(&self, s: &mut InstructionSink) {
+        match self.lanes {
+            Lanes::One => s.select(),
+            Lanes::Two => s.v128_bitselect(),
+        };
+    }
+
+    fn bool_type(&self) -> ValType {
+        match self.lanes {
+            Lanes::One => ValType::I32,
+            Lanes::Two => ValType::V128,
         }
     }
 
@@ -487,6 +596,9 @@ impl<'a> Gen<'a> {
     }
 
     fn expr(&mut self, s: &mut InstructionSink, e: &Expr) {
+        if self.lanes == Lanes::Two {
+            return self.expr2(s, e);
+        }
         match e {
             Expr::F(v) => {
                 s.f64_const((*v).into());
@@ -658,6 +770,319 @@ impl<'a> Gen<'a> {
         s.end();
     }
 
+    /// [`Gen::expr`] in two lanes: the same operation on both, as one `v128`
+    /// instruction where Wasm has one with the same per-lane result, else lane by lane
+    /// with the scalar instruction or call ([`Gen::by_lane`]).
+    fn expr2(&mut self, s: &mut InstructionSink, e: &Expr) {
+        match e {
+            Expr::F(v) => {
+                s.v128_const(splat(v.to_bits()));
+            }
+            Expr::I(v) => {
+                s.v128_const(splat(*v as u64));
+            }
+            Expr::B(b) => {
+                s.v128_const(if *b { -1 } else { 0 });
+            }
+            Expr::Local(l) => {
+                s.local_get(self.base + *l as u32);
+            }
+            Expr::Un(op, a) => {
+                self.expr2(s, a);
+                self.unop2(s, *op);
+            }
+            Expr::Bin(op, a, b) => {
+                self.expr2(s, a);
+                self.expr2(s, b);
+                self.binop2(s, *op);
+            }
+            Expr::Call(Fun::Pow, args)
+                if args.len() == 2
+                    && matches!(args[1], Expr::F(y) if y.to_bits() == 2f64.to_bits()) =>
+            {
+                let t = self.scratch(ValType::V128);
+                self.expr2(s, &args[0]);
+                s.local_tee(t).local_get(t).f64x2_mul();
+            }
+            Expr::Call(Fun::Exp, args) if args.len() == 1 => {
+                self.expr2(s, &args[0]);
+                self.exp2(s);
+            }
+            Expr::Call(f, args) => {
+                for a in args {
+                    self.expr2(s, a);
+                }
+                let (params, result) = f.signature();
+                let idx = self.funs.iter().position(|g| g == f).unwrap_or(0) as u32;
+                self.by_lane(s, params, result, |s| {
+                    s.call(idx);
+                });
+            }
+            Expr::Select(c, a, b) => {
+                self.expr2(s, a);
+                self.expr2(s, b);
+                self.expr2(s, c);
+                s.v128_bitselect();
+            }
+        }
+    }
+
+    fn unop2(&mut self, s: &mut InstructionSink, op: UnOp) {
+        match op {
+            UnOp::FNeg => s.f64x2_neg(),
+            UnOp::FAbs => s.f64x2_abs(),
+            UnOp::FSqrt => s.f64x2_sqrt(),
+            UnOp::FFloor => s.f64x2_floor(),
+            UnOp::FCeil => s.f64x2_ceil(),
+            UnOp::FTrunc => s.f64x2_trunc(),
+            UnOp::FNearest => s.f64x2_nearest(),
+            UnOp::FIsNan => {
+                let t = self.scratch(ValType::V128);
+                s.local_tee(t).local_get(t).f64x2_ne()
+            }
+            UnOp::FIsInf => s
+                .f64x2_abs()
+                .v128_const(splat(f64::INFINITY.to_bits()))
+                .f64x2_eq(),
+            UnOp::FIsFinite => s
+                .f64x2_abs()
+                .v128_const(splat(f64::INFINITY.to_bits()))
+                .f64x2_lt(),
+            // Both wrap, as the scalar forms (0 - a; i64::MIN stays itself).
+            UnOp::INeg => s.i64x2_neg(),
+            UnOp::IAbs => s.i64x2_abs(),
+            // A true lane is -1: negated, 1.
+            UnOp::BToI => s.i64x2_neg(),
+            UnOp::Not => s.v128_not(),
+            // No i64 <-> f64 conversion in Wasm's v128: lane by lane.
+            UnOp::IToF => {
+                self.by_lane(s, &[Ty::I64], Ty::F64, |s| {
+                    s.f64_convert_i64_s();
+                });
+                s
+            }
+            UnOp::FToI => {
+                self.by_lane(s, &[Ty::F64], Ty::I64, |s| {
+                    s.i64_trunc_sat_f64_s();
+                });
+                s
+            }
+        };
+    }
+
+    fn binop2(&mut self, s: &mut InstructionSink, op: BinOp) {
+        use BinOp::*;
+        match op {
+            FAdd => s.f64x2_add(),
+            FSub => s.f64x2_sub(),
+            FMul => s.f64x2_mul(),
+            FDiv => s.f64x2_div(),
+            // copysign(a, b): b's sign bit, a's other bits.
+            FCopysign => {
+                let (a, b) = (self.scratch(ValType::V128), self.scratch(ValType::V128));
+                s.local_set(b).local_set(a).local_get(b).local_get(a);
+                s.v128_const(splat(1 << 63)).v128_bitselect()
+            }
+            FEq => s.f64x2_eq(),
+            FNe => s.f64x2_ne(),
+            FLt => s.f64x2_lt(),
+            FLe => s.f64x2_le(),
+            FGt => s.f64x2_gt(),
+            FGe => s.f64x2_ge(),
+            IAdd => s.i64x2_add(),
+            ISub => s.i64x2_sub(),
+            IMul => s.i64x2_mul(),
+            IEq => s.i64x2_eq(),
+            INe => s.i64x2_ne(),
+            ILt => s.i64x2_lt_s(),
+            ILe => s.i64x2_le_s(),
+            IGt => s.i64x2_gt_s(),
+            IGe => s.i64x2_ge_s(),
+            BAnd => s.v128_and(),
+            BOr => s.v128_or(),
+            BEq => s.i64x2_eq(),
+        };
+    }
+
+    /// The `v128` operands on the stack (types `params`) → `scalar` run on lane 0,
+    /// then on lane 1 → one `v128` of the two results (type `result`). A bool lane
+    /// goes out as 0/1 and comes back as a mask.
+    fn by_lane(
+        &mut self,
+        s: &mut InstructionSink,
+        params: &[Ty],
+        result: Ty,
+        scalar: impl Fn(&mut InstructionSink),
+    ) {
+        let args: Vec<u32> = params.iter().map(|_| self.scratch(ValType::V128)).collect();
+        for a in args.iter().rev() {
+            s.local_set(*a);
+        }
+        let lane_value = |s: &mut InstructionSink, v: u32, t: Ty, lane: u8| {
+            s.local_get(v);
+            match t {
+                Ty::F64 => s.f64x2_extract_lane(lane),
+                Ty::I64 => s.i64x2_extract_lane(lane),
+                Ty::Bool => s
+                    .i64x2_extract_lane(lane)
+                    .i32_wrap_i64()
+                    .i32_const(1)
+                    .i32_and(),
+            };
+        };
+        let lane_type = match result {
+            Ty::F64 => ValType::F64,
+            Ty::I64 | Ty::Bool => ValType::I64,
+        };
+        let (first, second) = (self.scratch(lane_type), self.scratch(lane_type));
+        for (lane, keep) in [(0u8, first), (1, second)] {
+            for (a, t) in args.iter().zip(params) {
+                lane_value(s, *a, *t, lane);
+            }
+            scalar(s);
+            if result == Ty::Bool {
+                s.i64_extend_i32_u().i64_const(-1).i64_mul();
+            }
+            s.local_set(keep);
+        }
+        s.local_get(first);
+        match result {
+            Ty::F64 => s.f64x2_splat().local_get(second).f64x2_replace_lane(1),
+            Ty::I64 | Ty::Bool => s.i64x2_splat().local_get(second).i64x2_replace_lane(1),
+        };
+    }
+
+    /// [`Gen::exp`] in two lanes: the same operations lane by lane (so the same bits),
+    /// with its branches made selects: both lanes run the main path (nothing there
+    /// can trap: the table index is masked to 0..127), the scaling's split of 2^e and
+    /// the special cases (NaN, overflow, underflow) are picked per lane.
+    fn exp2(&mut self, s: &mut InstructionSink) {
+        let c = |v: f64| splat(v.to_bits());
+        let [x, kf, r, r2, y, k, e, lanes] = [(); 8].map(|_| self.scratch(ValType::V128));
+        let at = self.scratch(ValType::I32);
+        let table = MemArg {
+            offset: EXP_TABLE_OFFSET as u64,
+            align: 4,
+            memory_index: 0,
+        };
+        s.local_set(x);
+        // t = x * INV + SHIFT; kf = t - SHIFT; k = bits(t) - bits(SHIFT)
+        s.local_get(x)
+            .v128_const(c(E::INV_LN2_128))
+            .f64x2_mul()
+            .v128_const(c(E::SHIFT))
+            .f64x2_add()
+            .local_tee(y);
+        s.v128_const(c(E::SHIFT)).f64x2_sub().local_set(kf);
+        s.local_get(y)
+            .v128_const(splat(E::SHIFT.to_bits()))
+            .i64x2_sub()
+            .local_set(k);
+        // (th, tl) of each lane's entry (k & 127), one 16-byte load per lane, then
+        // the two highs in one vector (`lanes`) and the two lows in the other (`y`).
+        for lane in 0..2u8 {
+            s.local_get(k)
+                .i64x2_extract_lane(lane)
+                .i32_wrap_i64()
+                .i32_const(127)
+                .i32_and()
+                .i32_const(4)
+                .i32_shl()
+                .local_set(at);
+            s.local_get(at).v128_load(table);
+            s.local_set(if lane == 0 { lanes } else { y });
+        }
+        s.local_get(lanes)
+            .local_get(y)
+            .i8x16_shuffle(lane_bytes(8, 24));
+        s.local_get(lanes)
+            .local_get(y)
+            .i8x16_shuffle(lane_bytes(0, 16))
+            .local_set(lanes);
+        // The lows into `y`; `lanes` holds the highs.
+        s.local_set(y);
+        // r = (x - kf * HI) - kf * LO
+        s.local_get(x)
+            .local_get(kf)
+            .v128_const(c(E::LN2_128_HI))
+            .f64x2_mul()
+            .f64x2_sub()
+            .local_get(kf)
+            .v128_const(c(E::LN2_128_LO))
+            .f64x2_mul()
+            .f64x2_sub()
+            .local_set(r);
+        // y = th + (tl + th * p), p = r + (r2 * (C2 + r * C3) + (r2 * r2) * (C4 + r * C5))
+        s.local_get(lanes);
+        s.local_get(y);
+        s.local_get(lanes);
+        s.local_get(r);
+        s.local_get(r).local_get(r).f64x2_mul().local_tee(r2);
+        s.v128_const(c(E::C2))
+            .local_get(r)
+            .v128_const(c(E::C3))
+            .f64x2_mul()
+            .f64x2_add()
+            .f64x2_mul();
+        s.local_get(r2).local_get(r2).f64x2_mul();
+        s.v128_const(c(E::C4))
+            .local_get(r)
+            .v128_const(c(E::C5))
+            .f64x2_mul()
+            .f64x2_add()
+            .f64x2_mul();
+        s.f64x2_add().f64x2_add(); // p
+        s.f64x2_mul().f64x2_add().f64x2_add().local_set(y);
+        // e = k >> 7, then y * 2^e as the scalar form scales: (y * 2^(e - d)) * 2^d
+        // with d = 2 above e = 1020, -1000 below -1020, else 0 (times 1.0: exact).
+        s.local_get(k).i32_const(7).i64x2_shr_s().local_set(e);
+        s.v128_const(splat(2))
+            .v128_const(splat(-1000i64 as u64))
+            .v128_const(0)
+            .local_get(e)
+            .v128_const(splat(-1020i64 as u64))
+            .i64x2_lt_s()
+            .v128_bitselect()
+            .local_get(e)
+            .v128_const(splat(1020))
+            .i64x2_gt_s()
+            .v128_bitselect()
+            .local_set(kf); // d (kf is not needed any more)
+        let pow2 = |s: &mut InstructionSink| {
+            s.v128_const(splat(1023))
+                .i64x2_add()
+                .i32_const(52)
+                .i64x2_shl();
+        };
+        s.local_get(y).local_get(e).local_get(kf).i64x2_sub();
+        pow2(s);
+        s.f64x2_mul().local_get(kf);
+        pow2(s);
+        s.f64x2_mul();
+        // NaN: itself; over OVER: inf; under UNDER: 0 (the scalar form's early exits).
+        s.local_set(y);
+        s.v128_const(0)
+            .local_get(y)
+            .local_get(x)
+            .v128_const(c(E::UNDER))
+            .f64x2_lt()
+            .v128_bitselect();
+        s.local_set(y);
+        s.v128_const(c(f64::INFINITY))
+            .local_get(y)
+            .local_get(x)
+            .v128_const(c(E::OVER))
+            .f64x2_gt()
+            .v128_bitselect();
+        s.local_set(y);
+        s.local_get(x)
+            .local_get(y)
+            .local_get(x)
+            .local_get(x)
+            .f64x2_ne()
+            .v128_bitselect();
+    }
+
     fn unop(&mut self, s: &mut InstructionSink, op: UnOp, a: &Expr) {
         if op == UnOp::INeg {
             s.i64_const(0);
@@ -698,6 +1123,29 @@ impl<'a> Gen<'a> {
         };
     }
 }
+
+/// The `i8x16.shuffle` lanes of a `v128` made of the 8 bytes at `a` and the 8 bytes
+/// at `b` of its two operands' 32 (the second operand's bytes are 16..32).
+fn lane_bytes(a: u8, b: u8) -> [u8; 16] {
+    std::array::from_fn(|i| if i < 8 { a + i as u8 } else { b + i as u8 - 8 })
+}
+
+/// Two copies of `bits`, one per 64-bit lane.
+fn splat(bits: u64) -> i128 {
+    ((bits as u128) << 64 | bits as u128) as i128
+}
+
+/// Whether the predicate gets a two-lane pass (see [`Gen::eval`]): it runs as
+/// straight code from its first statement, and is small enough that a second copy
+/// of it costs Cranelift little.
+fn two_lanes(func: &Func) -> bool {
+    let mut nodes = 0;
+    stpr_ir::visit_stmts(&func.body, &mut |_| nodes += 1);
+    nodes <= TWO_LANE_NODES && straight_suffixes(&func.body)[0].is_some()
+}
+
+/// Most expression nodes of a predicate given a two-lane pass.
+const TWO_LANE_NODES: usize = 400;
 
 /// Whether `if c { a } else { b }` can run as [`Gen::select_return`]: each side is
 /// assignments then a return, with at most [`BRANCHLESS_NODES`] expression nodes in
@@ -909,12 +1357,15 @@ mod tests {
         ops_in_eval(wasm, |o| matches!(o, wasmparser::Operator::Call { .. }))
     }
 
-    /// Branches in the loop of `eval` (`if`, `br_if`) other than the loop's exit.
+    /// Branches in the loop of `eval` (`if`, `br_if`) other than the loop's exit and
+    /// the choice of the two-lane pass.
     fn branches_in_loop(wasm: &[u8]) -> usize {
         use wasmparser::Operator;
+        let two_lanes = ops_in_eval(wasm, |o| matches!(o, Operator::V128Load { .. })) > 0;
         ops_in_eval(wasm, |o| {
             matches!(o, Operator::If { .. } | Operator::BrIf { .. })
         }) - 1
+            - two_lanes as usize
     }
 
     /// The camera-cone shape: `ok = a or b` (an assignment-only `if`), an early
@@ -982,7 +1433,8 @@ mod tests {
             bbox: None,
         };
         assert_eq!(calls_in_predicate(&generate(&pred(2.0))), 0);
-        assert_eq!(calls_in_predicate(&generate(&pred(3.0))), 1);
+        // One call in the scalar pass (two more, one per lane, in the two-lane pass).
+        assert_eq!(calls_in_predicate(&generate(&pred(3.0))), 3);
         // The equality the shortcut rests on, at the awkward values.
         for x in [
             0.0,
