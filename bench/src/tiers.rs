@@ -7,6 +7,7 @@ use std::process::Command;
 use std::time::Instant;
 
 use stpr::points::uniform_in_box;
+use stpr_runtime::compiled::Passes;
 use stpr_runtime::{Sandbox, SandboxOptions, Tier, TierUsed};
 
 use crate::{median, python_ns_per_point_of, stpr_exe};
@@ -51,8 +52,8 @@ pub fn run(points: usize, rounds: usize, eval: bool) -> anyhow::Result<()> {
     let sandbox = Sandbox::with_options(SandboxOptions::default())?;
     sandbox.warm_up()?;
     println!("## stpr bench compiled: ns per point, median of {rounds} rounds of {points} points (one evaluate call each: fresh instance, fuel, deadline and time budget on)\n");
-    println!("| predicate | compiled | interpreted | python3 | native | compiled vs python3 | lower + compile |");
-    println!("| --- | --- | --- | --- | --- | --- | --- |");
+    println!("| predicate | compiled, one-point pass | compiled, two-lane pass | interpreted | python3 | native | compiled (two-lane) vs python3 | lower + compile |");
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- |");
     let cases: [(&str, &str, Native); 2] = [
         (
             "examples/predicates/fireplace.py",
@@ -77,10 +78,35 @@ pub fn run(points: usize, rounds: usize, eval: bool) -> anyhow::Result<()> {
         let b = c.info().bbox.unwrap_or(stpr::points::DEFAULT_BOX);
         let pts = uniform_in_box(&b, points, 7);
         let mut agree = true;
-        let compiled = ns_per_point(rounds, pts.len(), || {
-            let e = c.evaluate(&pts);
-            std::hint::black_box(&e);
-        });
+        // A load compiles the one-point pass; the two-lane pass comes after
+        // PAIRING_POINTS points (these rounds stay below).
+        let timed = |c: &mut stpr_runtime::Predicate| {
+            ns_per_point(rounds, pts.len(), || {
+                let e = c.evaluate(&pts);
+                std::hint::black_box(&e);
+            })
+        };
+        let one_point = timed(&mut c);
+        let scalar_verdicts = c.evaluate(&pts).verdicts;
+        anyhow::ensure!(
+            c.compiled_passes() == Some(Passes::Scalar),
+            "the two-lane pass came before {} points",
+            stpr_runtime::PAIRING_POINTS
+        );
+        let mut asked = 0;
+        while c.compiled_passes() == Some(Passes::Scalar)
+            && asked < 2 * stpr_runtime::PAIRING_POINTS
+        {
+            c.evaluate(&pts);
+            asked += pts.len() as u64;
+        }
+        let compiled = timed(&mut c);
+        let paired = if c.compiled_passes() == Some(Passes::Paired) {
+            format!("{compiled:.1} ns")
+        } else {
+            "n/a (not straight code)".into()
+        };
+        agree &= c.evaluate(&pts).verdicts == scalar_verdicts;
         let interpreted = ns_per_point(rounds.min(3), pts.len(), || {
             let e = i.evaluate(&pts);
             std::hint::black_box(&e);
@@ -96,7 +122,7 @@ pub fn run(points: usize, rounds: usize, eval: bool) -> anyhow::Result<()> {
         std::hint::black_box(hits);
         let python = python_ns_per_point_of(&path, func, &pts, rounds.min(3)).ok();
         println!(
-            "| {} | {compiled:.1} ns | {interpreted:.0} ns | {} | {native_ns:.1} ns | {} | {:.2} ms |{}",
+            "| {} | {one_point:.1} ns | {paired} | {interpreted:.0} ns | {} | {native_ns:.1} ns | {} | {:.2} ms |{}",
             path.file_name().unwrap().to_string_lossy(),
             python.map_or("n/a".into(), |p| format!("{p:.0} ns")),
             python.map_or("n/a".into(), |p| format!("{:.0}x faster", p / compiled)),
@@ -116,6 +142,15 @@ pub fn run(points: usize, rounds: usize, eval: bool) -> anyhow::Result<()> {
         .collect();
     files.sort();
     let (mut times, mut compiled, mut interpreted) = (Vec::new(), 0, 0);
+    // The two-lane pass's compile (what a busy predicate pays once, later), on an
+    // engine configured as the sandbox's fast one.
+    let mut config = wasmtime::Config::new();
+    config
+        .consume_fuel(true)
+        .epoch_interruption(true)
+        .cranelift_opt_level(wasmtime::OptLevel::Speed);
+    let engine = wasmtime::Engine::new(&config)?;
+    let (mut paired_ms, mut pairable) = (Vec::new(), 0);
     // Files written to be refused (`# expect: refused`) test the fallback; the share
     // the issue asks about is of the predicates written as models write them.
     let (mut styled, mut styled_compiled) = (0, 0);
@@ -137,6 +172,14 @@ pub fn run(points: usize, rounds: usize, eval: bool) -> anyhow::Result<()> {
                         .into_owned();
                 }
                 times.push(ms);
+                if let Some(ir) = p.compiled_ir() {
+                    let two =
+                        stpr_runtime::compiled::compile(&engine, &engine, ir, Passes::Paired)?;
+                    if two.paired {
+                        pairable += 1;
+                        paired_ms.push(two.compile_time.as_secs_f64() * 1e3);
+                    }
+                }
             }
             Ok(_) => interpreted += 1,
             Err(_) => {}
@@ -152,6 +195,14 @@ pub fn run(points: usize, rounds: usize, eval: bool) -> anyhow::Result<()> {
         median(times),
         sorted.last().copied().unwrap_or(0.0)
     );
+    if !paired_ms.is_empty() {
+        let most = paired_ms.iter().copied().fold(0.0, f64::max);
+        println!(
+            "{pairable} of them can have the two-lane pass; its compile (IR to machine code, once, after {} points): median {:.2} ms, max {most:.2} ms",
+            stpr_runtime::PAIRING_POINTS,
+            median(paired_ms),
+        );
+    }
 
     if eval {
         let exe = stpr_exe()?;

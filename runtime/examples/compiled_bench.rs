@@ -19,7 +19,7 @@ fn main() {
     let mut times = Vec::new();
     let mut c = None;
     for _ in 0..20 {
-        let t = compiled::compile(&engine, &engine, &bytes).unwrap();
+        let t = compiled::compile(&engine, &engine, &bytes, compiled::Passes::Paired).unwrap();
         times.push(t.compile_time);
         c = Some(t);
     }

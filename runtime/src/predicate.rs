@@ -27,7 +27,7 @@ use wasmtime::Result;
 use wasmtime::{Memory, Store, Trap, TypedFunc};
 
 use crate::audit::{Audit, FuelStats, Outcome};
-use crate::compiled::CompiledPredicate;
+use crate::compiled::{CompiledPredicate, Passes};
 use crate::host::{guest_range, BatchFuelExhausted, GuestExit, GuestProtocol, HostState};
 use crate::limits::Limits;
 use crate::sandbox::{ticks_until, Sandbox};
@@ -165,6 +165,8 @@ pub struct Predicate {
     /// The compiled module's instance, made at the first call and kept (see
     /// `evaluate_compiled`); dropped after a trap.
     compiled_live: Option<CompiledLive>,
+    /// The two-lane module was asked for (see `pair_when_worth_it`).
+    pairing_tried: bool,
     /// What the guest printed during a kept load (there is no instance to ask).
     kept_output: String,
 }
@@ -418,6 +420,7 @@ impl Predicate {
                     compile_time: k.compile_time,
                     interval: None,
                     compiled_live: None,
+                    pairing_tried: false,
                     kept_output: k.output.clone(),
                 });
             }
@@ -537,6 +540,7 @@ impl Predicate {
                     compile_time,
                     interval: None,
                     compiled_live: None,
+                    pairing_tried: false,
                     kept_output: String::new(),
                 })
             }
@@ -569,6 +573,18 @@ impl Predicate {
     /// Why the predicate is not compiled (`None` when it is).
     pub fn tier_reason(&self) -> Option<&str> {
         self.audit.tier_reason.as_deref()
+    }
+
+    /// The passes of the compiled module the points run on now, if compiled (see
+    /// [`PAIRING_POINTS`]).
+    pub fn compiled_passes(&self) -> Option<Passes> {
+        self.compiled.as_ref().map(|c| {
+            if c.paired {
+                Passes::Paired
+            } else {
+                Passes::Scalar
+            }
+        })
     }
 
     /// Lowering in the guest plus compiling the module (`None` unless compiled; a
@@ -915,6 +931,7 @@ impl Predicate {
     /// load checked against `Limits::fuel_per_point`, so only the batch's fuel can run
     /// out; each point is charged the even share of its chunk's fuel.
     fn evaluate_compiled(&mut self, points: &[[f64; 3]]) -> Evaluation {
+        self.pair_when_worth_it();
         let started = Instant::now();
         let limits = self.sandbox.limits().clone();
         let n = points.len();
@@ -1692,7 +1709,7 @@ fn lower_and_compile(
     };
     let compiled = go_on()
         .and_then(|()| lower_in_guest(sandbox, source, object.unwrap_or(""), &mut fuel, budget))
-        .and_then(|ir| go_on().and_then(|()| compile_ir(sandbox, &ir)));
+        .and_then(|ir| go_on().and_then(|()| compile_ir(sandbox, &ir, Passes::Scalar)));
     Lowered {
         compiled,
         fuel,
@@ -1700,10 +1717,14 @@ fn lower_and_compile(
     }
 }
 
-fn compile_ir(sandbox: &Sandbox, ir: &[u8]) -> std::result::Result<Arc<CompiledPredicate>, String> {
+fn compile_ir(
+    sandbox: &Sandbox,
+    ir: &[u8],
+    passes: Passes,
+) -> std::result::Result<Arc<CompiledPredicate>, String> {
     let inner = &sandbox.inner;
     use sha2::Digest;
-    let key: [u8; 32] = Sha256::digest(ir).into();
+    let key = (Sha256::digest(ir).into(), passes);
     let cached = inner
         .compiled_cache
         .lock()
@@ -1713,7 +1734,7 @@ fn compile_ir(sandbox: &Sandbox, ir: &[u8]) -> std::result::Result<Arc<CompiledP
         Some(c) => c,
         None => {
             let c = Arc::new(
-                crate::compiled::compile(&inner.engine, &inner.fast_engine, ir)
+                crate::compiled::compile(&inner.engine, &inner.fast_engine, ir, passes)
                     .map_err(|e| format!("the guest's IR was refused: {e}"))?,
             );
             if let Ok(mut cache) = inner.compiled_cache.lock() {
@@ -1728,6 +1749,35 @@ fn compile_ir(sandbox: &Sandbox, ir: &[u8]) -> std::result::Result<Arc<CompiledP
     };
     Ok(compiled)
 }
+
+impl Predicate {
+    /// Swaps in the module with the two-lane pass (`compiled::Passes::Paired`) once the
+    /// predicate has answered [`PAIRING_POINTS`] points, if it allows one. Loads
+    /// compile the one-point pass only: most predicates answer a plan's box queries
+    /// and few points, and the two-lane pass costs about a load's worth of Cranelift
+    /// time. Compiled from the same validated IR; the new module's fuel bound is
+    /// checked as at the load. If anything fails the predicate keeps its module.
+    fn pair_when_worth_it(&mut self) {
+        let Some(c) = &self.compiled else { return };
+        if !c.pairable || c.paired || self.pairing_tried || self.audit.points < PAIRING_POINTS {
+            return;
+        }
+        self.pairing_tried = true;
+        let fuel_cap = self.sandbox.inner.limits.fuel_per_point;
+        if let Ok(paired) = compile_ir(&self.sandbox, &c.ir, Passes::Paired) {
+            if paired.point_fuel_bound <= fuel_cap {
+                self.compiled = Some(paired);
+                // The next call instantiates the new module.
+                self.compiled_live = None;
+            }
+        }
+    }
+}
+
+/// Points a compiled predicate answers before it gets the two-lane pass: a second
+/// compile (~5 ms) is then no more than the time already spent at ~20 ns a point
+/// (the rent-or-buy rule: at most twice the best choice made knowing the future).
+pub const PAIRING_POINTS: u64 = 250_000;
 
 /// The compiled tier's second half: the compiled module must be the predicate the
 /// interpreter loaded, within the limits.

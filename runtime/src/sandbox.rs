@@ -107,6 +107,9 @@ pub(crate) fn fast_engine_config(limits: &Limits) -> Config {
     config
 }
 
+/// A compiled predicate module's key: the sha256 of its IR, and its passes.
+pub(crate) type ModuleKey = ([u8; 32], crate::compiled::Passes);
+
 pub(crate) struct Inner {
     pub engine: Engine,
     /// See [`fast_engine_config`]; its epoch advances with `engine`'s.
@@ -121,9 +124,9 @@ pub(crate) struct Inner {
     /// `engine` and on `fast_engine`.
     pub compiled_linker: Linker<HostState>,
     pub fast_linker: Linker<HostState>,
-    /// Compiled predicate modules by the sha256 of their IR: a predicate loaded again
-    /// (fuzz, sampling, plans) skips Cranelift.
-    pub compiled_cache: Mutex<HashMap<[u8; 32], Arc<CompiledPredicate>>>,
+    /// Compiled predicate modules by the sha256 of their IR and their passes: a
+    /// predicate loaded again (fuzz, sampling, plans) skips Cranelift.
+    pub compiled_cache: Mutex<HashMap<ModuleKey, Arc<CompiledPredicate>>>,
     /// Compiled predicates' loads by the sha256 of (tier, object, source): see
     /// `predicate::KeptLoad`.
     pub loads: Mutex<HashMap<[u8; 32], Arc<crate::predicate::KeptLoad>>>,

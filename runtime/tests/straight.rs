@@ -194,7 +194,13 @@ fn instance(
     linker: &Linker<()>,
     m: &Module,
 ) -> (Store<()>, compiled::CompiledInstance, bool) {
-    let c = compiled::compile(engine, engine, &stpr_ir::encode(m)).unwrap();
+    let c = compiled::compile(
+        engine,
+        engine,
+        &stpr_ir::encode(m),
+        compiled::Passes::Paired,
+    )
+    .unwrap();
     let mut store = Store::new(engine, ());
     store.set_fuel(u64::MAX / 2).unwrap();
     store.set_epoch_deadline(u64::MAX / 2);

@@ -7,6 +7,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use stpr_runtime::compiled::Passes;
 use stpr_runtime::{PointError, Sandbox, SandboxOptions, Tier, TierUsed, Verdict};
 
 mod common;
@@ -242,7 +243,7 @@ fn hostile_ir_is_refused_without_a_crash() {
     let mut refused = 0;
     for len in (0..2000).step_by(7) {
         let bytes: Vec<u8> = (0..len).map(|_| rng.next() as u8).collect();
-        refused += compile(&engine, &engine, &bytes).is_err() as usize;
+        refused += compile(&engine, &engine, &bytes, Passes::Paired).is_err() as usize;
     }
     assert_eq!(refused, 286, "random bytes compiled");
     // A valid module with one byte changed, at every offset: decoded, validated and
@@ -270,7 +271,7 @@ fn hostile_ir_is_refused_without_a_crash() {
         bbox: None,
     };
     let good = stpr_ir::encode(&m);
-    assert!(compile(&engine, &engine, &good).is_ok());
+    assert!(compile(&engine, &engine, &good, Passes::Paired).is_ok());
     let mut linker = wasmtime::Linker::new(&engine);
     stpr_runtime::compiled::define_math(&mut linker).unwrap();
     let (mut ok, mut bad) = (0, 0);
@@ -278,7 +279,7 @@ fn hostile_ir_is_refused_without_a_crash() {
         for v in [0u8, 1, 0x7f, 0xff, rng.next() as u8] {
             let mut b = good.clone();
             b[at] = v;
-            match compile(&engine, &engine, &b) {
+            match compile(&engine, &engine, &b, Passes::Paired) {
                 Ok(c) => {
                     ok += 1;
                     let mut store = wasmtime::Store::new(&engine, ());
@@ -297,7 +298,7 @@ fn hostile_ir_is_refused_without_a_crash() {
     assert!(ok > 0 && bad > 0, "{ok} mutants compiled, {bad} refused");
     let huge = vec![0u8; MAX_IR_BYTES + 1];
     assert!(matches!(
-        compile(&engine, &engine, &huge),
+        compile(&engine, &engine, &huge, Passes::Paired),
         Err(CompileError::Invalid(_))
     ));
 }
@@ -410,15 +411,73 @@ fn the_inline_exp_gives_mathlibs_bits() {
         };
         pts.push([x, stpr_ir::mathlib::exp(x), 0.0]);
     }
-    let got = in_calls(&mut p, &pts);
-    for (pt, v) in pts.iter().zip(&got) {
-        let want = if pt[1].is_infinite() {
-            Verdict::Error(PointError::Raised) // math.exp's OverflowError
-        } else {
-            Verdict::Forbidden
-        };
-        assert_eq!(*v, want, "exp({:e}): mathlib says {:e}", pt[0], pt[1]);
+    // Twice: the second time past PAIRING_POINTS, on the module with the two-lane pass.
+    assert!(2 * pts.len() as u64 > stpr_runtime::PAIRING_POINTS + 20_000);
+    for round in 0..2 {
+        let got = in_calls(&mut p, &pts);
+        for (pt, v) in pts.iter().zip(&got) {
+            let want = if pt[1].is_infinite() {
+                Verdict::Error(PointError::Raised) // math.exp's OverflowError
+            } else {
+                Verdict::Forbidden
+            };
+            assert_eq!(
+                *v, want,
+                "round {round}: exp({:e}): mathlib says {:e}",
+                pt[0], pt[1]
+            );
+        }
     }
+    assert_eq!(p.compiled_passes(), Some(Passes::Paired));
+}
+
+/// A predicate starts on the one-point pass and, once it has answered PAIRING_POINTS
+/// points, runs on the two-lane pass, with the same answers, errors and limits.
+#[test]
+fn a_busy_predicate_moves_to_the_two_lane_pass_with_the_same_answers() {
+    let src = concat!(
+        "import math\n",
+        "def is_in_constraints_f(x, y, z):\n",
+        "    d = math.sqrt((x - 0.5) ** 2 + (y - 1.1) ** 2 + z ** 2)\n",
+        "    if d > 3.0:\n",
+        "        return False\n",
+        "    return 1000.0 * math.exp(-0.5 * d) / (d - 1.0) > 50.0\n",
+    );
+    let auto = sandbox(Tier::Auto);
+    let mut p = auto.load(src, None).unwrap();
+    assert_eq!(p.tier(), TierUsed::Compiled);
+    assert_eq!(p.compiled_passes(), Some(Passes::Scalar));
+    // An odd count, so both passes run in one call once paired.
+    let pts = points(0x7a1e, 50_001);
+    // The switch is made at the start of a call: every call until one starts at or
+    // past the mark runs the one-point pass.
+    let first = p.evaluate(&pts).verdicts;
+    let mut asked = pts.len() as u64;
+    while asked < stpr_runtime::PAIRING_POINTS {
+        p.evaluate(&pts);
+        asked += pts.len() as u64;
+    }
+    assert_eq!(p.compiled_passes(), Some(Passes::Scalar));
+    let again = p.evaluate(&pts).verdicts;
+    assert_eq!(p.compiled_passes(), Some(Passes::Paired));
+    let differ = first
+        .iter()
+        .zip(&again)
+        .filter(|(a, b)| code(a) != code(b))
+        .count();
+    assert_eq!(
+        differ, 0,
+        "the two-lane pass answers {differ} points otherwise"
+    );
+    // Allowed, forbidden and raised (the edge points' `**` overflows) were all met.
+    let kinds: std::collections::HashSet<u8> = again.iter().map(code).collect();
+    assert!([0, 1, 2].iter().all(|k| kinds.contains(k)), "{kinds:?}");
+    // Exactly 1 away: ZeroDivisionError, in a pair and alone.
+    let at_one = [[1.5, 1.1, 0.0], [0.5, 1.1, 0.0], [1.5, 1.1, 0.0]];
+    let v = p.evaluate(&at_one).verdicts;
+    assert_eq!(v[0], Verdict::Error(PointError::Raised));
+    assert_eq!(v[1], Verdict::Allowed);
+    assert_eq!(v[2], Verdict::Error(PointError::Raised));
 }
 
 /// A module that reads a NaN's sign (copysign) runs on the engine that canonicalises

@@ -45,8 +45,9 @@ fn val_type(t: Ty) -> ValType {
     }
 }
 
-/// The module's bytes. `m` must have passed `stpr_ir::validate`.
-pub fn generate(m: &Module) -> Vec<u8> {
+/// The module's bytes. `m` must have passed `stpr_ir::validate`. With `pairs`, a
+/// predicate that [`pairable`] accepts also gets the two-lane pass (see `Gen::eval`).
+pub fn generate(m: &Module, pairs: bool) -> Vec<u8> {
     // Functions called out of the module; exp is inline.
     let used = m.funs_used();
     let inline_exp = used.contains(&Fun::Exp);
@@ -87,7 +88,11 @@ pub fn generate(m: &Module) -> Vec<u8> {
     exports.export("bbox", ExportKind::Func, f_bbox);
 
     let mut code = CodeSection::new();
-    code.function(&Gen::eval(&m.predicate, &funs));
+    code.function(&Gen::eval(
+        &m.predicate,
+        &funs,
+        pairs && pairable(&m.predicate),
+    ));
     match &m.bbox {
         Some(b) => code.function(&Gen::function(b, &funs, Kind::BBox)),
         None => {
@@ -202,7 +207,7 @@ impl<'a> Gen<'a> {
     /// operations on `v128` lanes (same bits per lane: IEEE operations are exact per
     /// lane, and calls go out lane by lane). One loop either way, and each iteration
     /// runs each operator at most once, so the fuel bound per point still holds.
-    fn eval(func: &Func, funs: &'a [Fun]) -> Function {
+    fn eval(func: &Func, funs: &'a [Fun], pairs: bool) -> Function {
         let (points, n, out, i, errs, addr) = (0, 1, 2, 3, 4, 5);
         let base = 6;
         let mut g = Gen {
@@ -232,7 +237,7 @@ impl<'a> Gen<'a> {
             let mut s = body.instructions();
             s.block(BlockType::Empty).loop_(BlockType::Empty);
             s.local_get(i).local_get(n).i32_ge_u().br_if(1);
-            if two_lanes(func) {
+            if pairs {
                 s.local_get(n)
                     .local_get(i)
                     .i32_sub()
@@ -1135,10 +1140,10 @@ fn splat(bits: u64) -> i128 {
     ((bits as u128) << 64 | bits as u128) as i128
 }
 
-/// Whether the predicate gets a two-lane pass (see [`Gen::eval`]): it runs as
+/// Whether the predicate can have a two-lane pass (see [`Gen::eval`]): it runs as
 /// straight code from its first statement, and is small enough that a second copy
 /// of it costs Cranelift little.
-fn two_lanes(func: &Func) -> bool {
+pub fn pairable(func: &Func) -> bool {
     let mut nodes = 0;
     stpr_ir::visit_stmts(&func.body, &mut |_| nodes += 1);
     nodes <= TWO_LANE_NODES && straight_suffixes(&func.body)[0].is_some()
@@ -1406,7 +1411,7 @@ mod tests {
             },
             bbox: None,
         };
-        assert_eq!(branches_in_loop(&generate(&m(body.clone()))), 0);
+        assert_eq!(branches_in_loop(&generate(&m(body.clone()), true)), 0);
         // A loop label keeps its branches (the exit is a branch by nature).
         let mut looped = vec![Stmt::Block(vec![Stmt::If(
             lt(x(), 0.0),
@@ -1414,7 +1419,7 @@ mod tests {
             vec![],
         )])];
         looped.extend(body);
-        assert!(branches_in_loop(&generate(&m(looped))) > 0);
+        assert!(branches_in_loop(&generate(&m(looped), true)) > 0);
     }
 
     #[test]
@@ -1432,9 +1437,9 @@ mod tests {
             },
             bbox: None,
         };
-        assert_eq!(calls_in_predicate(&generate(&pred(2.0))), 0);
+        assert_eq!(calls_in_predicate(&generate(&pred(2.0), true)), 0);
         // One call in the scalar pass (two more, one per lane, in the two-lane pass).
-        assert_eq!(calls_in_predicate(&generate(&pred(3.0))), 3);
+        assert_eq!(calls_in_predicate(&generate(&pred(3.0), true)), 3);
         // The equality the shortcut rests on, at the awkward values.
         for x in [
             0.0,

@@ -60,6 +60,10 @@ pub struct CompiledPredicate {
     /// Compiled for the engine that canonicalises NaNs: the module could observe a
     /// NaN's sign ([`observes_nan_bits`]).
     pub canonical_nans: bool,
+    /// The predicate allows a two-lane pass ([`Passes::Paired`]).
+    pub pairable: bool,
+    /// This module has one.
+    pub paired: bool,
 }
 
 /// Whether a NaN's sign or payload could change what the module answers. The IR has
@@ -77,6 +81,17 @@ pub fn observes_nan_bits(m: &stpr_ir::Module) -> bool {
     seen
 }
 
+/// Which loops a compiled module has: the one-point pass only, or also the two-lane
+/// pass where the predicate allows it (see `codegen::pairable`): faster per point
+/// (1.3-1.5x on the fireplace), but about a load's worth more Cranelift time.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Passes {
+    /// One point per loop iteration.
+    Scalar,
+    /// Two points per iteration while two are left, where the predicate allows it.
+    Paired,
+}
+
 /// IR bytes → a compiled module, for `canonical` or, when it cannot observe a NaN's
 /// bits, for `fast` (the same engine configuration without NaN canonicalisation).
 /// The bytes are untrusted: size-capped, decoded, validated, and the Wasm validated
@@ -85,6 +100,7 @@ pub fn compile(
     canonical: &Engine,
     fast: &Engine,
     ir: &[u8],
+    passes: Passes,
 ) -> Result<CompiledPredicate, CompileError> {
     use sha2::Digest;
     let t0 = Instant::now();
@@ -97,7 +113,8 @@ pub fn compile(
     let mut m = stpr_ir::decode(ir)?;
     stpr_ir::validate(&m, &stpr_ir::Limits::default())?;
     prune::prune(&mut m.predicate);
-    let wasm = codegen::generate(&m);
+    let pairable = codegen::pairable(&m.predicate);
+    let wasm = codegen::generate(&m, passes == Passes::Paired);
     wasmparser::Validator::new()
         .validate_all(&wasm)
         .map_err(|e| CompileError::Wasm(e.to_string()))?;
@@ -114,6 +131,8 @@ pub fn compile(
         ir_sha256: sha2::Sha256::digest(ir).into(),
         ir: ir.to_vec(),
         canonical_nans,
+        pairable,
+        paired: passes == Passes::Paired && pairable,
     })
 }
 
