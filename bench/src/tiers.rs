@@ -125,7 +125,13 @@ pub fn run(points: usize, rounds: usize, eval: bool) -> anyhow::Result<()> {
             "| {} | {one_point:.1} ns | {paired} | {interpreted:.0} ns | {} | {native_ns:.1} ns | {} | {:.2} ms |{}",
             path.file_name().unwrap().to_string_lossy(),
             python.map_or("n/a".into(), |p| format!("{p:.0} ns")),
-            python.map_or("n/a".into(), |p| format!("{:.0}x faster", p / compiled)),
+            match python {
+                Some(p) if c.compiled_passes() == Some(Passes::Paired) => {
+                    format!("{:.0}x faster", p / compiled)
+                }
+                Some(p) => format!("{:.0}x faster (one-point)", p / one_point),
+                None => "n/a".into(),
+            },
             c.compile_time().map_or(0.0, |t| t.as_secs_f64() * 1e3),
             if agree { "" } else { " (verdicts differ!)" }
         );

@@ -1,7 +1,8 @@
-//! Writes a predicate's compiled module (with the two-lane pass) as Wasm, its IR, and wasmtime's machine code
-//! (an ELF object: `objdump -d`), for reading what the code generator emits. The
-//! machine code comes from an engine with the sandbox's main settings (fuel, epochs,
-//! optimised for speed, no NaN canonicalisation), not from the sandbox's own engine:
+//! Writes a predicate's compiled module (with the two-lane pass where it has one) as
+//! Wasm, its IR, and wasmtime's machine code (an ELF object: `objdump -d`), for
+//! reading what the code generator emits. The machine code comes from an engine with
+//! the sandbox's main settings (fuel, epochs, optimised for speed, no NaN
+//! canonicalisation), not from the sandbox's own engine:
 //! `cargo run --release --example dump_compiled -- FILE.py OUT_PREFIX`.
 fn main() {
     let mut args = std::env::args().skip(1);

@@ -587,8 +587,9 @@ impl Predicate {
         })
     }
 
-    /// Lowering in the guest plus compiling the module (`None` unless compiled; a
-    /// module found in the sandbox's in-memory cache is not compiled again).
+    /// Lowering in the guest plus compiling the module at the load (`None` unless
+    /// compiled; a module found in the sandbox's in-memory cache is not compiled
+    /// again). The two-lane module's later compile is in the audit's wall time.
     pub fn compile_time(&self) -> Option<Duration> {
         self.compile_time
     }
@@ -1757,14 +1758,28 @@ impl Predicate {
     /// and few points, and the two-lane pass costs about a load's worth of Cranelift
     /// time. Compiled from the same validated IR; the new module's fuel bound is
     /// checked as at the load. If anything fails the predicate keeps its module.
+    /// The compile's time counts against the predicate's time budget (and shows in
+    /// its audit's wall time), and it is not started with less than
+    /// [`PAIRING_HEADROOM`] left of that budget or of a call's deadline, so a tight
+    /// limit is never what this spends.
     fn pair_when_worth_it(&mut self) {
         let Some(c) = &self.compiled else { return };
         if !c.pairable || c.paired || self.pairing_tried || self.audit.points < PAIRING_POINTS {
             return;
         }
+        let limits = &self.sandbox.inner.limits;
+        let left = limits.predicate_time.saturating_sub(self.spent);
+        if left.min(limits.deadline) < PAIRING_HEADROOM {
+            return;
+        }
         self.pairing_tried = true;
-        let fuel_cap = self.sandbox.inner.limits.fuel_per_point;
-        if let Ok(paired) = compile_ir(&self.sandbox, &c.ir, Passes::Paired) {
+        let fuel_cap = limits.fuel_per_point;
+        let started = Instant::now();
+        let paired = compile_ir(&self.sandbox, &c.ir, Passes::Paired);
+        let took = started.elapsed();
+        self.spent += took;
+        self.audit.wall_seconds += took.as_secs_f64();
+        if let Ok(paired) = paired {
             if paired.point_fuel_bound <= fuel_cap {
                 self.compiled = Some(paired);
                 // The next call instantiates the new module.
@@ -1778,6 +1793,10 @@ impl Predicate {
 /// compile (~5 ms) is then no more than the time already spent at ~20 ns a point
 /// (the rent-or-buy rule: at most twice the best choice made knowing the future).
 pub const PAIRING_POINTS: u64 = 250_000;
+
+/// Least time left (of the predicate's budget and of a call's deadline) for the
+/// two-lane compile to be started: 200 times what it takes.
+const PAIRING_HEADROOM: Duration = Duration::from_secs(1);
 
 /// The compiled tier's second half: the compiled module must be the predicate the
 /// interpreter loaded, within the limits.

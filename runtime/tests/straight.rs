@@ -30,7 +30,11 @@ fn f_expr(r: &mut Rng, depth: u32) -> Expr {
             _ => Expr::Local(f_slot(r)),
         };
     }
-    match r.next() % 15 {
+    // Math calls and int/float conversions keep a program off the two-lane pass:
+    // only in some programs.
+    let k = r.next() % 15;
+    let k = if k >= 12 && !CALLS.get() { k - 3 } else { k };
+    match k {
         // The operations the two-lane pass writes otherwise than as one f64x2 op.
         9 => Expr::Bin(
             BinOp::FDiv,
@@ -43,7 +47,8 @@ fn f_expr(r: &mut Rng, depth: u32) -> Expr {
             Box::new(f_expr(r, depth - 1)),
         ),
         11 => {
-            let op = [UnOp::FFloor, UnOp::FNearest][(r.next() % 2) as usize];
+            let op =
+                [UnOp::FFloor, UnOp::FNearest, UnOp::FCeil, UnOp::FTrunc][(r.next() % 4) as usize];
             Expr::Un(op, Box::new(f_expr(r, depth - 1)))
         }
         12 => {
@@ -86,7 +91,19 @@ fn b_expr(r: &mut Rng, depth: u32) -> Expr {
     if depth == 0 || r.next().is_multiple_of(3) {
         return Expr::Local(b_slot(r));
     }
-    match r.next() % 6 {
+    match r.next() % 8 {
+        6 => {
+            let op = comparison(r, Ty::I64);
+            Expr::Bin(
+                op,
+                Box::new(i_expr(r, depth - 1)),
+                Box::new(i_expr(r, depth - 1)),
+            )
+        }
+        7 => {
+            let op = [UnOp::FIsFinite, UnOp::FIsInf][(r.next() % 2) as usize];
+            Expr::Un(op, Box::new(f_expr(r, depth - 1)))
+        }
         4 => Expr::Un(UnOp::FIsNan, Box::new(f_expr(r, depth - 1))),
         5 => Expr::Bin(
             BinOp::BEq,
@@ -99,12 +116,53 @@ fn b_expr(r: &mut Rng, depth: u32) -> Expr {
             Box::new(b_expr(r, depth - 1)),
             Box::new(b_expr(r, depth - 1)),
         ),
-        _ => Expr::Bin(
-            [BinOp::FLt, BinOp::FGe, BinOp::FGt][(r.next() % 3) as usize],
-            Box::new(f_expr(r, depth - 1)),
-            Box::new(f_expr(r, depth - 1)),
-        ),
+        _ => {
+            let op = comparison(r, Ty::F64);
+            Expr::Bin(
+                op,
+                Box::new(f_expr(r, depth - 1)),
+                Box::new(f_expr(r, depth - 1)),
+            )
+        }
     }
+}
+
+/// One of the comparisons of `t`s, at random.
+fn comparison(r: &mut Rng, t: Ty) -> BinOp {
+    let ops: Vec<BinOp> = BinOp::ALL
+        .into_iter()
+        .filter(|o| o.signature() == (t, Ty::Bool))
+        .collect();
+    ops[(r.next() % ops.len() as u64) as usize]
+}
+
+/// Ints made without a float conversion (which would keep a program off the two-lane
+/// pass): small and extreme constants and bools as ints, under wrapping `+ - *`,
+/// negation and abs.
+fn i_expr(r: &mut Rng, depth: u32) -> Expr {
+    if depth == 0 || r.next().is_multiple_of(3) {
+        return match r.next() % 3 {
+            0 => Expr::I([-3, -1, 0, 2, 5, i64::MAX, i64::MIN][(r.next() % 7) as usize]),
+            _ => Expr::Un(UnOp::BToI, Box::new(b_expr(r, 0))),
+        };
+    }
+    match r.next() % 5 {
+        0 => Expr::Un(UnOp::INeg, Box::new(i_expr(r, depth - 1))),
+        1 => Expr::Un(UnOp::IAbs, Box::new(i_expr(r, depth - 1))),
+        k => {
+            let op = [BinOp::IAdd, BinOp::ISub, BinOp::IMul][k as usize - 2];
+            Expr::Bin(
+                op,
+                Box::new(i_expr(r, depth - 1)),
+                Box::new(i_expr(r, depth - 1)),
+            )
+        }
+    }
+}
+
+thread_local! {
+    /// Whether the program being drawn may use math calls and conversions.
+    static CALLS: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
 
 fn set(r: &mut Rng) -> Stmt {
@@ -188,19 +246,15 @@ fn engine() -> (Engine, Linker<()>) {
     (engine, linker)
 }
 
-/// `m` compiled and instantiated, with fuel and a deadline that never run out.
+/// `m` compiled and instantiated, with fuel and a deadline that never run out, and
+/// whether it has the two-lane pass.
 fn instance(
     engine: &Engine,
     linker: &Linker<()>,
     m: &Module,
+    passes: compiled::Passes,
 ) -> (Store<()>, compiled::CompiledInstance, bool) {
-    let c = compiled::compile(
-        engine,
-        engine,
-        &stpr_ir::encode(m),
-        compiled::Passes::Paired,
-    )
-    .unwrap();
+    let c = compiled::compile(engine, engine, &stpr_ir::encode(m), passes).unwrap();
     let mut store = Store::new(engine, ());
     store.set_fuel(u64::MAX / 2).unwrap();
     store.set_epoch_deadline(u64::MAX / 2);
@@ -248,7 +302,7 @@ fn exp_in_two_lanes_gives_the_bits_of_exp() {
         },
         bbox: None,
     };
-    let (mut store, inst, paired) = instance(&engine, &linker, &m);
+    let (mut store, inst, paired) = instance(&engine, &linker, &m, compiled::Passes::Paired);
     assert!(paired, "the exp test's module has no two-lane pass");
     let mut xs = vec![
         f64::NAN,
@@ -279,14 +333,24 @@ fn exp_in_two_lanes_gives_the_bits_of_exp() {
     let mut r = Rng(0xE4F0_2A5E);
     xs.extend((0..200).map(|_| (r.unit() - 0.5) * 1500.0));
     let n = xs.len();
-    // Each ordering pairs every value with others, once in each lane.
-    for shift in 0..3 {
-        let pts: Vec<[f64; 3]> = (0..n)
-            .map(|i| {
-                let x = xs[(i * 7 + shift) % n];
+    // Orderings by strides prime to n (each visits every value, beside other
+    // neighbours), each once as it is and once a point later (in the other lane).
+    let strides = [1, 3, 11];
+    for s in strides {
+        assert!(
+            (2..=s).all(|d| s % d != 0 || n % d != 0),
+            "{s} shares a factor with {n}"
+        );
+    }
+    for (stride, lead) in strides.into_iter().flat_map(|s| [(s, 0), (s, 1)]) {
+        let pts: Vec<[f64; 3]> = (0..lead)
+            .map(|_| [0.0, 1.0, 0.0])
+            .chain((0..n).map(|i| {
+                let x = xs[(i * stride) % n];
                 [x, stpr_ir::exp::exp(x), 0.0]
-            })
+            }))
             .collect();
+        let n = pts.len();
         let mut out = vec![0u8; n];
         inst.eval(&mut store, &pts, &mut out).unwrap();
         for (p, v) in pts.iter().zip(&out) {
@@ -301,6 +365,7 @@ fn branchless_code_answers_as_the_reference_evaluator() {
     let mut r = Rng(0x0005_EED0_F1F5);
     let (mut programs, mut pruning, mut two_lanes, mut verdicts) = (0, 0, 0, [0usize; 4]);
     for case in 0..800 {
+        CALLS.set(case % 3 == 0);
         let m = program(&mut r);
         if stpr_ir::validate(&m, &stpr_ir::Limits::default()).is_err() {
             continue;
@@ -309,8 +374,10 @@ fn branchless_code_answers_as_the_reference_evaluator() {
         let mut pruned = m.predicate.clone();
         compiled::prune::prune(&mut pruned);
         pruning += (pruned != m.predicate) as usize;
-        let (mut store, inst, paired) = instance(&engine, &linker, &m);
+        let (mut store, inst, paired) = instance(&engine, &linker, &m, compiled::Passes::Paired);
         two_lanes += paired as usize;
+        let (mut one_store, one_point, _) =
+            instance(&engine, &linker, &m, compiled::Passes::Scalar);
         // An odd count: pairs in the two-lane pass, the last point in the scalar one.
         let pts: Vec<[f64; 3]> = (0..201)
             .map(|_| {
@@ -323,7 +390,13 @@ fn branchless_code_answers_as_the_reference_evaluator() {
             .collect();
         let mut out = vec![0u8; pts.len()];
         inst.eval(&mut store, &pts, &mut out).unwrap();
-        // The scalar pass alone, one point a call.
+        // The one-point pass: the module a load compiles, and the tail of the other.
+        let mut alone = vec![0u8; pts.len()];
+        one_point.eval(&mut one_store, &pts, &mut alone).unwrap();
+        assert_eq!(
+            alone, out,
+            "case {case}: the one-point and two-lane modules differ"
+        );
         for (p, &paired) in pts.iter().zip(&out).take(16) {
             let mut one = [0u8];
             inst.eval(&mut store, std::slice::from_ref(p), &mut one)

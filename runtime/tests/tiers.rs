@@ -279,19 +279,27 @@ fn hostile_ir_is_refused_without_a_crash() {
         for v in [0u8, 1, 0x7f, 0xff, rng.next() as u8] {
             let mut b = good.clone();
             b[at] = v;
-            match compile(&engine, &engine, &b, Passes::Paired) {
-                Ok(c) => {
-                    ok += 1;
-                    let mut store = wasmtime::Store::new(&engine, ());
-                    let inst = c.instantiate(&mut store, &linker).unwrap();
-                    let mut out = [0u8; 2];
-                    let _ = inst.eval(
-                        &mut store,
-                        &[[0.5, 1.0, 2.0], [f64::NAN, 0.0, -0.0]],
-                        &mut out,
-                    );
+            // Both kinds of module; the same answers when they compile.
+            let mut answers = Vec::new();
+            for passes in [Passes::Scalar, Passes::Paired] {
+                match compile(&engine, &engine, &b, passes) {
+                    Ok(c) => {
+                        ok += 1;
+                        let mut store = wasmtime::Store::new(&engine, ());
+                        let inst = c.instantiate(&mut store, &linker).unwrap();
+                        let mut out = [0u8; 3];
+                        let pts = [[0.5, 1.0, 2.0], [f64::NAN, 0.0, -0.0], [1e308, -1.0, 0.0]];
+                        let ran = inst.eval(&mut store, &pts, &mut out).map(|_| out);
+                        answers.push(ran.map_err(|e| e.to_string()));
+                    }
+                    Err(_) => bad += 1,
                 }
-                Err(_) => bad += 1,
+            }
+            if let [a, b] = &answers[..] {
+                assert_eq!(
+                    a, b,
+                    "mutant at byte {at} = {v}: the passes answer otherwise"
+                );
             }
         }
     }

@@ -201,12 +201,11 @@ impl<'a> Gen<'a> {
     /// (verdicts >= 2) counted. Every IR local is reset per point, so no value can
     /// pass from one point to the next (Cranelift drops the resets it can prove dead).
     ///
-    /// A predicate that runs as straight code from its first statement (see
-    /// [`straight_suffixes`]) also gets a two-lane pass in the same loop: while two or
-    /// more points are left, one iteration answers two of them with the same
-    /// operations on `v128` lanes (same bits per lane: IEEE operations are exact per
-    /// lane, and calls go out lane by lane). One loop either way, and each iteration
-    /// runs each operator at most once, so the fuel bound per point still holds.
+    /// With `pairs` (a predicate [`pairable`] accepts), the loop also has a two-lane
+    /// pass: while two or more points are left, one iteration answers two of them with
+    /// the same operations on `v128` lanes (the same bits per lane: IEEE operations
+    /// are exact per lane). One loop either way, and each iteration runs each
+    /// operator at most once, so the fuel bound per point still holds.
     fn eval(func: &Func, funs: &'a [Fun], pairs: bool) -> Function {
         let (points, n, out, i, errs, addr) = (0, 1, 2, 3, 4, 5);
         let base = 6;
@@ -601,6 +600,26 @@ impl<'a> Gen<'a> {
     }
 
     fn expr(&mut self, s: &mut InstructionSink, e: &Expr) {
+        // libm's pow returns x * x for y == 2 (after its 1 and NaN cases, which x * x
+        // gives too): the same value without the call.
+        if let Some(base) = squared(e) {
+            let t = self.scratch(match self.lanes {
+                Lanes::One => ValType::F64,
+                Lanes::Two => ValType::V128,
+            });
+            self.expr(s, base);
+            s.local_tee(t).local_get(t);
+            return self.arith(s, BinOp::FMul);
+        }
+        if let Expr::Call(Fun::Exp, args) = e {
+            if let [x] = args.as_slice() {
+                self.expr(s, x);
+                return match self.lanes {
+                    Lanes::One => self.exp(s),
+                    Lanes::Two => self.exp_two_lanes(s),
+                };
+            }
+        }
         if self.lanes == Lanes::Two {
             return self.expr2(s, e);
         }
@@ -622,20 +641,6 @@ impl<'a> Gen<'a> {
                 self.expr(s, a);
                 self.expr(s, b);
                 binop(s, *op);
-            }
-            // libm's pow returns x * x for y == 2 (after its 1 and NaN cases, which
-            // x * x gives too): the same value without the call.
-            Expr::Call(Fun::Pow, args)
-                if args.len() == 2
-                    && matches!(args[1], Expr::F(y) if y.to_bits() == 2f64.to_bits()) =>
-            {
-                let t = self.scratch(ValType::F64);
-                self.expr(s, &args[0]);
-                s.local_tee(t).local_get(t).f64_mul();
-            }
-            Expr::Call(Fun::Exp, args) if args.len() == 1 => {
-                self.expr(s, &args[0]);
-                self.exp(s);
             }
             Expr::Call(f, args) => {
                 for a in args {
@@ -692,14 +697,8 @@ impl<'a> Gen<'a> {
             .f64_lt()
             .br_if(0)
             .drop();
-        // t = x * INV + SHIFT; kf = t - SHIFT; k = bits(t) - bits(SHIFT)
-        s.local_get(x)
-            .f64_const(f(E::INV_LN2_128))
-            .f64_mul()
-            .f64_const(f(E::SHIFT))
-            .f64_add()
-            .local_tee(y);
-        s.f64_const(f(E::SHIFT)).f64_sub().local_set(kf);
+        // k = bits(t) - bits(SHIFT)
+        self.exp_reduce(s, x, y, kf);
         s.local_get(y)
             .i64_reinterpret_f64()
             .i64_const(E::SHIFT.to_bits() as i64)
@@ -712,38 +711,13 @@ impl<'a> Gen<'a> {
             .i32_const(4)
             .i32_shl()
             .local_set(at);
-        // r = (x - kf * HI) - kf * LO
-        s.local_get(x)
-            .local_get(kf)
-            .f64_const(f(E::LN2_128_HI))
-            .f64_mul()
-            .f64_sub()
-            .local_get(kf)
-            .f64_const(f(E::LN2_128_LO))
-            .f64_mul()
-            .f64_sub()
-            .local_set(r);
-        // y = th + (tl + th * p), p = r + (r2 * (C2 + r * C3) + (r2 * r2) * (C4 + r * C5))
-        s.local_get(at).f64_load(table(0));
-        s.local_get(at).f64_load(table(8));
-        s.local_get(at).f64_load(table(0));
-        s.local_get(r);
-        s.local_get(r).local_get(r).f64_mul().local_tee(r2);
-        s.f64_const(f(E::C2))
-            .local_get(r)
-            .f64_const(f(E::C3))
-            .f64_mul()
-            .f64_add()
-            .f64_mul();
-        s.local_get(r2).local_get(r2).f64_mul();
-        s.f64_const(f(E::C4))
-            .local_get(r)
-            .f64_const(f(E::C5))
-            .f64_mul()
-            .f64_add()
-            .f64_mul();
-        s.f64_add().f64_add(); // p
-        s.f64_mul().f64_add().f64_add().local_set(y);
+        let high = |s: &mut InstructionSink| {
+            s.local_get(at).f64_load(table(0));
+        };
+        let low = |s: &mut InstructionSink| {
+            s.local_get(at).f64_load(table(8));
+        };
+        self.exp_polynomial(s, [x, kf, r, r2, y], &high, &low);
         // e = k >> 7, then y * 2^e in one or two exact steps and one rounding.
         s.local_get(k).i64_const(7).i64_shr_s().local_set(e);
         let pow2 = |s: &mut InstructionSink, bias: i64| {
@@ -775,9 +749,8 @@ impl<'a> Gen<'a> {
         s.end();
     }
 
-    /// [`Gen::expr`] in two lanes: the same operation on both, as one `v128`
-    /// instruction where Wasm has one with the same per-lane result, else lane by lane
-    /// with the scalar instruction or call ([`Gen::by_lane`]).
+    /// [`Gen::expr`] in two lanes: the same operation on both, as `v128` instructions
+    /// with the same per-lane result. Only for what [`pairable`] lets through.
     fn expr2(&mut self, s: &mut InstructionSink, e: &Expr) {
         match e {
             Expr::F(v) => {
@@ -793,40 +766,26 @@ impl<'a> Gen<'a> {
                 s.local_get(self.base + *l as u32);
             }
             Expr::Un(op, a) => {
-                self.expr2(s, a);
+                self.expr(s, a);
                 self.unop2(s, *op);
             }
             Expr::Bin(op, a, b) => {
-                self.expr2(s, a);
-                self.expr2(s, b);
+                self.expr(s, a);
+                self.expr(s, b);
                 self.binop2(s, *op);
             }
-            Expr::Call(Fun::Pow, args)
-                if args.len() == 2
-                    && matches!(args[1], Expr::F(y) if y.to_bits() == 2f64.to_bits()) =>
-            {
-                let t = self.scratch(ValType::V128);
-                self.expr2(s, &args[0]);
-                s.local_tee(t).local_get(t).f64x2_mul();
-            }
-            Expr::Call(Fun::Exp, args) if args.len() == 1 => {
-                self.expr2(s, &args[0]);
-                self.exp2(s);
-            }
-            Expr::Call(f, args) => {
-                for a in args {
-                    self.expr2(s, a);
-                }
-                let (params, result) = f.signature();
-                let idx = self.funs.iter().position(|g| g == f).unwrap_or(0) as u32;
-                self.by_lane(s, params, result, |s| {
-                    s.call(idx);
-                });
+            // Refused by `pairable` (but exp and squaring, which `expr` emits):
+            // calls out of the module (and the int/float conversions) would go lane
+            // by lane, at more fuel a point than the one-point pass. Never emitted; a
+            // trap, not an answer, if it were.
+            Expr::Call(..) => {
+                debug_assert!(false, "a call in the two-lane pass");
+                s.unreachable();
             }
             Expr::Select(c, a, b) => {
-                self.expr2(s, a);
-                self.expr2(s, b);
-                self.expr2(s, c);
+                self.expr(s, a);
+                self.expr(s, b);
+                self.expr(s, c);
                 s.v128_bitselect();
             }
         }
@@ -859,18 +818,10 @@ impl<'a> Gen<'a> {
             // A true lane is -1: negated, 1.
             UnOp::BToI => s.i64x2_neg(),
             UnOp::Not => s.v128_not(),
-            // No i64 <-> f64 conversion in Wasm's v128: lane by lane.
-            UnOp::IToF => {
-                self.by_lane(s, &[Ty::I64], Ty::F64, |s| {
-                    s.f64_convert_i64_s();
-                });
-                s
-            }
-            UnOp::FToI => {
-                self.by_lane(s, &[Ty::F64], Ty::I64, |s| {
-                    s.i64_trunc_sat_f64_s();
-                });
-                s
+            // No i64 <-> f64 conversion in Wasm's v128: refused by `pairable`.
+            UnOp::IToF | UnOp::FToI => {
+                debug_assert!(false, "an int/float conversion in the two-lane pass");
+                s.unreachable()
             }
         };
     }
@@ -909,59 +860,102 @@ impl<'a> Gen<'a> {
         };
     }
 
-    /// The `v128` operands on the stack (types `params`) → `scalar` run on lane 0,
-    /// then on lane 1 → one `v128` of the two results (type `result`). A bool lane
-    /// goes out as 0/1 and comes back as a mask.
-    fn by_lane(
-        &mut self,
+    /// An f64 constant, or two copies in two lanes.
+    fn float(&self, s: &mut InstructionSink, v: f64) {
+        match self.lanes {
+            Lanes::One => s.f64_const(v.into()),
+            Lanes::Two => s.v128_const(splat(v.to_bits())),
+        };
+    }
+
+    /// `+`, `-` or `*` (`op`) of f64s, or of f64x2 lanes.
+    fn arith(&self, s: &mut InstructionSink, op: BinOp) {
+        match (self.lanes, op) {
+            (Lanes::One, _) => binop(s, op),
+            (Lanes::Two, BinOp::FAdd) => {
+                s.f64x2_add();
+            }
+            (Lanes::Two, BinOp::FSub) => {
+                s.f64x2_sub();
+            }
+            (Lanes::Two, _) => {
+                s.f64x2_mul();
+            }
+        }
+    }
+
+    /// `exp`'s first step in either pass: `t = x * INV + SHIFT` into `y`, and
+    /// `kf = t - SHIFT` (k rounded, as a float).
+    fn exp_reduce(&self, s: &mut InstructionSink, x: u32, y: u32, kf: u32) {
+        use BinOp::{FAdd, FMul, FSub};
+        s.local_get(x);
+        self.float(s, E::INV_LN2_128);
+        self.arith(s, FMul);
+        self.float(s, E::SHIFT);
+        self.arith(s, FAdd);
+        s.local_tee(y);
+        self.float(s, E::SHIFT);
+        self.arith(s, FSub);
+        s.local_set(kf);
+    }
+
+    /// `exp`'s core in either pass, into `y`: `r = (x - kf * HI) - kf * LO`, then
+    /// `th + (tl + th * p)` with `p = r + (r2 * (C2 + r * C3) + (r2 * r2) * (C4 + r *
+    /// C5))`; `high` and `low` push the table entry's two parts.
+    fn exp_polynomial(
+        &self,
         s: &mut InstructionSink,
-        params: &[Ty],
-        result: Ty,
-        scalar: impl Fn(&mut InstructionSink),
+        [x, kf, r, r2, y]: [u32; 5],
+        high: &dyn Fn(&mut InstructionSink),
+        low: &dyn Fn(&mut InstructionSink),
     ) {
-        let args: Vec<u32> = params.iter().map(|_| self.scratch(ValType::V128)).collect();
-        for a in args.iter().rev() {
-            s.local_set(*a);
-        }
-        let lane_value = |s: &mut InstructionSink, v: u32, t: Ty, lane: u8| {
-            s.local_get(v);
-            match t {
-                Ty::F64 => s.f64x2_extract_lane(lane),
-                Ty::I64 => s.i64x2_extract_lane(lane),
-                Ty::Bool => s
-                    .i64x2_extract_lane(lane)
-                    .i32_wrap_i64()
-                    .i32_const(1)
-                    .i32_and(),
-            };
-        };
-        let lane_type = match result {
-            Ty::F64 => ValType::F64,
-            Ty::I64 | Ty::Bool => ValType::I64,
-        };
-        let (first, second) = (self.scratch(lane_type), self.scratch(lane_type));
-        for (lane, keep) in [(0u8, first), (1, second)] {
-            for (a, t) in args.iter().zip(params) {
-                lane_value(s, *a, *t, lane);
-            }
-            scalar(s);
-            if result == Ty::Bool {
-                s.i64_extend_i32_u().i64_const(-1).i64_mul();
-            }
-            s.local_set(keep);
-        }
-        s.local_get(first);
-        match result {
-            Ty::F64 => s.f64x2_splat().local_get(second).f64x2_replace_lane(1),
-            Ty::I64 | Ty::Bool => s.i64x2_splat().local_get(second).i64x2_replace_lane(1),
-        };
+        use BinOp::{FAdd, FMul, FSub};
+        s.local_get(x).local_get(kf);
+        self.float(s, E::LN2_128_HI);
+        self.arith(s, FMul);
+        self.arith(s, FSub);
+        s.local_get(kf);
+        self.float(s, E::LN2_128_LO);
+        self.arith(s, FMul);
+        self.arith(s, FSub);
+        s.local_set(r);
+        high(s);
+        low(s);
+        high(s);
+        s.local_get(r);
+        s.local_get(r).local_get(r);
+        self.arith(s, FMul);
+        s.local_tee(r2);
+        // C2 + r * C3, times r2
+        self.float(s, E::C2);
+        s.local_get(r);
+        self.float(s, E::C3);
+        self.arith(s, FMul);
+        self.arith(s, FAdd);
+        self.arith(s, FMul);
+        // (r2 * r2) * (C4 + r * C5)
+        s.local_get(r2).local_get(r2);
+        self.arith(s, FMul);
+        self.float(s, E::C4);
+        s.local_get(r);
+        self.float(s, E::C5);
+        self.arith(s, FMul);
+        self.arith(s, FAdd);
+        self.arith(s, FMul);
+        // p, then th * p, tl + it, th + that
+        self.arith(s, FAdd);
+        self.arith(s, FAdd);
+        self.arith(s, FMul);
+        self.arith(s, FAdd);
+        self.arith(s, FAdd);
+        s.local_set(y);
     }
 
     /// [`Gen::exp`] in two lanes: the same operations lane by lane (so the same bits),
     /// with its branches made selects: both lanes run the main path (nothing there
     /// can trap: the table index is masked to 0..127), the scaling's split of 2^e and
     /// the special cases (NaN, overflow, underflow) are picked per lane.
-    fn exp2(&mut self, s: &mut InstructionSink) {
+    fn exp_two_lanes(&mut self, s: &mut InstructionSink) {
         let c = |v: f64| splat(v.to_bits());
         let [x, kf, r, r2, y, k, e, lanes] = [(); 8].map(|_| self.scratch(ValType::V128));
         let at = self.scratch(ValType::I32);
@@ -971,14 +965,8 @@ impl<'a> Gen<'a> {
             memory_index: 0,
         };
         s.local_set(x);
-        // t = x * INV + SHIFT; kf = t - SHIFT; k = bits(t) - bits(SHIFT)
-        s.local_get(x)
-            .v128_const(c(E::INV_LN2_128))
-            .f64x2_mul()
-            .v128_const(c(E::SHIFT))
-            .f64x2_add()
-            .local_tee(y);
-        s.v128_const(c(E::SHIFT)).f64x2_sub().local_set(kf);
+        // k = bits(t) - bits(SHIFT)
+        self.exp_reduce(s, x, y, kf);
         s.local_get(y)
             .v128_const(splat(E::SHIFT.to_bits()))
             .i64x2_sub()
@@ -1006,38 +994,14 @@ impl<'a> Gen<'a> {
             .local_set(lanes);
         // The lows into `y`; `lanes` holds the highs.
         s.local_set(y);
-        // r = (x - kf * HI) - kf * LO
-        s.local_get(x)
-            .local_get(kf)
-            .v128_const(c(E::LN2_128_HI))
-            .f64x2_mul()
-            .f64x2_sub()
-            .local_get(kf)
-            .v128_const(c(E::LN2_128_LO))
-            .f64x2_mul()
-            .f64x2_sub()
-            .local_set(r);
-        // y = th + (tl + th * p), p = r + (r2 * (C2 + r * C3) + (r2 * r2) * (C4 + r * C5))
-        s.local_get(lanes);
-        s.local_get(y);
-        s.local_get(lanes);
-        s.local_get(r);
-        s.local_get(r).local_get(r).f64x2_mul().local_tee(r2);
-        s.v128_const(c(E::C2))
-            .local_get(r)
-            .v128_const(c(E::C3))
-            .f64x2_mul()
-            .f64x2_add()
-            .f64x2_mul();
-        s.local_get(r2).local_get(r2).f64x2_mul();
-        s.v128_const(c(E::C4))
-            .local_get(r)
-            .v128_const(c(E::C5))
-            .f64x2_mul()
-            .f64x2_add()
-            .f64x2_mul();
-        s.f64x2_add().f64x2_add(); // p
-        s.f64x2_mul().f64x2_add().f64x2_add().local_set(y);
+        // `y` holds the lows until the polynomial's value replaces them.
+        let high = |s: &mut InstructionSink| {
+            s.local_get(lanes);
+        };
+        let low = |s: &mut InstructionSink| {
+            s.local_get(y);
+        };
+        self.exp_polynomial(s, [x, kf, r, r2, y], &high, &low);
         // e = k >> 7, then y * 2^e as the scalar form scales: (y * 2^(e - d)) * 2^d
         // with d = 2 above e = 1020, -1000 below -1020, else 0 (times 1.0: exact).
         s.local_get(k).i32_const(7).i64x2_shr_s().local_set(e);
@@ -1141,12 +1105,33 @@ fn splat(bits: u64) -> i128 {
 }
 
 /// Whether the predicate can have a two-lane pass (see [`Gen::eval`]): it runs as
-/// straight code from its first statement, and is small enough that a second copy
-/// of it costs Cranelift little.
+/// straight code from its first statement, every operation has a `v128` form (so no
+/// math call but the inline `exp` and squaring, no int/float conversion: lane by lane
+/// they would cost more fuel a point than the one-point pass), and it is small enough
+/// that a second copy of it costs Cranelift little.
 pub fn pairable(func: &Func) -> bool {
-    let mut nodes = 0;
-    stpr_ir::visit_stmts(&func.body, &mut |_| nodes += 1);
-    nodes <= TWO_LANE_NODES && straight_suffixes(&func.body)[0].is_some()
+    let (mut nodes, mut in_lanes) = (0, true);
+    stpr_ir::visit_stmts(&func.body, &mut |e| {
+        nodes += 1;
+        in_lanes &= match e {
+            Expr::Call(Fun::Exp, args) => args.len() == 1,
+            Expr::Call(..) if squared(e).is_some() => true,
+            Expr::Call(..) | Expr::Un(UnOp::IToF | UnOp::FToI, _) => false,
+            _ => true,
+        };
+    });
+    in_lanes && nodes <= TWO_LANE_NODES && straight_suffixes(&func.body)[0].is_some()
+}
+
+/// The base of `pow(base, 2.0)`, which runs as `base * base`.
+fn squared(e: &Expr) -> Option<&Expr> {
+    match e {
+        Expr::Call(Fun::Pow, args) => match args.as_slice() {
+            [base, Expr::F(y)] if y.to_bits() == 2f64.to_bits() => Some(base),
+            _ => None,
+        },
+        _ => None,
+    }
 }
 
 /// Most expression nodes of a predicate given a two-lane pass.
@@ -1438,8 +1423,8 @@ mod tests {
             bbox: None,
         };
         assert_eq!(calls_in_predicate(&generate(&pred(2.0), true)), 0);
-        // One call in the scalar pass (two more, one per lane, in the two-lane pass).
-        assert_eq!(calls_in_predicate(&generate(&pred(3.0), true)), 3);
+        // A call out of the module: no two-lane pass, one call.
+        assert_eq!(calls_in_predicate(&generate(&pred(3.0), true)), 1);
         // The equality the shortcut rests on, at the awkward values.
         for x in [
             0.0,

@@ -53,7 +53,7 @@ pub struct CompiledPredicate {
     /// other than `math` imports, whose host code uses no fuel), so one iteration
     /// executes each of the function's operators at most once.
     pub point_fuel_bound: u64,
-    /// sha256 of the IR bytes (the in-memory cache's key).
+    /// sha256 of the IR bytes (with the passes, the in-memory cache's key).
     pub ir_sha256: [u8; 32],
     /// The IR bytes (decoded and validated): the interval evaluator gets them too.
     pub ir: Vec<u8>,
