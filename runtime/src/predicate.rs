@@ -932,8 +932,9 @@ impl Predicate {
     /// load checked against `Limits::fuel_per_point`, so only the batch's fuel can run
     /// out; each point is charged the even share of its chunk's fuel.
     fn evaluate_compiled(&mut self, points: &[[f64; 3]]) -> Evaluation {
-        self.pair_when_worth_it();
+        // The switch's compile, if due, is part of this call's time.
         let started = Instant::now();
+        self.pair_when_worth_it();
         let limits = self.sandbox.limits().clone();
         let n = points.len();
         let mut verdicts = vec![Verdict::Error(PointError::NotRun); n];
@@ -1758,8 +1759,8 @@ impl Predicate {
     /// and few points, and the two-lane pass costs about a load's worth of Cranelift
     /// time. Compiled from the same validated IR; the new module's fuel bound is
     /// checked as at the load. If anything fails the predicate keeps its module.
-    /// The compile's time counts against the predicate's time budget (and shows in
-    /// its audit's wall time), and it is not started with less than
+    /// The compile is part of the call that makes it (its deadline, the predicate's
+    /// time budget, the audit's wall time), and it is not started with less than
     /// [`PAIRING_HEADROOM`] left of that budget or of a call's deadline, so a tight
     /// limit is never what this spends.
     fn pair_when_worth_it(&mut self) {
@@ -1774,12 +1775,7 @@ impl Predicate {
         }
         self.pairing_tried = true;
         let fuel_cap = limits.fuel_per_point;
-        let started = Instant::now();
-        let paired = compile_ir(&self.sandbox, &c.ir, Passes::Paired);
-        let took = started.elapsed();
-        self.spent += took;
-        self.audit.wall_seconds += took.as_secs_f64();
-        if let Ok(paired) = paired {
+        if let Ok(paired) = compile_ir(&self.sandbox, &c.ir, Passes::Paired) {
             if paired.point_fuel_bound <= fuel_cap {
                 self.compiled = Some(paired);
                 // The next call instantiates the new module.

@@ -15,12 +15,17 @@ use wasmtime::{Config, Engine, Linker, Store};
 /// Slots: x, y, z (0-2), then F64 slots 3..3+F, then Bool slots.
 const F: u16 = 4;
 const B: u16 = 3;
+/// Then I64 slots.
+const I: u16 = 2;
 
 fn f_slot(r: &mut Rng) -> u16 {
     (r.next() % (3 + F as u64)) as u16
 }
 fn b_slot(r: &mut Rng) -> u16 {
     3 + F + (r.next() % B as u64) as u16
+}
+fn i_slot(r: &mut Rng) -> u16 {
+    3 + F + B + (r.next() % I as u64) as u16
 }
 
 fn f_expr(r: &mut Rng, depth: u32) -> Expr {
@@ -89,9 +94,17 @@ fn f_expr(r: &mut Rng, depth: u32) -> Expr {
 
 fn b_expr(r: &mut Rng, depth: u32) -> Expr {
     if depth == 0 || r.next().is_multiple_of(3) {
-        return Expr::Local(b_slot(r));
+        return match r.next() % 6 {
+            0 => Expr::B(r.next().is_multiple_of(2)),
+            _ => Expr::Local(b_slot(r)),
+        };
     }
-    match r.next() % 8 {
+    match r.next() % 9 {
+        8 => Expr::Select(
+            Box::new(b_expr(r, depth - 1)),
+            Box::new(b_expr(r, depth - 1)),
+            Box::new(b_expr(r, depth - 1)),
+        ),
         6 => {
             let op = comparison(r, Ty::I64);
             Expr::Bin(
@@ -141,12 +154,18 @@ fn comparison(r: &mut Rng, t: Ty) -> BinOp {
 /// negation and abs.
 fn i_expr(r: &mut Rng, depth: u32) -> Expr {
     if depth == 0 || r.next().is_multiple_of(3) {
-        return match r.next() % 3 {
+        return match r.next() % 4 {
             0 => Expr::I([-3, -1, 0, 2, 5, i64::MAX, i64::MIN][(r.next() % 7) as usize]),
+            1 => Expr::Local(i_slot(r)),
             _ => Expr::Un(UnOp::BToI, Box::new(b_expr(r, 0))),
         };
     }
-    match r.next() % 5 {
+    match r.next() % 6 {
+        5 => Expr::Select(
+            Box::new(b_expr(r, depth - 1)),
+            Box::new(i_expr(r, depth - 1)),
+            Box::new(i_expr(r, depth - 1)),
+        ),
         0 => Expr::Un(UnOp::INeg, Box::new(i_expr(r, depth - 1))),
         1 => Expr::Un(UnOp::IAbs, Box::new(i_expr(r, depth - 1))),
         k => {
@@ -166,10 +185,10 @@ thread_local! {
 }
 
 fn set(r: &mut Rng) -> Stmt {
-    if r.next().is_multiple_of(2) {
-        Stmt::Set(3 + (r.next() % F as u64) as u16, f_expr(r, 2))
-    } else {
-        Stmt::Set(b_slot(r), b_expr(r, 2))
+    match r.next() % 5 {
+        0 | 1 => Stmt::Set(3 + (r.next() % F as u64) as u16, f_expr(r, 2)),
+        2 => Stmt::Set(i_slot(r), i_expr(r, 2)),
+        _ => Stmt::Set(b_slot(r), b_expr(r, 2)),
     }
 }
 
@@ -178,9 +197,10 @@ fn sets(r: &mut Rng, n: u64) -> Vec<Stmt> {
 }
 
 fn ret(r: &mut Rng) -> Ret {
-    match r.next() % 5 {
+    match r.next() % 6 {
         0 => Ret::Raise(ErrKind::Overflow),
         1 => Ret::NotBool,
+        2 if r.next().is_multiple_of(3) => Ret::Raise(ErrKind::IntOverflow),
         _ => Ret::Value(vec![b_expr(r, 2)]),
     }
 }
@@ -223,6 +243,7 @@ fn program(r: &mut Rng) -> Module {
     let locals = (0..3 + F)
         .map(|_| Ty::F64)
         .chain((0..B).map(|_| Ty::Bool))
+        .chain((0..I).map(|_| Ty::I64))
         .collect();
     Module {
         object: "p".into(),
@@ -363,7 +384,8 @@ fn exp_in_two_lanes_gives_the_bits_of_exp() {
 fn branchless_code_answers_as_the_reference_evaluator() {
     let (engine, linker) = engine();
     let mut r = Rng(0x0005_EED0_F1F5);
-    let (mut programs, mut pruning, mut two_lanes, mut verdicts) = (0, 0, 0, [0usize; 4]);
+    let (mut programs, mut pruning, mut two_lanes) = (0, 0, 0);
+    let mut verdicts = [0usize; 17];
     for case in 0..800 {
         CALLS.set(case % 3 == 0);
         let m = program(&mut r);
@@ -404,7 +426,13 @@ fn branchless_code_answers_as_the_reference_evaluator() {
             assert_eq!(one[0], paired, "case {case} at {p:?}: alone and in a pair");
         }
         for (p, &got) in pts.iter().zip(&out) {
-            let want = stpr_ir::eval_predicate(&m, p[0], p[1], p[2]).code();
+            // An int outside 64 bits is handed to the interpreter (code 16).
+            let want = match stpr_ir::eval_predicate(&m, p[0], p[1], p[2]) {
+                stpr_ir::EvalVerdict::Raised(ErrKind::IntOverflow) => {
+                    compiled::VERDICT_ASK_INTERPRETER
+                }
+                v => v.code(),
+            };
             assert_eq!(
                 got, want,
                 "case {case} at {p:?}: compiled {got}, reference {want}\n{:#?}",
@@ -420,5 +448,8 @@ fn branchless_code_answers_as_the_reference_evaluator() {
         "only {two_lanes} programs ran two points at a time"
     );
     // Every kind of answer was met, so none of the select paths went untested.
-    assert!(verdicts.iter().all(|&n| n > 1000), "{verdicts:?}");
+    assert!(
+        verdicts[..4].iter().all(|&n| n > 1000) && verdicts[16] > 100,
+        "{verdicts:?}"
+    );
 }

@@ -290,7 +290,7 @@ fn hostile_ir_is_refused_without_a_crash() {
                         let mut out = [0u8; 3];
                         let pts = [[0.5, 1.0, 2.0], [f64::NAN, 0.0, -0.0], [1e308, -1.0, 0.0]];
                         let ran = inst.eval(&mut store, &pts, &mut out).map(|_| out);
-                        answers.push(ran.map_err(|e| e.to_string()));
+                        answers.push(ran.map_err(|_| ()));
                     }
                     Err(_) => bad += 1,
                 }

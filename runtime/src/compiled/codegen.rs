@@ -878,8 +878,12 @@ impl<'a> Gen<'a> {
             (Lanes::Two, BinOp::FSub) => {
                 s.f64x2_sub();
             }
-            (Lanes::Two, _) => {
+            (Lanes::Two, BinOp::FMul) => {
                 s.f64x2_mul();
+            }
+            (Lanes::Two, _) => {
+                debug_assert!(false, "arith is + - * only");
+                s.unreachable();
             }
         }
     }
