@@ -22,13 +22,11 @@
 //!   last: the host meters fuel per point there and learns how far a batch got.
 //!   Returns the number of error verdicts; the first one's message is kept.
 //! * `stpr_msg_ptr()`, `stpr_msg_len()`: the message of the last call.
-//! * `stpr_lower_ir(src, src_len, obj, obj_len) -> status`: parses the source with the
-//!   same ruff parser RustPython compiles it with and lowers it to stpr-ir (the
-//!   compiled tier). 0 = the message holds the encoded IR (it may exceed
-//!   `MAX_MESSAGE`: the host reads it with its own cap and validates it as untrusted),
-//!   1 = not compilable, the message is `"<line>:<reason>"`. Runs no Python.
 //! * `stpr_abi()`: puts the verdict codes and allowed imports this guest was built with
 //!   in the message, so the host can check they match its own copy.
+//!
+//! The compiled tier's lowering is not here but in the interval guest
+//! (guest-sdk/interval), which has the same parser and no interpreter heap to touch.
 //!
 //! # Limits seen from inside
 //! A limit the predicate could catch as an exception must still end its point as an
@@ -54,6 +52,8 @@ use rustpython_vm::{
 };
 
 pub use abi::*;
+
+include!("message.rs");
 
 /// The `sys.monitoring` tool id the guest's limit monitor uses (5 is CPython's
 /// "optimizer" slot; predicates have no business with any of them).
@@ -82,45 +82,11 @@ struct Guest {
 
 thread_local! {
     static GUEST: RefCell<Option<Guest>> = const { RefCell::new(None) };
-    static MESSAGE: RefCell<Vec<u8>> = const { RefCell::new(Vec::new()) };
     /// The limit code of the first RecursionError/MemoryError raised since the last
     /// reset (0 = none): set by the monitor callback, read after each point.
     static LIMIT_HIT: Cell<u8> = const { Cell::new(0) };
     /// The monitor callback, to check that it is still the registered one.
     static MONITOR: RefCell<Option<PyObjectRef>> = const { RefCell::new(None) };
-}
-
-fn set_message(text: &str) {
-    let text = truncate_middle(text, MAX_MESSAGE);
-    MESSAGE.with(|m| {
-        let mut m = m.borrow_mut();
-        m.clear();
-        m.extend_from_slice(text.as_bytes());
-    });
-}
-
-fn truncate_middle(text: &str, max: usize) -> String {
-    if text.len() <= max {
-        return text.to_owned();
-    }
-    // About 40 bytes go to the marker. Saturating: with a small `max` the tail is
-    // just shorter (a wrapped subtraction here once looped for the point's whole fuel).
-    let head = max / 4;
-    let tail = max.saturating_sub(head + 40);
-    let mut h = head;
-    while !text.is_char_boundary(h) {
-        h -= 1;
-    }
-    let mut t = text.len() - tail;
-    while !text.is_char_boundary(t) {
-        t += 1;
-    }
-    format!(
-        "{}\n... [{} bytes cut] ...\n{}",
-        &text[..h],
-        t - h,
-        &text[t..]
-    )
 }
 
 fn build_interpreter() -> Interpreter {
@@ -415,12 +381,6 @@ pub extern "C" fn stpr_init() {
     with_guest(|_| ());
 }
 
-#[no_mangle]
-pub extern "C" fn stpr_alloc(len: u32) -> u32 {
-    let buf = vec![0u8; len as usize].into_boxed_slice();
-    Box::leak(buf).as_mut_ptr() as u32
-}
-
 /// Describes this build's ABI constants for the host's consistency test.
 #[no_mangle]
 pub extern "C" fn stpr_abi() {
@@ -430,41 +390,6 @@ pub extern "C" fn stpr_abi() {
         codes.join(","),
         ALLOWED_IMPORTS.join(",")
     ));
-}
-
-#[no_mangle]
-pub extern "C" fn stpr_msg_ptr() -> u32 {
-    MESSAGE.with(|m| m.borrow().as_ptr() as u32)
-}
-
-#[no_mangle]
-pub extern "C" fn stpr_msg_len() -> u32 {
-    MESSAGE.with(|m| m.borrow().len() as u32)
-}
-
-/// # Safety
-/// `src` and `obj` must point at `src_len` and `obj_len` bytes written by the host.
-#[no_mangle]
-pub unsafe extern "C" fn stpr_lower_ir(src: u32, src_len: u32, obj: u32, obj_len: u32) -> i32 {
-    let src = std::slice::from_raw_parts(src as *const u8, src_len as usize);
-    let obj = std::slice::from_raw_parts(obj as *const u8, obj_len as usize);
-    let (Ok(src), Ok(obj)) = (std::str::from_utf8(src), std::str::from_utf8(obj)) else {
-        set_message("0:the predicate source is not valid UTF-8");
-        return 1;
-    };
-    // numpy on: the interpreted tier has the same small numpy (numpy.py).
-    let opts = stpr_lower::Options::default();
-    match stpr_lower::lower_source(src, obj, &opts) {
-        Ok(module) => {
-            let bytes = stpr_ir::encode(&module);
-            MESSAGE.with(|m| *m.borrow_mut() = bytes);
-            0
-        }
-        Err(e) => {
-            set_message(&format!("{}:{}", e.line, e.reason));
-            1
-        }
-    }
 }
 
 /// # Safety

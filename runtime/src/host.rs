@@ -1,5 +1,5 @@
-//! Everything the guest can call on the host: the `stpr.point` meter and a WASI
-//! preview 1 made of stubs.
+//! Everything the guests (Python and interval) can call on the host: the `stpr.point`
+//! meter and a WASI preview 1 made of stubs.
 //!
 //! No real WASI implementation is linked. Each import the guest has is defined here, and
 //! none of them reaches a file, a socket, the environment, the real clock or the real

@@ -51,14 +51,14 @@ pub struct BoxEvaluation {
     pub message: Option<String>,
 }
 
-/// The interval guest compiled for a sandbox's engine, shared by its predicates.
+/// The interval guest compiled for a sandbox's engine, shared by its predicates (the
+/// loads' lowering makes instances of it too: `predicate::lower_in_guest`).
 pub(crate) struct IntervalModule {
-    pre: InstancePre<HostState>,
+    pub(crate) pre: InstancePre<HostState>,
 }
 
 impl IntervalModule {
-    /// Compiles the interval guest (or loads it from the artifact cache). Its imports,
-    /// if the toolchain gave it any, all trap: it needs none.
+    /// Compiles the interval guest (or loads it from the artifact cache) and links it.
     pub(crate) fn new(
         engine: &wasmtime::Engine,
         cache: Option<&ArtifactCache>,
@@ -80,9 +80,11 @@ impl IntervalModule {
                 m
             }
         };
+        // The lowering's parser seeds hash maps (WASI random_get): the Python guest's
+        // deterministic, no-access WASI stubs serve it too; any other import traps.
         let mut linker = Linker::new(engine);
-        linker
-            .define_unknown_imports_as_traps(&module)
+        crate::host::define_imports(&mut linker, &module)
+            .and_then(|()| linker.define_unknown_imports_as_traps(&module))
             .map_err(|e| format!("linking the interval guest: {e:#}"))?;
         let pre = linker
             .instantiate_pre(&module)

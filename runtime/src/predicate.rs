@@ -1689,9 +1689,9 @@ struct Lowered {
     took: Duration,
 }
 
-/// The compiled tier's first half: the guest lowers the source to IR in a fresh
-/// instance (it parses it with RustPython's own parser; the host never parses
-/// predicate text), the host compiles the IR (or finds it compiled already). Either
+/// The compiled tier's first half: the interval guest lowers the source to IR in a
+/// fresh instance (it parses it with the parser RustPython compiles it with; the host
+/// never parses predicate text), the host compiles the IR (or finds it compiled already). Either
 /// step is skipped once `refused` says the interpreted load failed.
 fn lower_and_compile(
     sandbox: &Sandbox,
@@ -1820,8 +1820,10 @@ fn check_compiled(
 
 const PREDICATE_PREFIX: &str = "is_in_constraints_";
 
-/// The guest's `stpr_lower_ir` on its own fresh instance (a trap there costs nothing
-/// but the compiled tier). Its fuel (added to `load_fuel`) counts as load fuel.
+/// The interval guest's `stpr_lower_ir` on a fresh instance of its own (a trap there
+/// costs nothing but the compiled tier). Its fuel (added to `load_fuel`) counts as
+/// load fuel. That guest has no interpreter: an instance of the Python guest, only to
+/// parse, was most of a load's critical path.
 fn lower_in_guest(
     sandbox: &Sandbox,
     source: &str,
@@ -1839,13 +1841,12 @@ fn lower_in_guest(
     store.set_fuel(budget.fuel).map_err(|e| format!("{e:#}"))?;
     // Not counted in `audit.instances`: that counts instances that ran predicate code.
     let result = (|| -> Result<(i32, Vec<u8>)> {
-        let instance = inner.pre.instantiate(&mut store)?;
+        let module = inner.interval_module().map_err(wasmtime::Error::msg)?;
+        let instance = module.pre.instantiate(&mut store)?;
         let alloc = instance.get_typed_func::<u32, u32>(&mut store, "stpr_alloc")?;
         let lower = instance
             .get_typed_func::<(u32, u32, u32, u32), i32>(&mut store, "stpr_lower_ir")
-            .map_err(|_| {
-                wasmtime::Error::msg("the guest has no stpr_lower_ir export (an older guest)")
-            })?;
+            .map_err(|_| wasmtime::Error::msg("the interval guest has no stpr_lower_ir export"))?;
         let msg_ptr = instance.get_typed_func::<(), u32>(&mut store, "stpr_msg_ptr")?;
         let msg_len = instance.get_typed_func::<(), u32>(&mut store, "stpr_msg_len")?;
         let memory = instance
@@ -1896,7 +1897,7 @@ fn lower_in_guest(
         }
         Err(e) => {
             let (_, msg) = classify_trap(&e, store.data());
-            Err(format!("lowering in the guest failed: {msg}"))
+            Err(format!("lowering in the interval guest failed: {msg}"))
         }
     }
 }

@@ -132,7 +132,7 @@ pub(crate) struct Inner {
     pub loads: Mutex<HashMap<[u8; 32], Arc<crate::predicate::KeptLoad>>>,
     /// The artifact cache's directory (the interval guest is cached there too).
     cache_dir: Option<PathBuf>,
-    /// The interval guest, compiled at the first box query of any predicate.
+    /// The interval guest, compiled at the first compiled load (it lowers) or box query.
     interval: OnceLock<std::result::Result<IntervalModule, String>>,
     _ticker: Ticker,
 }
@@ -345,7 +345,7 @@ impl Sandbox {
 
     /// Does the one-time work of a sandbox's first predicate now: wasmtime builds the
     /// guest's memory image at its first instance (a few ms of copying), the interval
-    /// guest's module is loaded at the first box query, and the first compile warms
+    /// guest's module is loaded at the first compiled load, and the first compile warms
     /// Cranelift. A planning service calls this at start-up so that its first
     /// instruction is answered as fast as the later ones; answers do not change.
     pub fn warm_up(&self) -> Result<()> {

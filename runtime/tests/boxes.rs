@@ -1,5 +1,5 @@
-//! Box queries through the sandbox: the Python guest lowers the predicate, the host
-//! compiles the IR and hands it to the interval guest, which answers boxes inside
+//! Box queries through the sandbox: the interval guest lowers the predicate, the host
+//! compiles the IR and hands it to the interval guest again, which answers boxes inside
 //! wasmtime. Every Forbidden or Allowed box must agree with every point inside it
 //! (asked of the same predicate's points), and no limit may decide a box.
 

@@ -337,6 +337,25 @@ fn the_compiled_tier_refuses_what_does_not_compile_and_auto_says_why() {
 }
 
 #[test]
+fn a_refusal_quoting_a_long_name_keeps_its_line_and_its_reason() {
+    // The lowering's reason names the helper; a name longer than a guest message is
+    // cut in its middle in the guest, so the reply still fits and says why.
+    let name = format!("h{}", "a".repeat(6000));
+    let src = format!(
+        "def {name}(x):\n    if x > 0:\n        return 1.0\n    return True\n\n\
+         def is_in_constraints_long(x, y, z):\n    return {name}(x) == 1.0\n"
+    );
+    let p = sandbox(Tier::Auto).load(&src, None).unwrap();
+    assert_eq!(p.tier(), TierUsed::Interpreted);
+    let why = p.tier_reason().unwrap_or_default();
+    assert!(
+        why.starts_with("line ") && why.ends_with("returns values of different types"),
+        "{why:.300}"
+    );
+    assert!(why.len() <= 4096 + 16, "{} bytes", why.len());
+}
+
+#[test]
 fn compiled_errors_carry_pythons_message_and_limits_still_hold() {
     let src = "import math\ndef is_in_constraints_s(x, y, z):\n    return math.sqrt(x) > 1.0\n";
     let sb = sandbox(Tier::Compiled);

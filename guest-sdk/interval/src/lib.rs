@@ -1,11 +1,24 @@
-//! The interval guest: stpr-ir's interval evaluator ([`stpr_ir::interval`]) alone in a
-//! small wasm module, so that box queries on predicate logic run inside wasmtime under
-//! the same fuel, memory, deadline and stack limits as points do. The host never
-//! evaluates predicate logic; it hands this module the IR bytes the Python guest
-//! lowered (untrusted: decoded and validated here again) and then batches of boxes.
+//! The interval guest: the compiled tier's lowering ([`stpr_lower`]) and stpr-ir's
+//! interval evaluator ([`stpr_ir::interval`]) in a small wasm module with no
+//! interpreter in it, so that turning a predicate's source into IR and box queries on
+//! that IR both run inside wasmtime under the same fuel, memory, deadline and stack
+//! limits as points do. The host never parses predicate text and never evaluates
+//! predicate logic; what it gets back from here is untrusted output, and the IR it
+//! hands in for box queries is decoded and validated here again.
+//!
+//! The lowering parses with the same ruff parser, at the same pinned version and from
+//! the same lock file, that RustPython compiles the source with in the Python guest, so
+//! both tiers see the same program. It used to run in a fresh Python guest instance;
+//! here it needs no interpreter heap (a load's critical path was that instance).
 //!
 //! ABI (all pointers into this module's memory):
 //! * `stpr_alloc(len) -> ptr`: a buffer of `len` bytes for the host to write into.
+//! * `stpr_lower_ir(src, src_len, obj, obj_len) -> status`: parses the source and
+//!   lowers it to stpr-ir. 0 = the message holds the encoded IR (it may exceed
+//!   `MAX_MESSAGE`: the host reads it with its own cap and validates it as untrusted),
+//!   1 = not compilable, the message is `"<line>:<reason>"` (at most `MAX_MESSAGE`
+//!   bytes). Runs no Python.
+//! * `stpr_msg_ptr()`, `stpr_msg_len()`: the message of the last `stpr_lower_ir`.
 //! * `stpr_interval_load(ptr, len) -> status`: decodes and validates the IR
 //!   (0 ok, 1 not an IR module, 2 invalid IR). A later load replaces the module.
 //! * `stpr_interval_boxes(boxes, n, out) -> answered`: reads `n` boxes of
@@ -20,14 +33,34 @@ use stpr_ir::interval::{BoxVerdict, Prepared};
 
 include!("../../src/abi.rs");
 
+include!("../../src/message.rs");
+
 thread_local! {
     static MODULE: RefCell<Option<Prepared>> = const { RefCell::new(None) };
 }
 
+/// # Safety
+/// `src` and `obj` must point at `src_len` and `obj_len` bytes written by the host.
 #[no_mangle]
-pub extern "C" fn stpr_alloc(len: u32) -> u32 {
-    let buf = vec![0u8; len as usize].into_boxed_slice();
-    Box::leak(buf).as_mut_ptr() as u32
+pub unsafe extern "C" fn stpr_lower_ir(src: u32, src_len: u32, obj: u32, obj_len: u32) -> i32 {
+    let src = std::slice::from_raw_parts(src as *const u8, src_len as usize);
+    let obj = std::slice::from_raw_parts(obj as *const u8, obj_len as usize);
+    let (Ok(src), Ok(obj)) = (std::str::from_utf8(src), std::str::from_utf8(obj)) else {
+        set_message("0:the predicate source is not valid UTF-8");
+        return 1;
+    };
+    // numpy on: the interpreted tier has the same small numpy (the Python guest's numpy.py).
+    match stpr_lower::lower_source(src, obj, &stpr_lower::Options::default()) {
+        Ok(module) => {
+            set_message_bytes(stpr_ir::encode(&module));
+            0
+        }
+        Err(e) => {
+            // A reason can quote a name of any length: set_message cuts its middle.
+            set_message(&format!("{}:{}", e.line, e.reason));
+            1
+        }
+    }
 }
 
 /// # Safety
