@@ -80,6 +80,8 @@ impl IntervalModule {
                 m
             }
         };
+        crate::sandbox::build_memory_image(&module)
+            .map_err(|e| format!("building the interval guest's memory image: {e:#}"))?;
         // The lowering's parser seeds hash maps (WASI random_get): the Python guest's
         // deterministic, no-access WASI stubs serve it too; any other import traps.
         let mut linker = Linker::new(engine);

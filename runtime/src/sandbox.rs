@@ -107,6 +107,24 @@ pub(crate) fn fast_engine_config(limits: &Limits) -> Config {
     config
 }
 
+/// Builds `module`'s copy-on-write memory image now rather than at its first instance.
+/// On Linux the image is a memfd, and the kernel can refuse to seal one for a moment
+/// (EBUSY while freshly written pages are still referenced: seen once in a CI run, as
+/// "cannot add seals to the memfd", failing a load). wasmtime does not keep that
+/// failure, so a few tries with short sleeps get past it; a lasting one is an error.
+pub(crate) fn build_memory_image(module: &Module) -> wasmtime::Result<()> {
+    let mut tries = 0;
+    loop {
+        match module.initialize_copy_on_write_image() {
+            Err(_) if tries < 4 => {
+                tries += 1;
+                std::thread::sleep(Duration::from_millis(4 << tries));
+            }
+            done => return done,
+        }
+    }
+}
+
 /// A compiled predicate module's key: the sha256 of its IR, and its passes.
 pub(crate) type ModuleKey = ([u8; 32], crate::compiled::Passes);
 
@@ -243,6 +261,7 @@ impl Sandbox {
             }
         };
 
+        build_memory_image(&module).context("building the guest's memory image")?;
         let mut linker = Linker::new(&engine);
         define_imports(&mut linker, &module)?;
         let pre = linker
@@ -343,8 +362,8 @@ impl Sandbox {
         Predicate::load(self.clone(), source, object, self.inner.tier)
     }
 
-    /// Does the one-time work of a sandbox's first predicate now: wasmtime builds the
-    /// guest's memory image at its first instance (a few ms of copying), the interval
+    /// Does the one-time work of a sandbox's first predicate now: the first instance of
+    /// the guest touches its memory image (built at set-up), the interval
     /// guest's module is loaded at the first compiled load, and the first compile warms
     /// Cranelift. A planning service calls this at start-up so that its first
     /// instruction is answered as fast as the later ones; answers do not change.

@@ -122,6 +122,7 @@ pub fn compile(
     let canonical_nans = observes_nan_bits(&m);
     let engine = if canonical_nans { canonical } else { fast };
     let module = Module::new(engine, &wasm).map_err(|e| CompileError::Engine(e.to_string()))?;
+    crate::sandbox::build_memory_image(&module).map_err(|e| CompileError::Engine(e.to_string()))?;
     Ok(CompiledPredicate {
         object: m.object,
         wasm,
