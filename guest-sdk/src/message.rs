@@ -24,19 +24,13 @@ pub extern "C" fn stpr_msg_len() -> u32 {
 }
 
 /// The message becomes these bytes, uncut (the lowering's IR: the host caps it).
-#[allow(dead_code)] // only the interval guest sends bytes
 fn set_message_bytes(bytes: Vec<u8>) {
     MESSAGE.with(|m| *m.borrow_mut() = bytes);
 }
 
 /// The message becomes `text`, cut in its middle to at most `MAX_MESSAGE` bytes.
 fn set_message(text: &str) {
-    let text = truncate_middle(text, MAX_MESSAGE);
-    MESSAGE.with(|m| {
-        let mut m = m.borrow_mut();
-        m.clear();
-        m.extend_from_slice(text.as_bytes());
-    });
+    set_message_bytes(truncate_middle(text, MAX_MESSAGE).into_bytes());
 }
 
 fn truncate_middle(text: &str, max: usize) -> String {
@@ -62,4 +56,3 @@ fn truncate_middle(text: &str, max: usize) -> String {
         &text[t..]
     )
 }
-

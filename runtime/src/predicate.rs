@@ -1691,8 +1691,8 @@ struct Lowered {
 
 /// The compiled tier's first half: the interval guest lowers the source to IR in a
 /// fresh instance (it parses it with the parser RustPython compiles it with; the host
-/// never parses predicate text), the host compiles the IR (or finds it compiled already). Either
-/// step is skipped once `refused` says the interpreted load failed.
+/// never parses predicate text), the host compiles the IR (or finds it compiled
+/// already). Either step is skipped once `refused` says the interpreted load failed.
 fn lower_and_compile(
     sandbox: &Sandbox,
     source: &str,
