@@ -2,7 +2,11 @@
 //!
 //! Compiling the ~13 MiB guest takes seconds; loading a cached artifact takes
 //! milliseconds. An artifact is keyed by the guest's sha256, the wasmtime version and
-//! a hash of the engine's configuration, and stored beside a blake3 digest.
+//! a hash of the engine's configuration, and stored beside a blake3 digest. A hit is
+//! mapped, not read: `Module::deserialize_open_file` maps the 44 MB file and pages come
+//! in as they are used, where reading it into memory and wasmtime copying it again
+//! into executable memory took ~100 ms of the ~120 ms sandbox set-up (now ~25 ms,
+//! most of it hashing the file for its digest).
 //!
 //! # What the cache protects against, and what it does not
 //! `Module::deserialize` runs whatever machine code the artifact holds, so the cache
@@ -13,12 +17,16 @@
 //! digests must be regular files owned by the current user), **symlink tricks** (files
 //! are opened with `O_NOFOLLOW`; temporary files are created exclusively under random
 //! names, so a planted link is never written through) and **swaps between check and
-//! use** (the artifact is read once into memory, its digest checked on those bytes, and
-//! those same bytes deserialized; nothing stays mapped from the file). It does **not**
-//! protect against anyone who can write the directory as the current user (same uid,
-//! or root): they can replace artifact and digest together, since the digest is not
-//! a signature. Parent directories are not checked. Set `cache_dir: None` (or point
-//! `STPR_CACHE_DIR` at a directory only you can write) if that matters.
+//! use** (the artifact is opened once, its digest checked by reading that open file,
+//! and that same open file mapped: a rename over the path in between changes
+//! neither). stpr never writes an artifact in place (new ones are renamed over old
+//! ones, pruned ones unlinked), so a mapping stays what was hashed. It does **not**
+//! protect against anyone who can write the directory or the files as the current
+//! user (same uid, or root): they can replace artifact and digest together, since the
+//! digest is not a signature, and they could change or truncate a mapped artifact in
+//! place (a truncated mapping faults the process that uses it). Parent directories
+//! are not checked. Set `cache_dir: None` (or point `STPR_CACHE_DIR` at a directory
+//! only you can write) if that matters.
 
 use std::fs::{self, OpenOptions};
 use std::hash::{BuildHasher, Hash, Hasher};
@@ -145,13 +153,18 @@ impl ArtifactCache {
             Err(e) if e.kind() == io::ErrorKind::NotFound => return Lookup::Miss,
             Err(e) => return Lookup::Refused(format!("{}: {e}", digest.display())),
         };
-        // Read once: the digest is checked on exactly the bytes that are deserialized.
-        let bytes = match read_own_file(&artifact, MAX_ARTIFACT_BYTES) {
-            Ok(b) => b,
+        // Opened once: the digest is checked on this open file, and this same file is
+        // mapped (a rename over the path in between changes neither).
+        let file = match open_own_file(&artifact, MAX_ARTIFACT_BYTES) {
+            Ok(f) => f,
             Err(e) if e.kind() == io::ErrorKind::NotFound => return Lookup::Miss,
             Err(e) => return Lookup::Refused(format!("{}: {e}", artifact.display())),
         };
-        if blake3::hash(&bytes).to_hex().as_str() != expected {
+        let mut hasher = blake3::Hasher::new();
+        if let Err(e) = hasher.update_reader(&file) {
+            return Lookup::Refused(format!("{}: {e}", artifact.display()));
+        }
+        if hasher.finalize().to_hex().as_str() != expected {
             let _ = fs::remove_file(&artifact);
             let _ = fs::remove_file(&digest);
             return Lookup::Refused(format!(
@@ -159,11 +172,12 @@ impl ArtifactCache {
                 artifact.display()
             ));
         }
-        // SAFETY: these bytes were written by `Module::serialize` of an engine with the
-        // same compatibility hash (it is in the key), their digest matched, and the
-        // directory and files belong to the current user (see the module docs for
-        // what that does not cover).
-        match unsafe { Module::deserialize(engine, &bytes) } {
+        // SAFETY: this file was written by `Module::serialize` of an engine with the
+        // same compatibility hash (it is in the key), its digest matched, the
+        // directory and files belong to the current user, and stpr never writes an
+        // artifact in place, so the mapping stays what was hashed (see the module docs
+        // for what that does not cover).
+        match unsafe { Module::deserialize_open_file(engine, file) } {
             Ok(m) => {
                 // Used now: the last to be pruned from its slot.
                 touch(&artifact);
@@ -257,6 +271,18 @@ fn is_our_key(k: &str) -> bool {
 
 /// A regular file of the current user's, read whole without following a symlink.
 fn read_own_file(path: &Path, max: u64) -> io::Result<Vec<u8>> {
+    let file = open_own_file(path, max)?;
+    let mut bytes = Vec::new();
+    (&file).take(max + 1).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > max {
+        return Err(io::Error::other(format!("grew over {max} bytes")));
+    }
+    Ok(bytes)
+}
+
+/// A regular file of the current user's of at most `max` bytes, opened for reading
+/// without following a symlink.
+fn open_own_file(path: &Path, max: u64) -> io::Result<fs::File> {
     let file = OpenOptions::new()
         .read(true)
         .custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK)
@@ -278,12 +304,7 @@ fn read_own_file(path: &Path, max: u64) -> io::Result<Vec<u8>> {
     if meta.len() > max {
         return Err(io::Error::other(format!("is over {max} bytes")));
     }
-    let mut bytes = Vec::with_capacity(meta.len() as usize);
-    file.take(max + 1).read_to_end(&mut bytes)?;
-    if bytes.len() as u64 > max {
-        return Err(io::Error::other(format!("grew over {max} bytes")));
-    }
-    Ok(bytes)
+    Ok(file)
 }
 
 /// Sets `path`'s modification time to now, not through a symlink (best effort).
