@@ -5,8 +5,8 @@
 //! a hash of the engine's configuration, and stored beside a blake3 digest. A hit is
 //! mapped, not read: `Module::deserialize_open_file` maps the 44 MB file and pages come
 //! in as they are used, where reading it into memory and wasmtime copying it again
-//! into executable memory took ~100 ms of the ~120 ms sandbox set-up (now ~25 ms,
-//! most of it hashing the file for its digest).
+//! into executable memory took ~100 ms of the ~120 ms sandbox set-up (now ~25-30 ms,
+//! nearly all of it reading the file for its digest: ~25 ms for 44 MB).
 //!
 //! # What the cache protects against, and what it does not
 //! `Module::deserialize` runs whatever machine code the artifact holds, so the cache
