@@ -108,10 +108,12 @@ pub(crate) fn fast_engine_config(limits: &Limits) -> Config {
 }
 
 /// Builds `module`'s copy-on-write memory image now rather than at its first instance.
-/// On Linux the image is a memfd, and the kernel can refuse to seal one for a moment
-/// (EBUSY while freshly written pages are still referenced: seen once in a CI run, as
-/// "cannot add seals to the memfd", failing a load). wasmtime does not keep that
-/// failure, so a few tries with short sleeps get past it; a lasting one is an error.
+/// On Linux the image of a module compiled in this process is a memfd, and the kernel
+/// can refuse to seal one for a moment (EBUSY while freshly written pages are still
+/// referenced: seen once in a CI run, as "cannot add seals to the memfd", failing a
+/// load). wasmtime does not keep that failure, so a few tries with short sleeps get
+/// past it; a lasting one is an error. (A guest mapped from the artifact cache needs
+/// no memfd: wasmtime uses the mapped file itself as the image.)
 pub(crate) fn build_memory_image(module: &Module) -> wasmtime::Result<()> {
     let mut tries = 0;
     loop {
