@@ -26,6 +26,8 @@
 //! `if` on an unknown condition runs both branches and joins their locals.
 //! No I/O, threads or allocation beyond `alloc` vectors: usable inside a wasm guest.
 
+use std::collections::BTreeMap;
+
 use crate::{mathlib, BinOp, Expr, Fun, Func, Module, Ret, Slot, Stmt, Ty, UnOp};
 
 /// Extra ulps added on each side of a correctly rounded op's result.
@@ -821,33 +823,66 @@ fn i_cmp_f(i: II, f: FI) -> II {
 
 // ---------- expressions ----------
 
+/// An expression made ready once for many boxes: constants are already abstract values
+/// and squares are found, so evaluating it compares no subtrees.
+#[derive(Clone, Debug)]
+enum PExpr {
+    Const(AVal),
+    Local(Slot),
+    Un(UnOp, Box<PExpr>),
+    /// `a * a` with both factors the same expression: a square (>= 0), not a product of
+    /// two independent factors.
+    Sqr(Box<PExpr>),
+    Bin(BinOp, Box<PExpr>, Box<PExpr>),
+    Call(Fun, Vec<PExpr>),
+    Select(Box<PExpr>, Box<PExpr>, Box<PExpr>),
+}
+
+impl PExpr {
+    fn new(e: &Expr) -> PExpr {
+        let b = |e: &Expr| Box::new(PExpr::new(e));
+        match e {
+            Expr::F(v) => PExpr::Const(AVal::F(FI::point(*v))),
+            Expr::I(v) => PExpr::Const(AVal::I(II { lo: *v, hi: *v })),
+            Expr::B(v) => PExpr::Const(AVal::B(BI::point(*v))),
+            Expr::Local(s) => PExpr::Local(*s),
+            Expr::Un(op, a) => PExpr::Un(*op, b(a)),
+            Expr::Bin(BinOp::FMul, x, y) if x == y => PExpr::Sqr(b(x)),
+            Expr::Bin(op, x, y) => PExpr::Bin(*op, b(x), b(y)),
+            Expr::Call(f, args) => PExpr::Call(*f, args.iter().map(PExpr::new).collect()),
+            Expr::Select(c, x, y) => PExpr::Select(b(c), b(x), b(y)),
+        }
+    }
+}
+
 /// The set of values `e` takes when the locals range over `locals`.
 pub fn expr(e: &Expr, locals: &[AVal]) -> AVal {
+    pexpr(&PExpr::new(e), locals)
+}
+
+fn pexpr(e: &PExpr, locals: &[AVal]) -> AVal {
     match e {
-        Expr::F(v) => AVal::F(FI::point(*v)),
-        Expr::I(v) => AVal::I(II { lo: *v, hi: *v }),
-        Expr::B(v) => AVal::B(BI::point(*v)),
-        Expr::Local(s) => locals.get(*s as usize).copied().unwrap_or(AVal::F(FI::TOP)),
-        Expr::Un(op, a) => unop(*op, expr(a, locals)),
-        // x * x is a square (>= 0), not a product of two independent factors.
-        Expr::Bin(BinOp::FMul, a, b) if a == b => AVal::F(fsqr(expr(a, locals).f())),
-        Expr::Bin(op, a, b) => binop(*op, expr(a, locals), expr(b, locals)),
-        Expr::Call(f, args) => {
+        PExpr::Const(v) => *v,
+        PExpr::Local(s) => locals.get(*s as usize).copied().unwrap_or(AVal::F(FI::TOP)),
+        PExpr::Un(op, a) => unop(*op, pexpr(a, locals)),
+        PExpr::Sqr(a) => AVal::F(fsqr(pexpr(a, locals).f())),
+        PExpr::Bin(op, a, b) => binop(*op, pexpr(a, locals), pexpr(b, locals)),
+        PExpr::Call(f, args) => {
             // The math functions take at most four arguments: no allocation for them.
             const ON_STACK: usize = 4;
             if args.len() <= ON_STACK {
                 let mut vals = [AVal::F(FI::TOP); ON_STACK];
                 for (v, a) in vals.iter_mut().zip(args) {
-                    *v = expr(a, locals);
+                    *v = pexpr(a, locals);
                 }
                 call(*f, &vals[..args.len()])
             } else {
-                let vals: Vec<AVal> = args.iter().map(|a| expr(a, locals)).collect();
+                let vals: Vec<AVal> = args.iter().map(|a| pexpr(a, locals)).collect();
                 call(*f, &vals)
             }
         }
-        Expr::Select(c, a, b) => {
-            let (c, a, b) = (expr(c, locals).b(), expr(a, locals), expr(b, locals));
+        PExpr::Select(c, a, b) => {
+            let (c, a, b) = (pexpr(c, locals).b(), pexpr(a, locals), pexpr(b, locals));
             match (c.t, c.f) {
                 (true, false) => a,
                 (false, true) => b,
@@ -1032,6 +1067,143 @@ struct Rets {
     err: bool,
 }
 
+/// How facts ([`Facts`]) know an expression: its class among the predicate's
+/// expressions (expressions that are [`Expr::same`] share one), and the class of the
+/// expression with one `not` taken off (itself when there is none).
+#[derive(Clone, Copy, Debug)]
+struct Key {
+    id: u32,
+    inner: u32,
+    negated: bool,
+}
+
+/// A statement made ready once for many boxes: what the evaluator needs to know about
+/// it that does not depend on the box (which slots it reads and writes, which
+/// expressions are the same) is worked out here, not on every box.
+#[derive(Debug)]
+enum Node {
+    Set {
+        slot: Slot,
+        e: PExpr,
+        key: Key,
+        /// [`read_mask`] of the expression.
+        mask: u128,
+        /// Does the expression read `slot` itself?
+        reads_self: bool,
+    },
+    If {
+        c: PExpr,
+        key: Key,
+        /// The condition with one `not` taken off, when that is a local.
+        local: Option<Slot>,
+        mask: u128,
+        then: Vec<Node>,
+        other: Vec<Node>,
+        /// [`written`] of both branches.
+        written: u128,
+    },
+    Block {
+        body: Vec<Node>,
+        written: u128,
+    },
+    Exit(u32),
+    /// `return` of one value (anything but a bool is an error).
+    Return(PExpr, Key),
+    /// A return that is an error: a raise, a non-bool, or not one value.
+    Fails,
+}
+
+/// Gives each expression the facts may compare a class: a structural hash buckets
+/// them, [`Expr::same`] decides within a bucket.
+#[derive(Default)]
+struct Classes<'e> {
+    buckets: BTreeMap<u64, Vec<(&'e Expr, u32)>>,
+    next: u32,
+}
+
+/// A hash of the program `e` is: equal for expressions that are [`Expr::same`] (floats
+/// by their bits).
+fn shape_hash(e: &Expr) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut mix = |v: u64| h = (h ^ v).wrapping_mul(0x0100_0000_01b3);
+    crate::visit_expr(e, &mut |x| match x {
+        Expr::F(v) => mix(v.to_bits() ^ 1),
+        Expr::I(v) => mix(*v as u64 ^ 2),
+        Expr::B(v) => mix(u64::from(*v) ^ 3),
+        Expr::Local(s) => mix(u64::from(*s) << 8 ^ 4),
+        Expr::Un(op, _) => mix((*op as u64) << 8 ^ 5),
+        Expr::Bin(op, _, _) => mix((*op as u64) << 8 ^ 6),
+        Expr::Call(f, args) => mix((*f as u64) << 8 ^ (args.len() as u64) << 16 ^ 7),
+        Expr::Select(..) => mix(8),
+    });
+    h
+}
+
+impl<'e> Classes<'e> {
+    fn class(&mut self, e: &'e Expr) -> u32 {
+        let bucket = self.buckets.entry(shape_hash(e)).or_default();
+        if let Some(&(_, id)) = bucket.iter().find(|(x, _)| x.same(e)) {
+            return id;
+        }
+        let id = self.next;
+        self.next += 1;
+        bucket.push((e, id));
+        id
+    }
+
+    fn key(&mut self, e: &'e Expr) -> Key {
+        let (inner, negated) = without_not(e);
+        Key {
+            id: self.class(e),
+            inner: self.class(inner),
+            negated,
+        }
+    }
+
+    fn nodes(&mut self, body: &'e [Stmt]) -> Vec<Node> {
+        body.iter()
+            .map(|s| match s {
+                Stmt::Set(slot, e) => Node::Set {
+                    slot: *slot,
+                    e: PExpr::new(e),
+                    key: self.key(e),
+                    mask: read_mask(e),
+                    reads_self: reads(e, *slot),
+                },
+                Stmt::If(c, a, b) => Node::If {
+                    c: PExpr::new(c),
+                    key: self.key(c),
+                    local: match without_not(c).0 {
+                        Expr::Local(s) => Some(*s),
+                        _ => None,
+                    },
+                    mask: read_mask(c),
+                    then: self.nodes(a),
+                    other: self.nodes(b),
+                    written: written(a) | written(b),
+                },
+                Stmt::Block(b) => Node::Block {
+                    body: self.nodes(b),
+                    written: written(b),
+                },
+                Stmt::Exit(n) => Node::Exit(*n),
+                Stmt::Return(Ret::Value(es)) if es.len() == 1 => {
+                    Node::Return(PExpr::new(&es[0]), self.key(&es[0]))
+                }
+                Stmt::Return(_) => Node::Fails,
+            })
+            .collect()
+    }
+}
+
+/// `e` with one `not` taken off, and whether there was one.
+fn without_not(e: &Expr) -> (&Expr, bool) {
+    match e {
+        Expr::Un(UnOp::Not, a) => (a, true),
+        _ => (e, false),
+    }
+}
+
 struct Flow {
     /// The locals when control may fall through, `None` when it cannot.
     next: Option<Vec<AVal>>,
@@ -1039,25 +1211,58 @@ struct Flow {
     exits: Vec<Option<Vec<AVal>>>,
 }
 
-fn join_locals(a: Option<Vec<AVal>>, b: Option<Vec<AVal>>) -> Option<Vec<AVal>> {
-    match (a, b) {
-        (None, x) | (x, None) => x,
-        (Some(mut a), Some(b)) => {
-            for (x, y) in a.iter_mut().zip(b) {
-                *x = AVal::join(*x, y);
-            }
-            Some(a)
-        }
-    }
+/// Buffers kept across the boxes of a batch: the evaluator copies the locals and the
+/// facts at every branch, and allocating each copy anew was a fifth of its time.
+#[derive(Default)]
+struct Scratch {
+    locals: Vec<Vec<AVal>>,
+    facts: Vec<Facts>,
 }
 
-fn join_exits(a: &mut Vec<Option<Vec<AVal>>>, b: Vec<Option<Vec<AVal>>>) {
-    if a.len() < b.len() {
-        a.resize(b.len(), None);
+impl Scratch {
+    fn copy(&mut self, l: &[AVal]) -> Vec<AVal> {
+        let mut v = self.locals.pop().unwrap_or_default();
+        v.clear();
+        v.extend_from_slice(l);
+        v
     }
-    for (k, e) in b.into_iter().enumerate() {
-        let cur = a[k].take();
-        a[k] = join_locals(cur, e);
+
+    fn give(&mut self, l: Option<Vec<AVal>>) {
+        if let Some(l) = l {
+            self.locals.push(l);
+        }
+    }
+
+    fn copy_facts(&mut self, f: &Facts) -> Facts {
+        let mut c = self.facts.pop().unwrap_or_default();
+        c.known.clear();
+        c.known.extend_from_slice(&f.known);
+        c.holds.clear();
+        c.holds.extend_from_slice(&f.holds);
+        c
+    }
+
+    fn join(&mut self, a: Option<Vec<AVal>>, b: Option<Vec<AVal>>) -> Option<Vec<AVal>> {
+        match (a, b) {
+            (None, x) | (x, None) => x,
+            (Some(mut a), Some(b)) => {
+                for (x, y) in a.iter_mut().zip(&b) {
+                    *x = AVal::join(*x, *y);
+                }
+                self.locals.push(b);
+                Some(a)
+            }
+        }
+    }
+
+    fn join_exits(&mut self, a: &mut Vec<Option<Vec<AVal>>>, b: Vec<Option<Vec<AVal>>>) {
+        if a.len() < b.len() {
+            a.resize(b.len(), None);
+        }
+        for (k, e) in b.into_iter().enumerate() {
+            let cur = a[k].take();
+            a[k] = self.join(cur, e);
+        }
     }
 }
 
@@ -1066,12 +1271,13 @@ fn join_exits(a: &mut Vec<Option<Vec<AVal>>>, b: Vec<Option<Vec<AVal>>>) {
 /// invalidated since. Python's `a and b` lowers to "t = a; if t: t = b" (or to
 /// "if a: return b else: return a"), so without this a False `b` under an unknown `a`
 /// would still be Unknown; with it, the else branch knows `t` (and `a`) is False.
+/// Expressions are known by their [`Key`] classes.
 #[derive(Clone, Default)]
-struct Facts<'e> {
+struct Facts {
     /// Bool expressions with their value on this path, and [`read_mask`] of each.
-    known: Vec<(&'e Expr, bool, u128)>,
+    known: Vec<(u32, bool, u128)>,
     /// `slot` was last set to this expression (which does not read it), and its mask.
-    holds: Vec<(Slot, &'e Expr, u128)>,
+    holds: Vec<(Slot, u32, u128)>,
 }
 
 fn reads(e: &Expr, slot: Slot) -> bool {
@@ -1107,17 +1313,13 @@ fn written(body: &[Stmt]) -> u128 {
     m
 }
 
-impl<'e> Facts<'e> {
-    /// The value of `e` on this path, if a fact gives it.
-    fn value_of(&self, e: &Expr) -> Option<bool> {
-        let (inner, negated) = match e {
-            Expr::Un(UnOp::Not, a) => (&**a, true),
-            _ => (e, false),
-        };
+impl Facts {
+    /// The value of the expression `key` names on this path, if a fact gives it.
+    fn value_of(&self, key: Key) -> Option<bool> {
         self.known
             .iter()
-            .find(|(f, _, _)| f.same(e) || f.same(inner))
-            .map(|&(f, v, _)| if f.same(e) { v } else { v != negated })
+            .find(|&&(f, _, _)| f == key.id || f == key.inner)
+            .map(|&(f, v, _)| if f == key.id { v } else { v != key.negated })
     }
 
     /// `slot` changes: forget what read it or what it held.
@@ -1140,126 +1342,142 @@ impl<'e> Facts<'e> {
             .retain(|(s, _, m)| mask & (1u128 << (*s % 128)) == 0 && m & mask == 0);
     }
 
-    /// The facts of the branch where `c` is `v`, and the locals refined by them.
-    fn branch(&self, c: &'e Expr, v: bool, locals: &mut [AVal]) -> Facts<'e> {
-        self.refine(c, v, locals);
-        let mut f = self.clone();
-        f.known.push((c, v, read_mask(c)));
-        f
-    }
-
-    /// The bool locals known to equal `c` (or its negation) where `c` is `v`.
-    fn refine(&self, c: &Expr, v: bool, locals: &mut [AVal]) {
-        let (inner, negated) = match c {
-            Expr::Un(UnOp::Not, a) => (&**a, true),
-            _ => (c, false),
-        };
+    /// The bool locals known to equal the condition `key` (with one `not` taken off:
+    /// `local`) or its negation where the condition is `v`.
+    fn refine(&self, key: Key, local: Option<Slot>, v: bool, locals: &mut [AVal]) {
         let mut refine = |slot: Slot, val: bool| {
             if let Some(AVal::B(_)) = locals.get(slot as usize) {
                 locals[slot as usize] = AVal::B(BI::point(val));
             }
         };
-        if let Expr::Local(s) = inner {
-            refine(*s, v != negated);
+        if let Some(s) = local {
+            refine(s, v != key.negated);
         }
         for &(slot, e, _) in &self.holds {
-            if e.same(c) {
+            if e == key.id {
                 refine(slot, v);
-            } else if e.same(inner) {
-                refine(slot, v != negated);
+            } else if e == key.inner {
+                refine(slot, v != key.negated);
             }
         }
     }
 }
 
-fn eval_known(e: &Expr, locals: &[AVal], facts: &Facts) -> AVal {
-    match facts.value_of(e) {
-        Some(v) => AVal::B(BI::point(v)),
-        None => expr(e, locals),
-    }
+/// The evaluation of one box: what its returns give, and the buffers it reuses.
+struct Run<'s> {
+    rets: Rets,
+    scratch: &'s mut Scratch,
 }
 
-fn stmts<'e>(body: &'e [Stmt], locals: Vec<AVal>, rets: &mut Rets, mut facts: Facts<'e>) -> Flow {
-    let mut cur = Some(locals);
-    let mut exits: Vec<Option<Vec<AVal>>> = Vec::new();
-    for s in body {
-        let Some(mut l) = cur.take() else { break };
-        match s {
-            Stmt::Set(slot, e) => {
-                let v = eval_known(e, &l, &facts);
-                if let Some(x) = l.get_mut(*slot as usize) {
-                    *x = v;
-                }
-                facts.forget(*slot);
-                // Only bool locals are ever refined by a branch: track only those.
-                if matches!(l.get(*slot as usize), Some(AVal::B(_))) && !reads(e, *slot) {
-                    facts.holds.push((*slot, e, read_mask(e)));
-                }
-                cur = Some(l);
-            }
-            Stmt::If(c, a, b) => {
-                let cv = eval_known(c, &l, &facts).b();
-                let mut next = None;
-                let mut arm = |body: &'e [Stmt], v: bool, mut locals: Vec<AVal>| {
-                    let fl = if body.is_empty() {
-                        // Nothing runs: only what the condition says of the locals.
-                        facts.refine(c, v, &mut locals);
-                        Flow {
-                            next: Some(locals),
-                            exits: Vec::new(),
-                        }
-                    } else {
-                        let fa = facts.branch(c, v, &mut locals);
-                        stmts(body, locals, rets, fa)
-                    };
-                    next = join_locals(next.take(), fl.next);
-                    join_exits(&mut exits, fl.exits);
-                };
-                match (cv.t, cv.f) {
-                    (true, true) => {
-                        arm(a, true, l.clone());
-                        arm(b, false, l);
+impl Run<'_> {
+    fn eval_known(&self, e: &PExpr, key: Key, locals: &[AVal], facts: &Facts) -> AVal {
+        match facts.value_of(key) {
+            Some(v) => AVal::B(BI::point(v)),
+            None => pexpr(e, locals),
+        }
+    }
+
+    fn stmts(&mut self, body: &[Node], locals: Vec<AVal>, mut facts: Facts) -> Flow {
+        let mut cur = Some(locals);
+        let mut exits: Vec<Option<Vec<AVal>>> = Vec::new();
+        for s in body {
+            let Some(mut l) = cur.take() else { break };
+            match s {
+                Node::Set {
+                    slot,
+                    e,
+                    key,
+                    mask,
+                    reads_self,
+                } => {
+                    let v = self.eval_known(e, *key, &l, &facts);
+                    if let Some(x) = l.get_mut(*slot as usize) {
+                        *x = v;
                     }
-                    (true, false) => arm(a, true, l),
-                    (false, true) => arm(b, false, l),
-                    (false, false) => {}
+                    facts.forget(*slot);
+                    // Only bool locals are ever refined by a branch: track only those.
+                    if matches!(l.get(*slot as usize), Some(AVal::B(_))) && !reads_self {
+                        facts.holds.push((*slot, key.id, *mask));
+                    }
+                    cur = Some(l);
                 }
-                // What the branches wrote is no longer known after them.
-                facts.forget_all(written(a) | written(b));
-                cur = next;
-            }
-            Stmt::Block(b) => {
-                let mut fl = stmts(b, l, rets, facts.clone());
-                let mut next = fl.next;
-                if !fl.exits.is_empty() {
-                    next = join_locals(next, fl.exits.remove(0));
+                Node::If {
+                    c,
+                    key,
+                    local,
+                    mask,
+                    then,
+                    other,
+                    written,
+                } => {
+                    let cv = self.eval_known(c, *key, &l, &facts).b();
+                    let mut next = None;
+                    let mut arm =
+                        |run: &mut Self, body: &[Node], v: bool, mut locals: Vec<AVal>| {
+                            facts.refine(*key, *local, v, &mut locals);
+                            let fl = if body.is_empty() {
+                                // Nothing runs: only what the condition says of the locals.
+                                Flow {
+                                    next: Some(locals),
+                                    exits: Vec::new(),
+                                }
+                            } else {
+                                let mut fa = run.scratch.copy_facts(&facts);
+                                fa.known.push((key.id, v, *mask));
+                                run.stmts(body, locals, fa)
+                            };
+                            next = run.scratch.join(next.take(), fl.next);
+                            run.scratch.join_exits(&mut exits, fl.exits);
+                        };
+                    match (cv.t, cv.f) {
+                        (true, true) => {
+                            let copy = self.scratch.copy(&l);
+                            arm(self, then, true, copy);
+                            arm(self, other, false, l);
+                        }
+                        (true, false) => arm(self, then, true, l),
+                        (false, true) => arm(self, other, false, l),
+                        (false, false) => self.scratch.give(Some(l)),
+                    }
+                    // What the branches wrote is no longer known after them.
+                    facts.forget_all(*written);
+                    cur = next;
                 }
-                join_exits(&mut exits, fl.exits);
-                facts.forget_all(written(b));
-                cur = next;
-            }
-            Stmt::Exit(n) => {
-                let mut e = vec![None; *n as usize + 1];
-                e[*n as usize] = Some(l);
-                join_exits(&mut exits, e);
-            }
-            Stmt::Return(Ret::Value(es)) => {
-                if es.len() == 1 {
-                    match eval_known(&es[0], &l, &facts) {
+                Node::Block { body, written } => {
+                    let inner = self.scratch.copy_facts(&facts);
+                    let mut fl = self.stmts(body, l, inner);
+                    let mut next = fl.next;
+                    if !fl.exits.is_empty() {
+                        next = self.scratch.join(next, fl.exits.remove(0));
+                    }
+                    self.scratch.join_exits(&mut exits, fl.exits);
+                    facts.forget_all(*written);
+                    cur = next;
+                }
+                Node::Exit(n) => {
+                    let mut e = vec![None; *n as usize + 1];
+                    e[*n as usize] = Some(l);
+                    self.scratch.join_exits(&mut exits, e);
+                }
+                Node::Return(e, key) => {
+                    match self.eval_known(e, *key, &l, &facts) {
                         AVal::B(b) => {
-                            rets.t |= b.t;
-                            rets.f |= b.f;
+                            self.rets.t |= b.t;
+                            self.rets.f |= b.f;
                         }
-                        _ => rets.err = true,
+                        _ => self.rets.err = true,
                     }
-                } else {
-                    rets.err = true;
+                    self.scratch.give(Some(l));
+                }
+                Node::Fails => {
+                    self.rets.err = true;
+                    self.scratch.give(Some(l));
                 }
             }
-            Stmt::Return(_) => rets.err = true,
         }
+        self.scratch.facts.push(facts);
+        Flow { next: cur, exits }
     }
-    Flow { next: cur, exits }
 }
 
 fn initial_locals(f: &Func) -> Vec<AVal> {
@@ -1273,22 +1491,32 @@ fn initial_locals(f: &Func) -> Vec<AVal> {
         .collect()
 }
 
-/// Runs `f.body[start..]` from `locals` with the parameters set to `params`.
-fn run_from(f: &Func, start: usize, mut locals: Vec<AVal>, params: &[FI]) -> Rets {
-    for (l, p) in locals.iter_mut().zip(params) {
+/// Runs `body` from `locals` with the parameters set to `params`.
+fn run(body: &[Node], locals: &[AVal], params: &[FI], scratch: &mut Scratch) -> Rets {
+    let mut l = scratch.copy(locals);
+    for (l, p) in l.iter_mut().zip(params) {
         *l = AVal::F(*p);
     }
-    let mut rets = Rets::default();
-    let fl = stmts(&f.body[start..], locals, &mut rets, Facts::default());
+    let facts = scratch.facts.pop().map_or_else(Facts::default, |mut f| {
+        f.known.clear();
+        f.holds.clear();
+        f
+    });
+    let mut r = Run {
+        rets: Rets::default(),
+        scratch,
+    };
+    let fl = r.stmts(body, l, facts);
+    let mut rets = r.rets;
     // Falling off the end (or an exit past every block) returns None: not a bool.
     if fl.next.is_some() || fl.exits.iter().any(|e| e.is_some()) {
         rets.err = true;
     }
+    scratch.give(fl.next);
+    for e in fl.exits {
+        scratch.give(e);
+    }
     rets
-}
-
-fn run(f: &Func, params: &[FI]) -> Rets {
-    run_from(f, 0, initial_locals(f), params)
 }
 
 fn verdict(r: Rets) -> BoxVerdict {
@@ -1315,7 +1543,11 @@ fn box_params(b: [f64; 6]) -> Option<[FI; 3]> {
 /// A box with a NaN or infinite bound, or with `lo > hi` on an axis, is [`BoxVerdict::Unknown`].
 pub fn eval_box(m: &Module, x: (f64, f64), y: (f64, f64), z: (f64, f64)) -> BoxVerdict {
     match box_params([x.0, x.1, y.0, y.1, z.0, z.1]) {
-        Some(p) => verdict(run(&m.predicate, &p)),
+        Some(p) => {
+            let f = &m.predicate;
+            let body = Classes::default().nodes(&f.body);
+            verdict(run(&body, &initial_locals(f), &p, &mut Scratch::default()))
+        }
         None => BoxVerdict::Unknown,
     }
 }
@@ -1330,9 +1562,10 @@ pub fn eval_bounds(m: &Module, b: [f64; 6]) -> BoxVerdict {
 /// redo that interval arithmetic for every box: each maximal subexpression that reads
 /// no local or parameter is evaluated once, here, into a local slot of its own, and
 /// replaced by a read of it. The expressions are pure and total, so the value is the
-/// same wherever they stood; every box then starts from those locals.
+/// same wherever they stood; every box then starts from those locals. What the
+/// evaluator needs to know of the statements is worked out here too ([`Node`]).
 pub struct Prepared {
-    module: Module,
+    body: Vec<Node>,
     locals: Vec<AVal>,
     hoisted: usize,
 }
@@ -1342,7 +1575,6 @@ fn reads_nothing(e: &Expr) -> bool {
     crate::visit_expr(e, &mut |x| closed &= !matches!(x, Expr::Local(_)));
     closed
 }
-
 /// Replaces the maximal closed subexpressions of `e` by new locals (at most `room` more).
 fn hoist(e: &mut Expr, tys: &mut Vec<Ty>, vals: &mut Vec<AVal>, room: usize) {
     if matches!(e, Expr::F(_) | Expr::I(_) | Expr::B(_) | Expr::Local(_)) {
@@ -1408,15 +1640,10 @@ impl Prepared {
             *l = v;
         }
         Prepared {
-            module,
+            body: Classes::default().nodes(&f.body),
             locals,
             hoisted,
         }
-    }
-
-    /// The module, with its constant subexpressions replaced by locals.
-    pub fn module(&self) -> &Module {
-        &self.module
     }
 
     /// How many constant subexpressions were hoisted.
@@ -1426,8 +1653,23 @@ impl Prepared {
 
     /// [`eval_bounds`] on this predicate.
     pub fn eval_bounds(&self, b: [f64; 6]) -> BoxVerdict {
+        self.eval_in(b, &mut Scratch::default())
+    }
+
+    /// [`Prepared::eval_bounds`] of each box in turn, reusing the evaluator's buffers.
+    pub fn verdicts<'p>(
+        &'p self,
+        boxes: impl IntoIterator<Item = [f64; 6]> + 'p,
+    ) -> impl Iterator<Item = BoxVerdict> + 'p {
+        let mut scratch = Scratch::default();
+        boxes
+            .into_iter()
+            .map(move |b| self.eval_in(b, &mut scratch))
+    }
+
+    fn eval_in(&self, b: [f64; 6], scratch: &mut Scratch) -> BoxVerdict {
         match box_params(b) {
-            Some(p) => verdict(run_from(&self.module.predicate, 0, self.locals.clone(), &p)),
+            Some(p) => verdict(run(&self.body, &self.locals, &p, scratch)),
             None => BoxVerdict::Unknown,
         }
     }

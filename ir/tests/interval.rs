@@ -762,6 +762,7 @@ fn a_prepared_predicate_answers_exactly_as_the_plain_one() {
     };
     for m in modules {
         let p = Prepared::new(m.clone());
+        let mut boxes = Vec::new();
         for _ in 0..2000 {
             let mut bx = [0.0; 6];
             for a in 0..3 {
@@ -775,6 +776,12 @@ fn a_prepared_predicate_answers_exactly_as_the_plain_one() {
                 "{} {bx:?}",
                 m.object
             );
+            boxes.push(bx);
+        }
+        // A batch reuses the evaluator's buffers from box to box: nothing of one box
+        // may reach the next.
+        for (bx, v) in boxes.iter().zip(p.verdicts(boxes.iter().copied())) {
+            assert_eq!(v, eval_bounds(&m, *bx), "{} {bx:?} in a batch", m.object);
         }
     }
 }

@@ -90,9 +90,11 @@ pub unsafe extern "C" fn stpr_interval_boxes(boxes: u32, n: u32, out: u32) -> u3
         let Some(m) = slot.as_ref() else {
             return 0;
         };
-        for (o, b) in out.iter_mut().zip(boxes.chunks_exact(BOX_F64S)) {
-            let b = [b[0], b[1], b[2], b[3], b[4], b[5]];
-            *o = match m.eval_bounds(b) {
+        let each = boxes
+            .chunks_exact(BOX_F64S)
+            .map(|b| [b[0], b[1], b[2], b[3], b[4], b[5]]);
+        for (o, v) in out.iter_mut().zip(m.verdicts(each)) {
+            *o = match v {
                 BoxVerdict::Allowed => BOX_ALLOWED,
                 BoxVerdict::Forbidden => BOX_FORBIDDEN,
                 BoxVerdict::Unknown => BOX_UNKNOWN,
