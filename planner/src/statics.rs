@@ -191,9 +191,12 @@ impl Statics {
 
     /// Does every shape keep more than `need` from `(x, y)`?
     pub fn all_farther(&self, x: f64, y: f64, need: f64) -> bool {
+        // Exact below the cap, at least the cap beyond it: a cap just above `need`
+        // decides `> need` alike and lets the search prune everything farther.
+        let cap = need.next_up();
         let mut clear = true;
         self.near(x, y, need, |i| {
-            clear = clear && self.distance(i, x, y, need * 2.0) > need;
+            clear = clear && self.distance(i, x, y, cap) > need;
         });
         clear
     }

@@ -34,10 +34,10 @@ fn main() {
         // For a profiler: the native evaluator alone, long enough to sample.
         let mut n = 0usize;
         for _ in 0..200 {
-            for q in &boxes {
-                n +=
-                    usize::from(prepared.eval_bounds(*q) == stpr_ir::interval::BoxVerdict::Allowed);
-            }
+            n += prepared
+                .verdicts(boxes.iter().copied())
+                .filter(|v| *v == stpr_ir::interval::BoxVerdict::Allowed)
+                .count();
         }
         println!("{n}");
         return;
@@ -47,10 +47,13 @@ fn main() {
         let e = p.classify_boxes(&boxes);
         let sandboxed = t.elapsed().as_secs_f64() / boxes.len() as f64;
         let t = Instant::now();
-        let mut agree = 0;
-        for (q, v) in boxes.iter().zip(&e.verdicts) {
-            agree += usize::from(prepared.eval_bounds(*q) == *v);
-        }
+        // A batch, as the guest runs it.
+        let native_verdicts: Vec<_> = prepared.verdicts(boxes.iter().copied()).collect();
+        let agree = native_verdicts
+            .iter()
+            .zip(&e.verdicts)
+            .filter(|(a, b)| a == b)
+            .count();
         let native = t.elapsed().as_secs_f64() / boxes.len() as f64;
         println!(
             "sandboxed {:.0} ns/box, native {:.0} ns/box, {agree}/{} agree",
