@@ -1212,7 +1212,7 @@ struct Flow {
 }
 
 /// Buffers kept across the boxes of a batch: the evaluator copies the locals and the
-/// facts at every branch, and allocating each copy anew was a fifth of its time.
+/// facts at every branch, and allocating each copy anew was ~13% of its native time.
 #[derive(Default)]
 struct Scratch {
     locals: Vec<Vec<AVal>>,
@@ -1369,14 +1369,15 @@ struct Run<'s> {
     scratch: &'s mut Scratch,
 }
 
-impl Run<'_> {
-    fn eval_known(&self, e: &PExpr, key: Key, locals: &[AVal], facts: &Facts) -> AVal {
-        match facts.value_of(key) {
-            Some(v) => AVal::B(BI::point(v)),
-            None => pexpr(e, locals),
-        }
+/// `e`'s values, or the one a fact gives it on this path.
+fn eval_known(e: &PExpr, key: Key, locals: &[AVal], facts: &Facts) -> AVal {
+    match facts.value_of(key) {
+        Some(v) => AVal::B(BI::point(v)),
+        None => pexpr(e, locals),
     }
+}
 
+impl Run<'_> {
     fn stmts(&mut self, body: &[Node], locals: Vec<AVal>, mut facts: Facts) -> Flow {
         let mut cur = Some(locals);
         let mut exits: Vec<Option<Vec<AVal>>> = Vec::new();
@@ -1390,7 +1391,7 @@ impl Run<'_> {
                     mask,
                     reads_self,
                 } => {
-                    let v = self.eval_known(e, *key, &l, &facts);
+                    let v = eval_known(e, *key, &l, &facts);
                     if let Some(x) = l.get_mut(*slot as usize) {
                         *x = v;
                     }
@@ -1410,7 +1411,7 @@ impl Run<'_> {
                     other,
                     written,
                 } => {
-                    let cv = self.eval_known(c, *key, &l, &facts).b();
+                    let cv = eval_known(c, *key, &l, &facts).b();
                     let mut next = None;
                     let mut arm =
                         |run: &mut Self, body: &[Node], v: bool, mut locals: Vec<AVal>| {
@@ -1460,7 +1461,7 @@ impl Run<'_> {
                     self.scratch.join_exits(&mut exits, e);
                 }
                 Node::Return(e, key) => {
-                    match self.eval_known(e, *key, &l, &facts) {
+                    match eval_known(e, *key, &l, &facts) {
                         AVal::B(b) => {
                             self.rets.t |= b.t;
                             self.rets.f |= b.f;
@@ -1497,11 +1498,7 @@ fn run(body: &[Node], locals: &[AVal], params: &[FI], scratch: &mut Scratch) -> 
     for (l, p) in l.iter_mut().zip(params) {
         *l = AVal::F(*p);
     }
-    let facts = scratch.facts.pop().map_or_else(Facts::default, |mut f| {
-        f.known.clear();
-        f.holds.clear();
-        f
-    });
+    let facts = scratch.copy_facts(&Facts::default());
     let mut r = Run {
         rets: Rets::default(),
         scratch,
