@@ -14,6 +14,7 @@
 pub mod codec;
 pub mod eval;
 pub mod exp;
+pub mod guard;
 pub mod interval;
 pub mod mathlib;
 pub mod validate;

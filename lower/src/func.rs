@@ -24,6 +24,9 @@ pub struct Options {
     pub max_unroll: usize,
     /// Most IR statements of one function after inlining and unrolling.
     pub max_stmts: usize,
+    /// Put a proved fast path in front of a predicate's costly rest where it depends
+    /// on one float ([`stpr_ir::guard`]): the same verdicts, less work a point.
+    pub fast_paths: bool,
 }
 
 impl Default for Options {
@@ -32,6 +35,7 @@ impl Default for Options {
             numpy: true,
             max_unroll: 256,
             max_stmts: 20_000,
+            fast_paths: true,
         }
     }
 }

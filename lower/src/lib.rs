@@ -67,15 +67,25 @@ pub fn lower_module(
         Some(Lv::User(def)) => Some(func::lower_bbox(def, &globals, &src, opts)?),
         _ => None,
     };
-    let module = stpr_ir::Module {
+    let mut module = stpr_ir::Module {
         object: obj,
         predicate,
         bbox,
     };
-    stpr_ir::validate(&module, &stpr_ir::Limits::default()).map_err(|e| NotCompiled {
+    let limits = stpr_ir::Limits::default();
+    stpr_ir::validate(&module, &limits).map_err(|e| NotCompiled {
         reason: format!("the lowered IR is too large or invalid: {e}"),
         line: 0,
     })?;
+    if opts.fast_paths {
+        let plain = module.predicate.clone();
+        // A fast path that takes the module past a limit is not worth refusing it for.
+        if stpr_ir::guard::add_fast_path(&mut module.predicate).is_some()
+            && stpr_ir::validate(&module, &limits).is_err()
+        {
+            module.predicate = plain;
+        }
+    }
     Ok(module)
 }
 
