@@ -231,7 +231,16 @@ fn program(r: &mut Rng) -> Module {
             _ => Stmt::If(b_expr(r, 2), sets(r, 3), sets(r, 3)),
         });
     }
-    body.push(if r.next().is_multiple_of(2) {
+    body.push(if r.next().is_multiple_of(4) {
+        // A fast path in front of a rest (the shape stpr_ir::guard makes): the rest
+        // runs, in the one-point pass, only where the fast return does not apply.
+        let mut rest = sets(r, 3);
+        if r.next().is_multiple_of(2) {
+            rest.push(Stmt::If(b_expr(r, 2), vec![Stmt::Return(ret(r))], vec![]));
+        }
+        rest.push(Stmt::Return(ret(r)));
+        Stmt::If(b_expr(r, 2), vec![Stmt::Return(ret(r))], rest)
+    } else if r.next().is_multiple_of(2) {
         Stmt::Return(ret(r))
     } else {
         let mut a = sets(r, 3);
@@ -384,7 +393,7 @@ fn exp_in_two_lanes_gives_the_bits_of_exp() {
 fn branchless_code_answers_as_the_reference_evaluator() {
     let (engine, linker) = engine();
     let mut r = Rng(0x0005_EED0_F1F5);
-    let (mut programs, mut pruning, mut two_lanes) = (0, 0, 0);
+    let (mut programs, mut pruning, mut two_lanes, mut guarded) = (0, 0, 0, 0);
     let mut verdicts = [0usize; 17];
     for case in 0..800 {
         CALLS.set(case % 3 == 0);
@@ -398,6 +407,11 @@ fn branchless_code_answers_as_the_reference_evaluator() {
         pruning += (pruned != m.predicate) as usize;
         let (mut store, inst, paired) = instance(&engine, &linker, &m, compiled::Passes::Paired);
         two_lanes += paired as usize;
+        if let Some(Stmt::If(_, a, rest)) = m.predicate.body.last() {
+            // With an `if` in the rest it is no two-way return: paired only guarded.
+            let rest_if = rest.iter().any(|st| matches!(st, Stmt::If(..)));
+            guarded += (paired && a.len() == 1 && rest_if) as usize;
+        }
         let (mut one_store, one_point, _) =
             instance(&engine, &linker, &m, compiled::Passes::Scalar);
         // An odd count: pairs in the two-lane pass, the last point in the scalar one.
@@ -441,11 +455,16 @@ fn branchless_code_answers_as_the_reference_evaluator() {
             verdicts[want as usize] += 1;
         }
     }
+    println!("{programs} programs, {two_lanes} with two lanes, {guarded} guarded");
     assert!(programs > 600, "only {programs} random programs validated");
     assert!(pruning > 20, "only {pruning} programs lost a check");
     assert!(
         two_lanes > 200,
         "only {two_lanes} programs ran two points at a time"
+    );
+    assert!(
+        guarded > 40,
+        "only {guarded} programs ran a guarded rest beside two lanes"
     );
     // Every kind of answer was met, so none of the select paths went untested.
     assert!(

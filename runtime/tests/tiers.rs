@@ -527,3 +527,60 @@ fn a_nan_sign_reader_runs_where_nans_are_canonical() {
     assert_eq!(c.evaluate(&pts).verdicts, i.evaluate(&pts).verdicts);
     assert_eq!(c.evaluate(&pts).verdicts[0], Verdict::Forbidden);
 }
+
+/// The fireplace's proved fast path (stpr_ir::guard: the rest after the sum of squares
+/// skipped where that sum is proved to give one answer) answers as RustPython does
+/// on points a few ulps either side of the heat limit, in 16 directions, in the
+/// one-point pass and after the switch to two lanes (where a pair with a point in
+/// the gap goes on to the one-point pass).
+#[test]
+fn the_fireplace_fast_path_answers_as_python_at_the_heat_limit() {
+    let src = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/predicates/fireplace.py"),
+    )
+    .unwrap();
+    let auto = sandbox(Tier::Auto);
+    let mut c = auto.load(&src, None).unwrap();
+    let mut i = auto.load_with_tier(&src, None, Tier::Interpreted).unwrap();
+    assert_eq!(c.tier(), TierUsed::Compiled);
+    let r = 2.0 * 20f64.ln();
+    let mut pts = vec![
+        [f64::NAN, 1.1, 0.0],
+        [f64::INFINITY, 1.1, 0.0],
+        [0.5, 1.1, 0.0],
+    ];
+    for d in 0..16 {
+        let a = d as f64 * std::f64::consts::PI / 8.0 + 0.1;
+        let (dx, dy, dz) = (a.cos() * 0.8, a.sin() * 0.8, 0.6 * (d % 3) as f64 - 0.6);
+        let n = (dx * dx + dy * dy + dz * dz).sqrt();
+        let mut t = r;
+        for _ in 0..400 {
+            t = t.next_down();
+        }
+        for _ in 0..800 {
+            pts.push([0.5 + t * dx / n, 1.1 + t * dy / n, t * dz / n]);
+            t = t.next_up();
+        }
+    }
+    let want: Vec<u8> = i.evaluate(&pts).verdicts.iter().map(code).collect();
+    assert!(
+        want.contains(&0) && want.contains(&1),
+        "both sides of the limit"
+    );
+    let mut asked = 0u64;
+    for pass in [Passes::Scalar, Passes::Paired] {
+        while c.compiled_passes() != Some(pass) {
+            c.evaluate(&points(0xf1e, 50_000));
+            asked += 50_000;
+            assert!(asked < 4 * stpr_runtime::PAIRING_POINTS, "never paired");
+        }
+        let got: Vec<u8> = c.evaluate(&pts).verdicts.iter().map(code).collect();
+        let differ: Vec<_> = (0..pts.len()).filter(|&k| got[k] != want[k]).collect();
+        assert!(
+            differ.is_empty(),
+            "{pass:?}: {} differ, first at {:?}",
+            differ.len(),
+            pts[differ[0]]
+        );
+    }
+}

@@ -36,6 +36,9 @@ const VERDICT_NOT_BOOL: i32 = 3;
 const VERDICT_INT_OVERFLOW: i32 = VERDICT_ASK_INTERPRETER as i32;
 /// The byte `eval` writes for a point only the interpreted tier can answer.
 pub const VERDICT_ASK_INTERPRETER: u8 = 16;
+/// Not a verdict, never written: straight code in front of a guarded rest pushes it
+/// where the rest must run (see [`guarded_split`]).
+const VERDICT_RUN_REST: i32 = 255;
 
 fn val_type(t: Ty) -> ValType {
     match t {
@@ -271,9 +274,24 @@ impl<'a> Gen<'a> {
                 for slot in func.params as u32..func.locals.len() as u32 {
                     s.v128_const(0).local_set(g.base + slot);
                 }
-                g.straight_verdict(&mut s, &func.body);
+                // A guarded predicate runs its front here; where a lane needs the
+                // rest, the iteration goes on to the one-point pass for its first
+                // point (each operator still runs at most once an iteration).
+                let guarded = guarded_split(&func.body);
+                match &guarded {
+                    Some((front, _)) => g.straight_verdict(&mut s, front),
+                    None => g.straight_verdict(&mut s, &func.body),
+                }
                 let codes = g.scratch(ValType::V128);
                 s.local_set(codes);
+                if guarded.is_some() {
+                    s.local_get(codes)
+                        .v128_const(splat(VERDICT_RUN_REST as i64 as u64))
+                        .i64x2_eq()
+                        .v128_any_true()
+                        .i32_eqz()
+                        .if_(BlockType::Empty);
+                }
                 s.local_get(out).local_get(i).i32_add().local_set(addr);
                 for lane in 0..2u8 {
                     s.local_get(addr)
@@ -289,7 +307,15 @@ impl<'a> Gen<'a> {
                         .i32_add()
                         .local_set(errs);
                 }
-                s.local_get(i).i32_const(2).i32_add().local_set(i).br(1);
+                let to_loop = if guarded.is_some() { 2 } else { 1 };
+                s.local_get(i)
+                    .i32_const(2)
+                    .i32_add()
+                    .local_set(i)
+                    .br(to_loop);
+                if guarded.is_some() {
+                    s.end();
+                }
                 s.end();
                 g.lanes = Lanes::One;
                 g.base = base;
@@ -342,6 +368,22 @@ impl<'a> Gen<'a> {
     }
 
     fn stmts(&mut self, s: &mut InstructionSink, body: &[Stmt]) {
+        if self.kind == Kind::Predicate {
+            if let Some((front, rest)) = guarded_split(body) {
+                // The front as straight code; its verdict leaves the per-point block
+                // unless it is the marker, and then the rest runs, with branches.
+                self.straight_verdict(s, &front);
+                let t = self.scratch(ValType::I32);
+                s.local_tee(t).i32_const(VERDICT_RUN_REST).i32_ne();
+                s.if_(BlockType::Empty);
+                self.labels.push(Label::If);
+                s.local_get(t).br(self.labels.len() as u32);
+                self.labels.pop();
+                s.end();
+                self.stmts(s, rest);
+                return;
+            }
+        }
         // The predicate's statements from `cut` on run without branches (see
         // `straight_suffixes`): every path there returns, so the verdict they push
         // leaves the per-point block.
@@ -518,6 +560,9 @@ impl<'a> Gen<'a> {
     /// Pushes the predicate's verdict code for `r` (no branch).
     fn verdict(&mut self, s: &mut InstructionSink, r: &Ret) {
         match r {
+            // The marker `guarded_split` puts where a guarded rest runs (never in IR
+            // that passed validation: a predicate's return holds one value).
+            Ret::Value(es) if es.is_empty() => self.code(s, VERDICT_RUN_REST),
             // true (1) is Forbidden, false (0) Allowed: the verdict codes.
             Ret::Value(es) => {
                 self.expr(s, &es[0]);
@@ -1109,13 +1154,20 @@ fn splat(bits: u64) -> i128 {
 }
 
 /// Whether the predicate can have a two-lane pass (see [`Gen::eval`]): it runs as
-/// straight code from its first statement, every operation has a `v128` form (so no
+/// straight code from its first statement (or up to a guarded rest, which the
+/// one-point pass runs where a lane needs it), every operation has a `v128` form (so no
 /// math call but the inline `exp` and squaring, no int/float conversion: lane by lane
 /// they would cost more fuel a point than the one-point pass), and it is small enough
 /// that a second copy of it costs Cranelift little.
 pub fn pairable(func: &Func) -> bool {
     let (mut nodes, mut in_lanes) = (0, true);
-    stpr_ir::visit_stmts(&func.body, &mut |e| {
+    // A guarded rest runs in the one-point pass only (see `Gen::eval`).
+    let guarded = guarded_split(&func.body);
+    let lanes_run = match &guarded {
+        Some((front, _)) => front.as_slice(),
+        None => &func.body,
+    };
+    stpr_ir::visit_stmts(lanes_run, &mut |e| {
         nodes += 1;
         in_lanes &= match e {
             Expr::Call(Fun::Exp, args) => args.len() == 1,
@@ -1124,7 +1176,9 @@ pub fn pairable(func: &Func) -> bool {
             _ => true,
         };
     });
-    in_lanes && nodes <= TWO_LANE_NODES && straight_suffixes(&func.body)[0].is_some()
+    in_lanes
+        && nodes <= TWO_LANE_NODES
+        && (guarded.is_some() || straight_suffixes(&func.body)[0].is_some())
 }
 
 /// The base of `pow(base, 2.0)`, which runs as `base * base`.
@@ -1274,6 +1328,34 @@ fn straight_suffixes(body: &[Stmt]) -> Vec<Option<(usize, usize)>> {
         };
     }
     out
+}
+
+/// A body `front; if c: return r; else: rest` that ends in a fast path in front of
+/// a costly rest (what `stpr_ir::guard` makes): the front and `if c: return r` as a
+/// body of their own, ending in a return of the marker [`VERDICT_RUN_REST`], when it
+/// all runs as straight code; and the rest. The front's error checks and early
+/// returns then cost selects instead of branches, and one predictable branch skips
+/// the rest on almost every point.
+fn guarded_split(body: &[Stmt]) -> Option<(Vec<Stmt>, &[Stmt])> {
+    let (Stmt::If(c, fast, rest), front) = body.split_last()? else {
+        return None;
+    };
+    let [Stmt::Return(r)] = fast.as_slice() else {
+        return None;
+    };
+    // Nothing to gain where the front has no `if`, or where the whole body runs
+    // straight already (a cheap two-way return).
+    if rest.is_empty()
+        || front.iter().all(|st| !matches!(st, Stmt::If(..)))
+        || straight_suffixes(body)[0].is_some()
+    {
+        return None;
+    }
+    let mut straight = front.to_vec();
+    straight.push(Stmt::If(c.clone(), vec![Stmt::Return(r.clone())], vec![]));
+    straight.push(Stmt::Return(Ret::Value(vec![])));
+    straight_suffixes(&straight)[0]?;
+    Some((straight, rest))
 }
 
 /// Cost of `if c { sets; return } else { sets; return }` run both ways, when both
