@@ -7,22 +7,15 @@ use std::path::Path;
 use stpr_ir::guard::{add_fast_path, rest_verdict, FastPath};
 use stpr_ir::{eval_predicate, Func, Module};
 
+mod common;
+use common::Rng;
+
 fn lower(src: &str, fast_paths: bool) -> Module {
     let opts = stpr_lower::Options {
         fast_paths,
         ..Default::default()
     };
     stpr_lower::lower_source(src, "", &opts).unwrap_or_else(|e| panic!("{e}"))
-}
-
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
 }
 
 fn steps(v: f64, n: i64) -> f64 {
@@ -62,7 +55,7 @@ fn probe_values(fp: &FastPath, seed: u64) -> Vec<f64> {
     for _ in 0..20_000 {
         us.push(f64::from_bits(rng.next()));
         // Magnitudes where predicates live: 1e-3 to 1e3.
-        let m = (rng.next() >> 11) as f64 / (1u64 << 53) as f64;
+        let m = rng.unit();
         us.push(10f64.powf(m * 6.0 - 3.0) * if rng.next() & 1 == 0 { 1.0 } else { -1.0 });
     }
     us
@@ -114,9 +107,7 @@ fn every_fast_path_in_the_corpus_answers_as_the_rest_it_guards() {
         // And the whole predicate, on points along lines through the region.
         let mut rng = Rng(0xfa57 + with.len() as u64);
         for _ in 0..20_000 {
-            let p: [f64; 3] = std::array::from_fn(|_| {
-                ((rng.next() >> 11) as f64 / (1u64 << 53) as f64) * 16.0 - 8.0
-            });
+            let p: [f64; 3] = std::array::from_fn(|_| rng.unit() * 16.0 - 8.0);
             let (a, b) = (
                 eval_predicate(&plain, p[0], p[1], p[2]),
                 eval_predicate(&guarded, p[0], p[1], p[2]),

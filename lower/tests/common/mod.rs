@@ -1,5 +1,5 @@
 //! Shared by the lowering's unit-test binaries: lower a source and run its IR.
-#![allow(dead_code)]
+#![allow(dead_code, unused_imports)]
 
 pub use stpr_ir::{ErrKind, EvalVerdict as V};
 
@@ -25,4 +25,19 @@ pub const F: V = V::Allowed;
 /// A predicate with `body` (indented lines) after `import math`.
 pub fn pred(body: &str) -> String {
     format!("import math\ndef is_in_constraints_a(x, y, z):\n{body}")
+}
+
+/// xorshift64: the same points on every run, no dependency.
+pub struct Rng(pub u64);
+impl Rng {
+    pub fn next(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+    /// Uniform in [0, 1).
+    pub fn unit(&mut self) -> f64 {
+        (self.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
 }
