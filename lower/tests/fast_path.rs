@@ -1,10 +1,12 @@
 //! Proved fast paths (`stpr_ir::guard`): a predicate with one answers exactly as without
 //! it, at every point the rest could be given, most of all next to where its answer
-//! changes; and the fireplace, whose thresholds can be solved by hand, gets one.
+//! changes; its box queries decide at least as much; and the fireplace, whose
+//! thresholds can be solved by hand, gets one.
 
 use std::path::Path;
 
 use stpr_ir::guard::{add_fast_path, rest_verdict, FastPath};
+use stpr_ir::interval::{eval_bounds, BoxVerdict};
 use stpr_ir::{eval_predicate, Func, Module};
 
 mod common;
@@ -114,6 +116,22 @@ fn every_fast_path_in_the_corpus_answers_as_the_rest_it_guards() {
             );
             assert_eq!(a.code(), b.code(), "{name} at {p:?}");
         }
+        // Box queries: the fast path may decide more boxes, never fewer, and never
+        // the other way (its ranges were proved with this evaluator).
+        let (mut gained, mut boxes) = (0, 0);
+        for _ in 0..20_000 {
+            let c: [f64; 3] = std::array::from_fn(|_| rng.unit() * 16.0 - 8.0);
+            let h = 10f64.powf(rng.unit() * 4.0 - 3.5);
+            let b = [c[0] - h, c[0] + h, c[1] - h, c[1] + h, c[2] - h, c[2] + h];
+            let (p, g) = (eval_bounds(&plain, b), eval_bounds(&guarded, b));
+            assert!(
+                p == BoxVerdict::Unknown || g == p,
+                "{name} on {b:?}: {p:?} -> {g:?}"
+            );
+            gained += (p != g) as usize;
+            boxes += 1;
+        }
+        println!("{name}: {gained} of {boxes} boxes decided by the fast path only");
         with.push(name);
     }
     println!("fast paths in {} files: {with:?}", with.len());
