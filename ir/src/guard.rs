@@ -70,7 +70,11 @@ pub fn add_fast_path(func: &mut Func) -> Option<FastPath> {
             .unwrap_or(Expr::B(false))
     };
     let fast = any(&mut found.pieces.iter());
-    let answer = any(&mut found.pieces.iter().filter(|p| p.forbidden));
+    let answer = if found.pieces.iter().all(|p| p.forbidden) {
+        Expr::B(true)
+    } else {
+        any(&mut found.pieces.iter().filter(|p| p.forbidden))
+    };
     func.body.push(Stmt::If(
         fast,
         vec![Stmt::Return(crate::Ret::Value(vec![answer]))],
@@ -155,10 +159,11 @@ fn live_before(
                 blocks.pop();
                 inside
             }
-            // An exit out of the rest (never in the IR the lowering makes) reads anything.
+            // An exit out of the rest (never in the IR the lowering makes) may read
+            // anything: two slots no statement writes stand for that.
             Stmt::Exit(n) => match blocks.len().checked_sub(*n as usize + 1) {
                 Some(k) => blocks[k].clone(),
-                None => (0..=Slot::MAX).collect(),
+                None => BTreeSet::from([Slot::MAX - 1, Slot::MAX]),
             },
             Stmt::Return(r) => {
                 let mut set = BTreeSet::new();

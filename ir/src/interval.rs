@@ -847,7 +847,8 @@ impl PExpr {
             Expr::B(v) => PExpr::Const(AVal::B(BI::point(*v))),
             Expr::Local(s) => PExpr::Local(*s),
             Expr::Un(op, a) => PExpr::Un(*op, b(a)),
-            Expr::Bin(BinOp::FMul, x, y) if x == y => PExpr::Sqr(b(x)),
+            // `same`, not `==`: `0.0 == -0.0`, but `x + 0.0` and `x + -0.0` differ at -0.0.
+            Expr::Bin(BinOp::FMul, x, y) if x.same(y) => PExpr::Sqr(b(x)),
             Expr::Bin(op, x, y) => PExpr::Bin(*op, b(x), b(y)),
             Expr::Call(f, args) => PExpr::Call(*f, args.iter().map(PExpr::new).collect()),
             Expr::Select(c, x, y) => PExpr::Select(b(c), b(x), b(y)),

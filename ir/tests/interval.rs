@@ -815,3 +815,42 @@ fn a_fact_about_zero_is_not_a_fact_about_minus_zero() {
         );
     }
 }
+
+/// `copysign(1, x + 0.0) * copysign(1, x + -0.0)` is -1 at x = -0.0: not a square, so
+/// `>= 0` is not proved on a box that holds -0.0 (the derived `==` on expressions
+/// says `F(0.0) == F(-0.0)`; squares are recognised by `Expr::same`).
+#[test]
+fn a_product_of_zeros_of_two_signs_is_not_a_square() {
+    use stpr_ir::{BinOp, Expr, Func, Module, Ret, Stmt, Ty};
+    let sign = |z: f64| {
+        Expr::Bin(
+            BinOp::FCopysign,
+            Box::new(Expr::F(1.0)),
+            Box::new(Expr::Bin(
+                BinOp::FAdd,
+                Box::new(Expr::Local(0)),
+                Box::new(Expr::F(z)),
+            )),
+        )
+    };
+    let product = Expr::Bin(BinOp::FMul, Box::new(sign(0.0)), Box::new(sign(-0.0)));
+    let m = Module {
+        object: "z".into(),
+        predicate: Func {
+            params: 3,
+            locals: vec![Ty::F64; 3],
+            body: vec![Stmt::Return(Ret::Value(vec![Expr::Bin(
+                BinOp::FGe,
+                Box::new(product),
+                Box::new(Expr::F(0.0)),
+            )]))],
+        },
+        bbox: None,
+    };
+    assert_eq!(
+        stpr_ir::eval_predicate(&m, -0.0, 0.0, 0.0),
+        stpr_ir::EvalVerdict::Allowed
+    );
+    let v = stpr_ir::interval::eval_box(&m, (-1.0, 1.0), (0.0, 0.0), (0.0, 0.0));
+    assert_eq!(v, stpr_ir::interval::BoxVerdict::Unknown);
+}

@@ -944,7 +944,7 @@ fn dot(fx: &mut Fx<'_, '_>, p: &[Scalar], q: &[Scalar]) -> R<Scalar> {
             Some(s) => Expr::Bin(BinOp::FAdd, Box::new(s), Box::new(m)),
         });
     }
-    let sq = p.iter().zip(q).all(|(a, b)| a.e == b.e);
+    let sq = p.iter().zip(q).all(|(a, b)| a.e.same(&b.e));
     let mut s = fx.val(PyTy::NpFloat, fold(acc.unwrap_or(Expr::F(0.0))))?;
     s.nonneg = sq;
     Ok(s)

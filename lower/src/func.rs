@@ -1054,7 +1054,8 @@ impl<'a, 'g> Fx<'a, 'g> {
             // A path whose value always raised never gets here at run time.
             (Lv::Dead, v) | (v, Lv::Dead) => Bind::Val(v.clone()),
             (Lv::S(p), Lv::S(q)) if p.ty == q.ty && p.cplx.is_none() && q.cplx.is_none() => {
-                if p.e == q.e {
+                // `same`: the derived `==` says `0.0 == -0.0`, and their signs show.
+                if p.e.same(&q.e) {
                     Bind::Val(x.clone())
                 } else {
                     let s = self.slot(p.ty.ir())?;
@@ -2214,7 +2215,7 @@ impl<'a, 'g> Fx<'a, 'g> {
             }
             Operator::Sub => self.val(PyTy::Float, Expr::Bin(BinOp::FSub, x, y)),
             Operator::Mult => {
-                let sq = a.e == b.e;
+                let sq = a.e.same(&b.e);
                 let s = self.val(PyTy::Float, Expr::Bin(BinOp::FMul, x, y))?;
                 Ok(nonneg(sq || (a.nonneg && b.nonneg), s))
             }
@@ -2322,7 +2323,7 @@ impl<'a, 'g> Fx<'a, 'g> {
         };
         let nonneg = match op {
             Operator::Add | Operator::Div => a.nonneg && b.nonneg,
-            Operator::Mult => a.e == b.e || (a.nonneg && b.nonneg),
+            Operator::Mult => a.e.same(&b.e) || (a.nonneg && b.nonneg),
             Operator::Pow => b.konst_f().is_some_and(|v| v % 2.0 == 0.0),
             _ => false,
         };

@@ -106,10 +106,26 @@ fn every_fast_path_in_the_corpus_answers_as_the_rest_it_guards() {
         // What the lowering emitted is this fast path.
         assert_eq!(again, guarded.predicate, "{name}");
         check_rest(&name, &plain.predicate, &guarded.predicate, &fp);
-        // And the whole predicate, on points along lines through the region.
+        // And the whole predicate: every combination of edge values, then random points.
         let mut rng = Rng(0xfa57 + with.len() as u64);
-        for _ in 0..20_000 {
-            let p: [f64; 3] = std::array::from_fn(|_| rng.unit() * 16.0 - 8.0);
+        const EDGES: [f64; 10] = [
+            0.0,
+            -0.0,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            1e308,
+            -1e308,
+            5e-324,
+            1e154,
+            0.5,
+        ];
+        let edges = EDGES
+            .iter()
+            .flat_map(|&a| EDGES.iter().flat_map(move |&b| EDGES.map(|c| [a, b, c])));
+        let random = std::iter::repeat_with(|| std::array::from_fn(|_| rng.unit() * 16.0 - 8.0));
+        let points: Vec<[f64; 3]> = edges.chain(random.take(20_000)).collect();
+        for p in points {
             let (a, b) = (
                 eval_predicate(&plain, p[0], p[1], p[2]),
                 eval_predicate(&guarded, p[0], p[1], p[2]),

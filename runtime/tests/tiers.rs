@@ -543,6 +543,14 @@ fn the_fireplace_fast_path_answers_as_python_at_the_heat_limit() {
     let mut c = auto.load(&src, None).unwrap();
     let mut i = auto.load_with_tier(&src, None, Tier::Interpreted).unwrap();
     assert_eq!(c.tier(), TierUsed::Compiled);
+    // The module has the fast path: its body ends in `if <in a proved range>: return
+    // <answer> else: <the rest>`.
+    let ir = stpr_ir::decode(c.compiled_ir().unwrap()).unwrap();
+    assert!(
+        matches!(ir.predicate.body.last(), Some(stpr_ir::Stmt::If(_, fast, rest))
+            if fast.len() == 1 && !rest.is_empty()),
+        "no fast path"
+    );
     let r = 2.0 * 20f64.ln();
     let mut pts = vec![
         [f64::NAN, 1.1, 0.0],
