@@ -231,6 +231,18 @@ fn program(r: &mut Rng) -> Module {
             _ => Stmt::If(b_expr(r, 2), sets(r, 3), sets(r, 3)),
         });
     }
+    if r.next().is_multiple_of(5) {
+        // The same shape nested in an `if` that falls through when not taken: the
+        // guarded rest's own returns leave the point, its fall-through goes on.
+        let mut rest = sets(r, 3);
+        rest.push(Stmt::If(b_expr(r, 2), vec![Stmt::Return(ret(r))], vec![]));
+        let inner = vec![
+            Stmt::If(b_expr(r, 2), vec![Stmt::Return(ret(r))], vec![]),
+            set(r),
+            Stmt::If(b_expr(r, 2), vec![Stmt::Return(ret(r))], rest),
+        ];
+        body.push(Stmt::If(b_expr(r, 2), inner, vec![]));
+    }
     body.push(if r.next().is_multiple_of(4) {
         // A fast path in front of a rest (the shape stpr_ir::guard makes): the rest
         // runs, in the one-point pass, only where the fast return does not apply.
@@ -393,7 +405,7 @@ fn exp_in_two_lanes_gives_the_bits_of_exp() {
 fn branchless_code_answers_as_the_reference_evaluator() {
     let (engine, linker) = engine();
     let mut r = Rng(0x0005_EED0_F1F5);
-    let (mut programs, mut pruning, mut two_lanes, mut guarded) = (0, 0, 0, 0);
+    let (mut programs, mut pruning, mut two_lanes, mut guarded, mut nested) = (0, 0, 0, 0, 0);
     let mut verdicts = [0usize; 17];
     for case in 0..800 {
         CALLS.set(case % 3 == 0);
@@ -407,6 +419,13 @@ fn branchless_code_answers_as_the_reference_evaluator() {
         pruning += (pruned != m.predicate) as usize;
         let (mut store, inst, paired) = instance(&engine, &linker, &m, compiled::Passes::Paired);
         two_lanes += paired as usize;
+        let nested_guard = |st: &Stmt| match st {
+            Stmt::If(_, inner, b) if b.is_empty() && inner.len() == 3 => {
+                matches!(inner.last(), Some(Stmt::If(_, a, rest)) if a.len() == 1 && !rest.is_empty())
+            }
+            _ => false,
+        };
+        nested += m.predicate.body.iter().any(nested_guard) as usize;
         if let Some(Stmt::If(_, a, rest)) = m.predicate.body.last() {
             // With an `if` in the rest it is no two-way return: paired only guarded.
             let rest_if = rest.iter().any(|st| matches!(st, Stmt::If(..)));
@@ -455,7 +474,7 @@ fn branchless_code_answers_as_the_reference_evaluator() {
             verdicts[want as usize] += 1;
         }
     }
-    println!("{programs} programs, {two_lanes} with two lanes, {guarded} guarded");
+    println!("{programs} programs, {two_lanes} with two lanes, {guarded} guarded, {nested} nested");
     assert!(programs > 600, "only {programs} random programs validated");
     assert!(pruning > 20, "only {pruning} programs lost a check");
     assert!(
@@ -465,6 +484,10 @@ fn branchless_code_answers_as_the_reference_evaluator() {
     assert!(
         guarded > 40,
         "only {guarded} programs ran a guarded rest beside two lanes"
+    );
+    assert!(
+        nested > 80,
+        "only {nested} programs had a guarded rest in an if"
     );
     // Every kind of answer was met, so none of the select paths went untested.
     assert!(
