@@ -11,22 +11,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 mod common;
-use common::Rng;
-
-const EDGES: [f64; 12] = [
-    0.0,
-    -0.0,
-    f64::INFINITY,
-    f64::NEG_INFINITY,
-    f64::NAN,
-    1e308,
-    -1e308,
-    5e-324,
-    1.0,
-    -1.0,
-    0.5,
-    2.0,
-];
+use common::{corpus_dir, corpus_files, Rng, EDGES};
 
 fn points(seed: u64, n: usize) -> Vec<[f64; 3]> {
     let mut rng = Rng(seed | 1);
@@ -61,10 +46,6 @@ fn points(seed: u64, n: usize) -> Vec<[f64; 3]> {
     pts
 }
 
-fn corpus_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/corpus")
-}
-
 fn out_dir() -> PathBuf {
     std::env::var_os("STPR_CORPUS_OUT")
         .map(PathBuf::from)
@@ -84,12 +65,7 @@ fn corpus_lowers_and_agrees_with_python() {
     let out = out_dir();
     std::fs::create_dir_all(&out).unwrap();
     let numpy = has_numpy();
-    let mut files: Vec<PathBuf> = std::fs::read_dir(corpus_dir())
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "py"))
-        .collect();
-    files.sort();
+    let files = corpus_files();
     assert!(files.len() >= 40, "corpus has only {} files", files.len());
     let (mut compiled, mut refused, mut total_points, mut total_bad) = (0, 0, 0usize, 0usize);
     let mut total_int64 = 0usize;

@@ -10,7 +10,7 @@ use stpr_ir::interval::{eval_bounds, BoxVerdict};
 use stpr_ir::{eval_predicate, Func, Module};
 
 mod common;
-use common::Rng;
+use common::{corpus_files, Rng, EDGES};
 
 fn lower(src: &str, fast_paths: bool) -> Module {
     let opts = stpr_lower::Options {
@@ -79,13 +79,7 @@ fn check_rest(name: &str, plain: &Func, guarded: &Func, fp: &FastPath) {
 
 #[test]
 fn every_fast_path_in_the_corpus_answers_as_the_rest_it_guards() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/corpus");
-    let mut files: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "py"))
-        .collect();
-    files.sort();
+    let files = corpus_files();
     let mut with = Vec::new();
     for f in &files {
         let src = std::fs::read_to_string(f).unwrap();
@@ -108,18 +102,6 @@ fn every_fast_path_in_the_corpus_answers_as_the_rest_it_guards() {
         check_rest(&name, &plain.predicate, &guarded.predicate, &fp);
         // And the whole predicate: every combination of edge values, then random points.
         let mut rng = Rng(0xfa57 + with.len() as u64);
-        const EDGES: [f64; 10] = [
-            0.0,
-            -0.0,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::NAN,
-            1e308,
-            -1e308,
-            5e-324,
-            1e154,
-            0.5,
-        ];
         let edges = EDGES
             .iter()
             .flat_map(|&a| EDGES.iter().flat_map(move |&b| EDGES.map(|c| [a, b, c])));
