@@ -181,11 +181,9 @@ fn live_before(
 fn worth_it(rest: &[Stmt]) -> bool {
     let mut costly = false;
     crate::visit_stmts(rest, &mut |e| {
-        if let Expr::Call(f, args) = e {
-            let square = *f == Fun::Pow
-                && matches!(args.as_slice(), [_, Expr::F(y)] if y.to_bits() == 2f64.to_bits());
-            costly |=
-                !square && !matches!(f, Fun::IAddOv | Fun::ISubOv | Fun::IMulOv | Fun::IDivOv);
+        if let Expr::Call(f, _) = e {
+            let int_check = matches!(f, Fun::IAddOv | Fun::ISubOv | Fun::IMulOv | Fun::IDivOv);
+            costly |= e.squared().is_none() && !int_check;
         }
     });
     costly

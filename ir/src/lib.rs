@@ -74,6 +74,18 @@ impl Expr {
             _ => false,
         }
     }
+
+    /// The base of `pow(base, 2.0)`, whose value is `base * base` (libm's pow returns
+    /// `x * x` for `y == 2`), so code generation and analyses may treat it as a square.
+    pub fn squared(&self) -> Option<&Expr> {
+        match self {
+            Expr::Call(Fun::Pow, args) => match args.as_slice() {
+                [base, Expr::F(y)] if y.to_bits() == 2f64.to_bits() => Some(base),
+                _ => None,
+            },
+            _ => None,
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

@@ -647,7 +647,7 @@ impl<'a> Gen<'a> {
     fn expr(&mut self, s: &mut InstructionSink, e: &Expr) {
         // libm's pow returns x * x for y == 2 (after its 1 and NaN cases, which x * x
         // gives too): the same value without the call.
-        if let Some(base) = squared(e) {
+        if let Some(base) = e.squared() {
             let t = self.scratch(match self.lanes {
                 Lanes::One => ValType::F64,
                 Lanes::Two => ValType::V128,
@@ -1171,7 +1171,7 @@ pub fn pairable(func: &Func) -> bool {
         nodes += 1;
         in_lanes &= match e {
             Expr::Call(Fun::Exp, args) => args.len() == 1,
-            Expr::Call(..) if squared(e).is_some() => true,
+            Expr::Call(..) if e.squared().is_some() => true,
             Expr::Call(..) | Expr::Un(UnOp::IToF | UnOp::FToI, _) => false,
             _ => true,
         };
@@ -1179,17 +1179,6 @@ pub fn pairable(func: &Func) -> bool {
     in_lanes
         && nodes <= TWO_LANE_NODES
         && (guarded.is_some() || straight_suffixes(&func.body)[0].is_some())
-}
-
-/// The base of `pow(base, 2.0)`, which runs as `base * base`.
-fn squared(e: &Expr) -> Option<&Expr> {
-    match e {
-        Expr::Call(Fun::Pow, args) => match args.as_slice() {
-            [base, Expr::F(y)] if y.to_bits() == 2f64.to_bits() => Some(base),
-            _ => None,
-        },
-        _ => None,
-    }
 }
 
 /// Most expression nodes of a predicate given a two-lane pass.

@@ -160,9 +160,7 @@ impl Facts {
                 }
             }
             // Not division: a "nonneg" divisor may be -0.0, and 1 / -0.0 is -inf.
-            Expr::Call(Fun::Pow, args) if matches!(args.get(1), Some(Expr::F(y)) if y.to_bits() == 2f64.to_bits()) => {
-                NONNEG
-            }
+            e if e.squared().is_some() => NONNEG,
             Expr::Call(Fun::Exp, args) => Sign {
                 nonneg: true,
                 nonpos: false,
