@@ -519,10 +519,10 @@ fn min_max<'a>(fx: &mut Fx<'a, '_>, is_max: bool, args: Vec<Lv<'a>>) -> R<Lv<'a>
     Ok(Lv::S(best))
 }
 
-/// min/max return one of their arguments: a mix of int constants and floats is typed
-/// float (exact: the int constants are small and convert exactly, and an int and the
-/// equal float behave the same in every operation of the subset).
-pub(crate) fn unify_minmax(fx: &mut Fx<'_, '_>, items: &mut [Scalar]) -> R<PyTy> {
+/// min/max return one of their arguments unchanged, so a mix of ints and floats has a
+/// type decided at run time (`max(0, y)` is the int 0 where `y <= 0`, and `-0` is not
+/// `-0.0`, `0 ** 1100` is not a float overflow): such mixes stay on the interpreter.
+pub(crate) fn unify_minmax(fx: &mut Fx<'_, '_>, items: &[Scalar]) -> R<PyTy> {
     let first = items[0].ty;
     if items.iter().all(|s| s.ty == first) {
         return Ok(first);
@@ -533,19 +533,24 @@ pub(crate) fn unify_minmax(fx: &mut Fx<'_, '_>, items: &mut [Scalar]) -> R<PyTy>
     {
         return fx.refuse("min/max mixing numpy and Python numbers".into());
     }
-    for s in items.iter_mut() {
-        if s.ty != PyTy::Float {
-            match s.konst_i() {
-                Some(k) if (k as f64).abs() <= 9_007_199_254_740_992.0 => {
-                    *s = Scalar::new(PyTy::Float, Expr::F(k as f64))
-                }
-                _ => {
-                    return fx.refuse("min/max mixing ints computed at run time and floats".into())
-                }
-            }
-        }
-    }
-    Ok(PyTy::Float)
+    let a = |n: &str| {
+        let article = if n.starts_with(['a', 'e', 'i', 'o', 'u']) {
+            "an"
+        } else {
+            "a"
+        };
+        format!("{article} {n}")
+    };
+    let other = items
+        .iter()
+        .find(|s| s.ty != first)
+        .map_or("", |s| s.ty.name());
+    fx.refuse(format!(
+        "min/max mixing {} and {} (Python returns whichever wins, so the type is known \
+         only at run time; write float literals such as 0.0)",
+        a(first.name()),
+        a(other)
+    ))
 }
 
 fn flt(fx: &mut Fx<'_, '_>, e: Expr) -> R<Lv<'static>> {

@@ -390,6 +390,14 @@ fn loop_exits(body: &[Stmt]) -> (bool, bool) {
 }
 
 /// A value that can live in slots (what a join can store).
+/// Could this value be a NaN float object (anything but a non-NaN float constant)?
+fn may_be_nan(v: &Lv) -> bool {
+    match v {
+        Lv::S(s) => s.ty.is_float() && !matches!(s.e, Expr::F(f) if !f.is_nan()),
+        _ => false,
+    }
+}
+
 fn slotable(v: &Lv) -> bool {
     match v {
         Lv::S(s) => s.cplx.is_none(),
@@ -1811,6 +1819,16 @@ impl<'a, 'g> Fx<'a, 'g> {
                 let mut acc = Expr::B(false);
                 let mut ty = PyTy::Bool;
                 for it in items {
+                    // `in` tests identity before `==`: a NaN is in a tuple holding that
+                    // same object (`math.nan in (math.nan,)`, `d in (d,)`), which `==`
+                    // alone cannot see and the lowering does not track.
+                    if may_be_nan(l) && may_be_nan(it) {
+                        return self.refuse(
+                            "`in` where the value and an item may both be NaN (Python \
+                             compares identity first, so the same NaN object is found)"
+                                .into(),
+                        );
+                    }
                     let (b, t) = self.cmp(CmpOp::Eq, l, it)?;
                     if t != PyTy::Bool {
                         ty = t;
@@ -1889,7 +1907,8 @@ impl<'a, 'g> Fx<'a, 'g> {
                 (b, a, true)
             };
             if let Some(k) = i.konst_i() {
-                if (k as f64).abs() <= TWO53 {
+                // Exactly a float (`k as f64` rounds 2**53 + 1 down to 2**53).
+                if k.unsigned_abs() <= 1 << 53 {
                     let kf = Expr::F(k as f64);
                     let (x, y) = if flip {
                         (f.e.clone(), kf)
@@ -2138,10 +2157,11 @@ impl<'a, 'g> Fx<'a, 'g> {
             Operator::Div => {
                 self.check(zero, ErrKind::ZeroDivision);
                 // int / int is correctly rounded in Python; float division of the
-                // converted operands is too while both convert exactly.
+                // converted operands is too while both convert exactly (below 2**53:
+                // 2**53 + 1 converts to 2**53, which is not above it).
                 for v in [&a, &b] {
                     let big = Expr::Bin(
-                        BinOp::FGt,
+                        BinOp::FGe,
                         Box::new(Expr::Un(UnOp::FAbs, Box::new(Expr::Un(UnOp::IToF, bx(v))))),
                         Box::new(Expr::F(TWO53)),
                     );
