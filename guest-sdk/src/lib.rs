@@ -36,6 +36,9 @@
 //! returned `False`. A predicate that switches the monitor off gets no more `Allowed`.
 
 mod abi;
+mod coding;
+mod constfold;
+mod cpython;
 mod math;
 mod numpy;
 
@@ -162,7 +165,7 @@ fn lock_down(vm: &VirtualMachine) -> PyResult<()> {
         ))
     });
     builtins.set_attr("open", no_files, vm)?;
-    install_float_pow(vm);
+    cpython::install(vm)?;
 
     // Empty the import system's search lists too, so that a predicate that digs up the
     // original __import__ still finds nothing new to load.
@@ -171,114 +174,6 @@ fn lock_down(vm: &VirtualMachine) -> PyResult<()> {
     sys.set_attr("path_hooks", vm.ctx.new_list(vec![]), vm)?;
     sys.set_attr("path", vm.ctx.new_list(vec![]), vm)?;
     install_monitor(vm)
-}
-
-thread_local! {
-    /// RustPython's own float `**`, kept for the complex-result case.
-    static RUSTPYTHON_FLOAT_POW: Cell<Option<rustpython_vm::protocol::PyNumberTernaryFunc>> = const { Cell::new(None) };
-}
-
-/// Replaces float's `**` with CPython's `float_pow` over stpr_ir::mathlib::pow, the
-/// compiled tier's pow: RustPython's own uses another pow and differs from CPython on
-/// special values ((-inf) ** 0.5 is inf in CPython, an error in RustPython).
-fn install_float_pow(vm: &VirtualMachine) {
-    let slots = &vm.ctx.types.float_type.slots.as_number;
-    RUSTPYTHON_FLOAT_POW.set(slots.power.load());
-    slots.power.store(Some(float_pow));
-    slots.right_power.store(Some(float_pow));
-}
-
-/// A float or an int as f64 (`None`: not a number `**` on floats handles).
-fn pow_operand(o: &rustpython_vm::PyObject, vm: &VirtualMachine) -> PyResult<Option<f64>> {
-    if let Some(f) = o.downcast_ref::<PyFloat>() {
-        return Ok(Some(f.to_f64()));
-    }
-    if let Some(i) = o.downcast_ref::<PyInt>() {
-        return rustpython_vm::builtins::try_bigint_to_f64(i.as_bigint(), vm).map(Some);
-    }
-    Ok(None)
-}
-
-/// CPython 3.11's `float_pow`, case by case.
-fn float_pow(
-    a: &rustpython_vm::PyObject,
-    b: &rustpython_vm::PyObject,
-    c: &rustpython_vm::PyObject,
-    vm: &VirtualMachine,
-) -> PyResult {
-    if !vm.is_none(c) {
-        return Err(vm.new_type_error(
-            "pow() 3rd argument not allowed unless all arguments are integers".to_owned(),
-        ));
-    }
-    let (Some(iv), Some(iw)) = (pow_operand(a, vm)?, pow_operand(b, vm)?) else {
-        return Ok(vm.ctx.not_implemented());
-    };
-    let odd = |w: f64| w.is_finite() && w.floor() == w && (w % 2.0).abs() == 1.0;
-    let f = |v: f64| Ok(vm.ctx.new_float(v).into());
-    if iw == 0.0 {
-        return f(1.0);
-    }
-    if iv.is_nan() {
-        return f(iv);
-    }
-    if iw.is_nan() {
-        return f(if iv == 1.0 { 1.0 } else { iw });
-    }
-    if iw.is_infinite() {
-        let av = iv.abs();
-        return f(if av == 1.0 {
-            1.0
-        } else if (iw > 0.0) == (av > 1.0) {
-            iw.abs()
-        } else {
-            0.0
-        });
-    }
-    if iv.is_infinite() {
-        return f(if iw > 0.0 {
-            if odd(iw) {
-                iv
-            } else {
-                iv.abs()
-            }
-        } else if odd(iw) {
-            0.0f64.copysign(iv)
-        } else {
-            0.0
-        });
-    }
-    if iv == 0.0 {
-        if iw < 0.0 {
-            return Err(
-                vm.new_zero_division_error("0.0 cannot be raised to a negative power".to_owned())
-            );
-        }
-        return f(if odd(iw) { iv } else { 0.0 });
-    }
-    let mut v = iv;
-    let mut negate = false;
-    if v < 0.0 {
-        if iw != iw.floor() {
-            // A complex result: RustPython's own code, as CPython hands it to complex.
-            return match RUSTPYTHON_FLOAT_POW.get() {
-                Some(orig) => orig(a, b, c, vm),
-                None => Err(vm.new_value_error(
-                    "negative number cannot be raised to a fractional power".to_owned(),
-                )),
-            };
-        }
-        v = -v;
-        negate = odd(iw);
-    }
-    if v == 1.0 {
-        return f(if negate { -1.0 } else { 1.0 });
-    }
-    let r = stpr_ir::mathlib::pow(v, iw);
-    if r.is_infinite() {
-        return Err(vm.new_overflow_error("(34, 'Numerical result out of range')".to_owned()));
-    }
-    f(if negate { -r } else { r })
 }
 
 /// Registers the RAISE callback that notes limits hit inside a point (see the crate
@@ -438,18 +333,23 @@ const PREDICATE_PREFIX: &str = "is_in_constraints_";
 const BBOX_PREFIX: &str = "get_bounding_box_";
 
 fn load(vm: &VirtualMachine, src: &str, obj: &str) -> Result<(Loaded, String), String> {
+    coding::check_declared_encoding(src)?;
     if obj.chars().any(is_unsafe_char) {
         return Err(format!(
             "the object name {:?} contains a control character",
             obj.escape_debug().to_string()
         ));
     }
-    let code = vm
-        .compile(src, Mode::Exec, "<predicate>".to_owned())
-        .map_err(|err| {
-            let exc = err.into_pyexception(vm, Some(src));
-            format_exception(vm, &exc)
-        })?;
+    let folded = constfold::fold_constants(vm, src);
+    let compile = |text: &str| vm.compile(text, Mode::Exec, "<predicate>".to_owned());
+    let code = compile(folded.as_deref().unwrap_or(src)).map_err(|err| {
+        // The error as the source was written (folding changes no syntax).
+        let err = match folded {
+            Some(_) => compile(src).err().unwrap_or(err),
+            None => err,
+        };
+        format_exception(vm, &err.into_pyexception(vm, Some(src)))
+    })?;
     let scope: Scope = vm.new_scope_with_builtins();
     scope
         .globals
