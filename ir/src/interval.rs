@@ -517,7 +517,12 @@ fn fpow(a: FI, b: FI) -> FI {
     if b.lo == b.hi && b.lo.fract() == 0.0 && b.lo.abs() <= 64.0 && finite {
         let n = b.lo;
         if n == 0.0 {
-            return FI::point(1.0);
+            // x ** 0 is 1 for every x (NaN too); a NaN exponent gives NaN (1 ** nan is 1).
+            return FI {
+                lo: 1.0,
+                hi: 1.0,
+                nan: b.nan,
+            };
         }
         if n < 0.0 && a.has_zero() {
             return FI::TOP;

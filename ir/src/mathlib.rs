@@ -166,10 +166,11 @@ fn dl_mul(x: f64, y: f64) -> (f64, f64) {
     (z, zz)
 }
 
-/// Python int `//` (floor), `b != 0` and not `MIN // -1`.
+/// Python int `//` (floor), `b != 0`; `MIN // -1` wraps (the lowering checks it first,
+/// but an evaluator may compute both sides of a select).
 pub fn i_floordiv(a: i64, b: i64) -> i64 {
     let q = a.wrapping_div(b);
-    if (a % b != 0) && ((a < 0) != (b < 0)) {
+    if (a.wrapping_rem(b) != 0) && ((a < 0) != (b < 0)) {
         q - 1
     } else {
         q

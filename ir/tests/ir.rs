@@ -210,6 +210,8 @@ fn python_float_mod_and_floordiv() {
     assert_eq!(py_floordiv(-7.0, 2.0), -4.0);
     assert_eq!(py_floordiv(7.5, -2.0), -4.0);
     assert_eq!(i_floordiv(-7, 2), -4);
+    // Guarded by IDivOv in lowered code; evaluated anyway on the side a select drops.
+    assert_eq!(i_floordiv(i64::MIN, -1), i64::MIN);
     assert_eq!(i_mod(-7, 2), 1);
     assert_eq!(i_mod(7, -2), -1);
     assert_eq!(i_cmp_f(3, 3.5), -1);
