@@ -29,7 +29,9 @@ pub use audit::{append_jsonl, Audit, FuelStats, Outcome};
 pub use cache::default_cache_dir;
 pub use interval::{BoxEvaluation, BoxVerdict, INTERVAL_WASM, MAX_BOXES};
 pub use limits::Limits;
-pub use predicate::{Evaluation, LoadInfo, Predicate, Rejected, PAIRING_POINTS};
+pub use predicate::{
+    translation_probe_count, Evaluation, LoadInfo, Predicate, Rejected, PAIRING_POINTS,
+};
 pub use sandbox::{ModuleOrigin, Sandbox, SandboxOptions, GUEST_WASM};
 pub use tier::{Tier, TierUsed};
 pub use verdict::{PointError, Verdict};

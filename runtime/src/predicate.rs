@@ -160,6 +160,8 @@ pub struct Predicate {
     pub(crate) compiled: Option<Arc<CompiledPredicate>>,
     /// Lowering (in the guest) plus compiling, when it was tried and succeeded.
     compile_time: Option<Duration>,
+    /// The load's translation check (see `check_translation`), when it ran.
+    translation_check_time: Option<Duration>,
     /// The interval evaluator's instance, made at the first box query.
     pub(crate) interval: Option<crate::interval::IntervalLive>,
     /// The compiled module's instance, made at the first call and kept (see
@@ -374,6 +376,18 @@ impl Predicate {
         object: Option<&str>,
         tier: Tier,
     ) -> Result<Predicate, Rejected> {
+        Predicate::load_translated(sandbox, source, object, tier, None)
+    }
+
+    /// [`Predicate::load`], with `translation` in place of the lowering's IR when given
+    /// (such a load is never kept).
+    pub(crate) fn load_translated(
+        sandbox: Sandbox,
+        source: &str,
+        object: Option<&str>,
+        tier: Tier,
+        translation: Option<&[u8]>,
+    ) -> Result<Predicate, Rejected> {
         let started = Instant::now();
         let limits = sandbox.limits().clone();
         let mut audit = Audit {
@@ -398,7 +412,7 @@ impl Predicate {
             box_fuel: 0,
         };
         let key = load_key(source, object, tier);
-        if tier != Tier::Interpreted {
+        if tier != Tier::Interpreted && translation.is_none() {
             let kept = sandbox
                 .inner
                 .loads
@@ -418,6 +432,7 @@ impl Predicate {
                     pristine: Snapshot::Pending,
                     compiled: Some(k.compiled.clone()),
                     compile_time: k.compile_time,
+                    translation_check_time: None,
                     interval: None,
                     compiled_live: None,
                     pairing_tried: false,
@@ -453,7 +468,7 @@ impl Predicate {
                             .name("stpr-lower".into())
                             .stack_size(guest_stack_size(&limits))
                             .spawn_scoped(scope, || {
-                                lower_and_compile(&sandbox, source, object, &budget, &refused)
+                                lower_and_compile(&sandbox, source, object, &budget, &refused, translation)
                             })
                     });
                     let loaded = instantiate_and_load(&sandbox, source, object, &mut audit, &budget);
@@ -461,7 +476,14 @@ impl Predicate {
                     let lowered = lowering.map(|spawned| match spawned {
                         Ok(h) => h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)),
                         // No thread: here, after the load, then.
-                        Err(_) => lower_and_compile(&sandbox, source, object, &budget, &refused),
+                        Err(_) => lower_and_compile(
+                            &sandbox,
+                            source,
+                            object,
+                            &budget,
+                            &refused,
+                            translation,
+                        ),
                     });
                     (loaded, lowered)
                 });
@@ -510,23 +532,8 @@ impl Predicate {
                     Some((c, t)) => (Some(c), Some(t)),
                     None => (None, None),
                 };
-                if let (Some(c), Ok(mut kept)) = (&compiled, sandbox.inner.loads.lock()) {
-                    if kept.len() >= KEPT_LOADS {
-                        kept.clear();
-                    }
-                    kept.insert(
-                        key,
-                        Arc::new(KeptLoad {
-                            info: info.clone(),
-                            compiled: c.clone(),
-                            compile_time,
-                            audit: audit.clone(),
-                            spent,
-                            output: String::from_utf8_lossy(&live.store.data().output).into_owned(),
-                        }),
-                    );
-                }
-                Ok(Predicate {
+                let output = String::from_utf8_lossy(&live.store.data().output).into_owned();
+                let mut p = Predicate {
                     sandbox,
                     source: source.to_owned(),
                     object: object.map(str::to_owned),
@@ -538,11 +545,35 @@ impl Predicate {
                     pristine,
                     compiled,
                     compile_time,
+                    translation_check_time: None,
                     interval: None,
                     compiled_live: None,
                     pairing_tried: false,
                     kept_output: String::new(),
-                })
+                };
+                if p.compiled.is_some() {
+                    p.check_translation();
+                }
+                let keep = translation.is_none();
+                if let (Some(c), true, Ok(mut kept)) =
+                    (&p.compiled, keep, p.sandbox.inner.loads.lock())
+                {
+                    if kept.len() >= KEPT_LOADS {
+                        kept.clear();
+                    }
+                    kept.insert(
+                        key,
+                        Arc::new(KeptLoad {
+                            info: p.info.clone(),
+                            compiled: c.clone(),
+                            compile_time,
+                            audit: p.audit.clone(),
+                            spent: p.spent,
+                            output,
+                        }),
+                    );
+                }
+                Ok(p)
             }
             Err((outcome, message)) => {
                 audit.outcome = outcome;
@@ -592,6 +623,12 @@ impl Predicate {
     /// again). The two-lane module's later compile is in the audit's wall time.
     pub fn compile_time(&self) -> Option<Duration> {
         self.compile_time
+    }
+
+    /// How long the load's translation check took (both tiers on the probe set), when
+    /// the load compiled the predicate.
+    pub fn translation_check_time(&self) -> Option<Duration> {
+        self.translation_check_time
     }
 
     /// What the guest found at load: the function names and the bounding box.
@@ -646,6 +683,16 @@ impl Predicate {
     }
 
     fn evaluate_interpreted(&mut self, points: &[[f64; 3]]) -> Evaluation {
+        self.evaluate_interpreted_by(points, None)
+    }
+
+    /// The interpreted tier's `evaluate`, by the deadline of the call it serves
+    /// (`within`: a compiled call asking about some of its points) or its own.
+    fn evaluate_interpreted_by(
+        &mut self,
+        points: &[[f64; 3]],
+        within: Option<&CallDeadline>,
+    ) -> Evaluation {
         let started = Instant::now();
         let limits = self.sandbox.limits().clone();
         let n = points.len();
@@ -662,7 +709,9 @@ impl Predicate {
                 }
             };
 
-        let call = CallDeadline::new(&limits, self.spent, started);
+        let call = within
+            .cloned()
+            .unwrap_or_else(|| CallDeadline::new(&limits, self.spent, started));
         let deadline = call.at;
         let deadline_text = |i: usize| call.text(i, n);
         if matches!(self.pristine, Snapshot::Pending) {
@@ -1065,7 +1114,7 @@ impl Predicate {
         }
         if !ask.is_empty() {
             let pts: Vec<[f64; 3]> = ask.iter().map(|&k| points[k]).collect();
-            let e = self.uncounted_interpreted(&pts);
+            let e = self.uncounted_interpreted(&pts, &call);
             for (j, &k) in ask.iter().enumerate() {
                 verdicts[k] = e.verdicts[j];
                 fuel[k] = fuel[k].saturating_add(e.fuel[j]);
@@ -1095,7 +1144,7 @@ impl Predicate {
         // The compiled module only knows "raised" or "not a bool": Python's own text
         // comes from running that one point on the interpreted tier.
         let first_error = first_error.map(|(at, code)| {
-            let (m, e) = self.interpreted_message(points[at], at, code);
+            let (m, e) = self.interpreted_message(points[at], at, code, &call);
             // The interpreter hit a limit there (a memory bomb the compiled code never
             // builds): its more specific error and outcome stand.
             if let (Some(v @ Verdict::Error(k)), Outcome::Ok) = (e.verdicts.first(), outcome) {
@@ -1122,8 +1171,14 @@ impl Predicate {
 
     /// The interpreted tier's message for one point (the first compiled error of a
     /// call), without counting that point in the audit twice. Its time does count.
-    fn interpreted_message(&mut self, p: [f64; 3], at: usize, code: u8) -> (String, Evaluation) {
-        let e = self.uncounted_interpreted(&[p]);
+    fn interpreted_message(
+        &mut self,
+        p: [f64; 3],
+        at: usize,
+        code: u8,
+        within: &CallDeadline,
+    ) -> (String, Evaluation) {
+        let e = self.uncounted_interpreted(&[p], within);
         let what = if code == abi::CODE_RAISED {
             "raised"
         } else {
@@ -1142,9 +1197,67 @@ impl Predicate {
         (m, e)
     }
 
-    /// The interpreted tier on points the compiled call already counted: the audit's
-    /// counts are left alone (its time, instances and fuel of loads do count).
-    fn uncounted_interpreted(&mut self, pts: &[[f64; 3]]) -> Evaluation {
+    /// Translation validation, as defence in depth behind the lowering's tests: before
+    /// its compiled module answers anything, the module and the interpreter answer
+    /// [`translation_probes`]; on any difference the predicate runs interpreted and
+    /// `tier_reason` names the point. Points where either tier hit a limit prove
+    /// nothing and are skipped. The probes are part of the load: their time counts,
+    /// their verdicts do not.
+    fn check_translation(&mut self) {
+        let started = Instant::now();
+        let probes = translation_probes(self.info.bbox);
+        let limits = self.sandbox.limits().clone();
+        let saved = (self.audit.clone(), self.fuel_samples.mark(), self.spent);
+        let answers = on_guest_stack(&limits, || {
+            let compiled = self.evaluate_compiled(&probes);
+            let call = CallDeadline::new(&limits, self.spent, Instant::now());
+            let interpreted = self.uncounted_interpreted(&probes, &call);
+            (compiled.verdicts, interpreted.verdicts)
+        });
+        let (instances, peak) = (self.audit.instances, self.audit.peak_memory_bytes);
+        let took = started.elapsed();
+        self.translation_check_time = Some(took);
+        self.audit = saved.0;
+        self.fuel_samples.rewind(saved.1);
+        self.spent = saved.2 + took;
+        self.audit.wall_seconds += took.as_secs_f64();
+        self.audit.instances = instances;
+        self.audit.peak_memory_bytes = peak;
+        let answered = |v: &Verdict| {
+            matches!(
+                v,
+                Verdict::Allowed
+                    | Verdict::Forbidden
+                    | Verdict::Error(PointError::Raised | PointError::NotBool)
+            )
+        };
+        let differ = match &answers {
+            Ok((c, i)) => c
+                .iter()
+                .zip(i)
+                .zip(&probes)
+                .find(|((a, b), _)| answered(a) && answered(b) && a != b)
+                .map(|((a, b), p)| {
+                    format!(
+                        "the compiled and interpreted tiers differ at ({}, {}, {}): compiled {a:?}, interpreted {b:?}",
+                        p[0], p[1], p[2]
+                    )
+                }),
+            Err(e) => Some(format!("the translation check could not run: {e}")),
+        };
+        if let Some(why) = differ {
+            self.compiled = None;
+            self.compiled_live = None;
+            self.audit.tier = TierUsed::Interpreted;
+            self.audit.tier_reason = Some(why);
+        }
+    }
+
+    /// The interpreted tier on points the compiled call already counted, by that call's
+    /// deadline: the audit's counts are left alone, and so is its time, which the
+    /// compiled call counts once (instances and fuel of loads do count).
+    fn uncounted_interpreted(&mut self, pts: &[[f64; 3]], within: &CallDeadline) -> Evaluation {
+        let time = (self.spent, self.audit.wall_seconds);
         let saved = (
             self.audit.points,
             self.audit.forbidden,
@@ -1154,7 +1267,8 @@ impl Predicate {
             self.audit.message.clone(),
             self.fuel_samples.mark(),
         );
-        let e = self.evaluate_interpreted(pts);
+        let e = self.evaluate_interpreted_by(pts, Some(within));
+        (self.spent, self.audit.wall_seconds) = time;
         self.audit.points = saved.0;
         self.audit.forbidden = saved.1;
         self.audit.allowed = saved.2;
@@ -1210,8 +1324,61 @@ fn mark_memory_denied(
     }
 }
 
+/// How many points the load's translation check asks both tiers.
+pub fn translation_probe_count() -> usize {
+    translation_probes(None).len()
+}
+
+/// The translation check's points: a grid over the bounding box (or a default room
+/// when there is none), scattered points inside it, and special values on each axis.
+pub(crate) fn translation_probes(bbox: Option<[f64; 6]>) -> Vec<[f64; 3]> {
+    let b = bbox.unwrap_or([-10.0, 10.0, -10.0, 10.0, -1.0, 3.0]);
+    let at = |axis: usize, t: f64| b[2 * axis] + (b[2 * axis + 1] - b[2 * axis]) * t;
+    let mut pts = Vec::new();
+    for i in 0..4 {
+        for j in 0..4 {
+            for k in 0..4 {
+                let t = |n: i32| f64::from(n) / 3.0;
+                pts.push([at(0, t(i)), at(1, t(j)), at(2, t(k))]);
+            }
+        }
+    }
+    // A fixed low-discrepancy sequence: the same probes on every load.
+    for n in 1..=64 {
+        let t = f64::from(n);
+        pts.push([
+            at(0, (t * 0.618_033_988_749_895).fract()),
+            at(1, (t * 0.754_877_666_246_693).fract()),
+            at(2, (t * 0.569_840_290_998_053).fract()),
+        ]);
+    }
+    let centre = [at(0, 0.5), at(1, 0.5), at(2, 0.5)];
+    let special = [
+        0.0,
+        -0.0,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NAN,
+        1e308,
+        -1e308,
+        5e-324,
+    ];
+    for axis in 0..3 {
+        for v in special {
+            let mut p = centre;
+            p[axis] = v;
+            pts.push(p);
+        }
+    }
+    for v in &special[..5] {
+        pts.push([*v; 3]);
+    }
+    pts
+}
+
 /// When one call must end: its own deadline, cut to what is left of the predicate's
 /// time budget over all its calls, and the words for whichever of the two binds.
+#[derive(Clone)]
 pub(crate) struct CallDeadline {
     pub(crate) at: Instant,
     budget_binds: bool,
@@ -1699,6 +1866,7 @@ fn lower_and_compile(
     object: Option<&str>,
     budget: &LoadBudget,
     refused: &AtomicBool,
+    translation: Option<&[u8]>,
 ) -> Lowered {
     let t0 = Instant::now();
     let mut fuel = 0;
@@ -1709,9 +1877,30 @@ fn lower_and_compile(
             Ok(())
         }
     };
+    // The compile is the load's too: not started past its deadline, and not kept if
+    // it ended past it (the operator cap keeps one compile short).
+    let in_time = |what: &str| {
+        if Instant::now() >= budget.deadline {
+            Err(format!("the load's deadline passed {what}"))
+        } else {
+            Ok(())
+        }
+    };
     let compiled = go_on()
-        .and_then(|()| lower_in_guest(sandbox, source, object.unwrap_or(""), &mut fuel, budget))
-        .and_then(|ir| go_on().and_then(|()| compile_ir(sandbox, &ir, Passes::Scalar)));
+        .and_then(|()| match translation {
+            Some(ir) => Ok(ir.to_vec()),
+            None => lower_in_guest(sandbox, source, object.unwrap_or(""), &mut fuel, budget),
+        })
+        .and_then(|ir| {
+            go_on()?;
+            in_time("before compiling")?;
+            let left = budget.deadline.saturating_duration_since(Instant::now());
+            let cap = u64::try_from(left.as_nanos()).unwrap_or(u64::MAX)
+                / crate::compiled::COMPILE_NANOS_PER_OPERATOR;
+            let c = compile_ir(sandbox, &ir, Passes::Scalar, cap)?;
+            in_time("while compiling")?;
+            Ok(c)
+        });
     Lowered {
         compiled,
         fuel,
@@ -1723,6 +1912,7 @@ fn compile_ir(
     sandbox: &Sandbox,
     ir: &[u8],
     passes: Passes,
+    max_operators: u64,
 ) -> std::result::Result<Arc<CompiledPredicate>, String> {
     let inner = &sandbox.inner;
     use sha2::Digest;
@@ -1736,8 +1926,14 @@ fn compile_ir(
         Some(c) => c,
         None => {
             let c = Arc::new(
-                crate::compiled::compile(&inner.engine, &inner.fast_engine, ir, passes)
-                    .map_err(|e| format!("the guest's IR was refused: {e}"))?,
+                crate::compiled::compile_within(
+                    &inner.engine,
+                    &inner.fast_engine,
+                    ir,
+                    passes,
+                    max_operators,
+                )
+                .map_err(|e| format!("the guest's IR was refused: {e}"))?,
             );
             if let Ok(mut cache) = inner.compiled_cache.lock() {
                 // A bound on what the cache can hold: clear it rather than grow.
@@ -1775,7 +1971,8 @@ impl Predicate {
         }
         self.pairing_tried = true;
         let fuel_cap = limits.fuel_per_point;
-        if let Ok(paired) = compile_ir(&self.sandbox, &c.ir, Passes::Paired) {
+        let cap = crate::compiled::MAX_COMPILED_OPERATORS;
+        if let Ok(paired) = compile_ir(&self.sandbox, &c.ir, Passes::Paired, cap) {
             if paired.point_fuel_bound <= fuel_cap {
                 self.compiled = Some(paired);
                 // The next call instantiates the new module.

@@ -395,6 +395,19 @@ impl Sandbox {
         Predicate::load(self.clone(), source, object, tier)
     }
 
+    /// [`Sandbox::load`] on the compiled tier with `ir` in place of the lowering's
+    /// translation of `source`: for testing what a load checks of a translation (the
+    /// bounding box, the translation check) with a wrong one. Such a load is not kept.
+    #[doc(hidden)]
+    pub fn load_with_translation(
+        &self,
+        source: &str,
+        object: Option<&str>,
+        ir: &[u8],
+    ) -> Result<Predicate, Rejected> {
+        Predicate::load_translated(self.clone(), source, object, Tier::Auto, Some(ir))
+    }
+
     /// The tier [`Sandbox::load`] asks for.
     pub fn tier(&self) -> Tier {
         self.inner.tier

@@ -11,7 +11,7 @@ use stpr_runtime::compiled::Passes;
 use stpr_runtime::{PointError, Sandbox, SandboxOptions, Tier, TierUsed, Verdict};
 
 mod common;
-use common::Rng;
+use common::{verdict_code as code, Rng};
 
 const EDGES: [f64; 12] = [
     0.0,
@@ -57,23 +57,8 @@ fn points(seed: u64, n: usize) -> Vec<[f64; 3]> {
     pts
 }
 
-fn code(v: &Verdict) -> u8 {
-    match v {
-        Verdict::Allowed => 0,
-        Verdict::Forbidden => 1,
-        Verdict::Error(PointError::Raised) => 2,
-        Verdict::Error(PointError::NotBool) => 3,
-        Verdict::Error(_) => 9,
-    }
-}
-
 fn sandbox(tier: Tier) -> Sandbox {
-    Sandbox::with_options(SandboxOptions {
-        cache_dir: Some(PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("stpr-cache")),
-        tier,
-        ..Default::default()
-    })
-    .unwrap()
+    common::test_sandbox(stpr_runtime::Limits::default(), tier)
 }
 
 /// The verdicts of `pts`, asked 10,000 at a time.

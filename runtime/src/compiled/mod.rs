@@ -34,10 +34,28 @@ pub enum CompileError {
     /// Cranelift refused the module.
     #[error("wasmtime could not compile the module: {0}")]
     Engine(String),
+    /// The module is larger than a load's compile may be (a compile cannot be
+    /// interrupted, and Cranelift's time grows with the size of the one function).
+    #[error("the predicate's code has {operators} Wasm operators, over the compile cap of {cap} (what the load's time left can pay for)")]
+    TooLarge {
+        /// Operators of the point loop.
+        operators: u64,
+        /// The most this compile could take.
+        cap: u64,
+    },
 }
 
 /// Most bytes of encoded IR the host accepts (checked before decoding).
 pub const MAX_IR_BYTES: usize = 4 << 20;
+
+/// Most operators the point loop may have for Cranelift to compile it; larger
+/// predicates run on the interpreter.
+pub const MAX_COMPILED_OPERATORS: u64 = 40_000;
+
+/// What a load budgets for compiling one operator: Cranelift took 15-20 us per operator
+/// of `exp`-heavy straight-line code on a loaded 2-core machine (so the cap's compile
+/// is about a second at worst).
+pub const COMPILE_NANOS_PER_OPERATOR: u64 = 40_000;
 
 /// A predicate compiled for one Engine.
 pub struct CompiledPredicate {
@@ -102,6 +120,18 @@ pub fn compile(
     ir: &[u8],
     passes: Passes,
 ) -> Result<CompiledPredicate, CompileError> {
+    compile_within(canonical, fast, ir, passes, MAX_COMPILED_OPERATORS)
+}
+
+/// [`compile`] of a module whose point loop has at most `max_operators` operators
+/// (checked before Cranelift runs: the cost of a compile is bounded before it starts).
+pub fn compile_within(
+    canonical: &Engine,
+    fast: &Engine,
+    ir: &[u8],
+    passes: Passes,
+    max_operators: u64,
+) -> Result<CompiledPredicate, CompileError> {
     use sha2::Digest;
     let t0 = Instant::now();
     if ir.len() > MAX_IR_BYTES {
@@ -119,6 +149,13 @@ pub fn compile(
         .validate_all(&wasm)
         .map_err(|e| CompileError::Wasm(e.to_string()))?;
     let point_fuel_bound = eval_operators(&wasm).map_err(CompileError::Wasm)?;
+    let cap = max_operators.min(MAX_COMPILED_OPERATORS);
+    if point_fuel_bound > cap {
+        return Err(CompileError::TooLarge {
+            operators: point_fuel_bound,
+            cap,
+        });
+    }
     let canonical_nans = observes_nan_bits(&m);
     let engine = if canonical_nans { canonical } else { fast };
     let module = Module::new(engine, &wasm).map_err(|e| CompileError::Engine(e.to_string()))?;
