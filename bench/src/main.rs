@@ -29,7 +29,8 @@ pub enum Suite {
     /// The compiled tier vs the interpreted tier vs python3 vs native; compile times;
     /// with --eval, `stpr eval --runs 1` on each tier.
     Compiled,
-    /// Certified planning vs the paper's pipeline in CPython (needs scipy); S1-S4.
+    /// Certified planning vs the paper's pipeline in CPython (needs scipy): the
+    /// TurtleBot3 house past a lit fireplace.
     Certified,
 }
 
@@ -50,10 +51,17 @@ pub struct BenchArgs {
     /// `compiled` suite: also time `stpr eval --runs 1` on each tier (minutes).
     #[arg(long)]
     eval: bool,
+    /// Start with a header naming the machine, the commit and the date, as a section of
+    /// docs/benchmarks.md (the suites' tables are Markdown already).
+    #[arg(long)]
+    markdown: bool,
 }
 
 fn main() -> ExitCode {
     let args = BenchArgs::parse();
+    if args.markdown {
+        print!("{}", markdown_header(args.suite));
+    }
     let result = match args.suite {
         Suite::Sandbox => sandbox(&args),
         Suite::Planner => planner::run(args.rounds),
@@ -117,6 +125,51 @@ fn scenarios(rounds: usize) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// The header of a benchmarks.md section: what ran, where, on which commit, when.
+fn markdown_header(suite: Suite) -> String {
+    let run = |cmd: &str, args: &[&str]| {
+        Command::new(cmd)
+            .args(args)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_owned())
+            .unwrap_or_else(|| "unknown".into())
+    };
+    let name = format!("{suite:?}").to_lowercase();
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|c| {
+            c.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|m| m.trim().to_owned())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let mem_gib = std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|m| {
+            m.lines()
+                .find(|l| l.starts_with("MemTotal:"))
+                .and_then(|l| l.split_whitespace().nth(1))
+                .and_then(|kb| kb.parse::<f64>().ok())
+        })
+        .map_or("?".into(), |kb| format!("{:.0}", kb / (1024.0 * 1024.0)));
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    let commit = run("git", &["rev-parse", "--short", "HEAD"]);
+    let dirty = if run("git", &["status", "--porcelain", "--untracked-files=no"]).is_empty() {
+        ""
+    } else {
+        " (with uncommitted changes)"
+    };
+    let date = run("date", &["-u", "+%Y-%m-%d %H:%M UTC"]);
+    format!(
+        "## `stpr-bench {name}`\n\n\
+         Machine: {cores} cores, {mem_gib} GiB, {cpu}. Commit `{commit}`{dirty}. {date}.\n\
+         Regenerate: `cargo run --release -p stpr-bench -- {name} --markdown`.\n\n"
+    )
 }
 
 fn fireplace_path() -> PathBuf {

@@ -148,6 +148,7 @@ pub fn run(points: usize, rounds: usize, eval: bool) -> anyhow::Result<()> {
         .collect();
     files.sort();
     let (mut times, mut compiled, mut interpreted) = (Vec::new(), 0, 0);
+    let mut checks = Vec::new();
     // The two-lane pass's compile (what a busy predicate pays once, later), on an
     // engine configured as the sandbox's fast one.
     let mut config = wasmtime::Config::new();
@@ -178,6 +179,7 @@ pub fn run(points: usize, rounds: usize, eval: bool) -> anyhow::Result<()> {
                         .into_owned();
                 }
                 times.push(ms);
+                checks.push(p.translation_check_time().unwrap_or_default().as_secs_f64() * 1e3);
                 if let Some(ir) = p.compiled_ir() {
                     let two =
                         stpr_runtime::compiled::compile(&engine, &engine, ir, Passes::Paired)?;
@@ -201,6 +203,14 @@ pub fn run(points: usize, rounds: usize, eval: bool) -> anyhow::Result<()> {
         median(times),
         sorted.last().copied().unwrap_or(0.0)
     );
+    if !checks.is_empty() {
+        let most = checks.iter().copied().fold(0.0, f64::max);
+        println!(
+            "translation check at load (both tiers on {} probe points): median {:.2} ms, max {most:.2} ms",
+            stpr_runtime::translation_probe_count(),
+            median(checks),
+        );
+    }
     if !paired_ms.is_empty() {
         let most = paired_ms.iter().copied().fold(0.0, f64::max);
         println!(

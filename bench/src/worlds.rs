@@ -81,16 +81,16 @@ pub fn run() -> anyhow::Result<()> {
     let load = t.elapsed().as_secs_f64();
     let models = [
         (
-            "before: mesh AABB, sphere R 0.20",
+            "mesh as its AABB, sphere R 0.20",
             Body::Sphere { radius: 0.2 },
             true,
         ),
         (
-            "after: triangles, sphere R 0.20",
+            "mesh triangles, sphere R 0.20",
             Body::Sphere { radius: 0.2 },
             false,
         ),
-        ("after: triangles, Waffle cylinder", Body::waffle(), false),
+        ("mesh triangles, Waffle cylinder", Body::waffle(), false),
     ];
     for (name, body, boxes) in models {
         let (c, build) = checker(&tb3, body, boxes);
@@ -111,16 +111,16 @@ pub fn run() -> anyhow::Result<()> {
     let load = t.elapsed().as_secs_f64();
     let models = [
         (
-            "before: mesh AABB, sphere R 0.22",
+            "mesh as its AABB, sphere R 0.22",
             Body::Sphere { radius: 0.22 },
             true,
         ),
         (
-            "after: triangles, sphere R 0.22",
+            "mesh triangles, sphere R 0.22",
             Body::Sphere { radius: 0.22 },
             false,
         ),
-        ("after: triangles, Waffle cylinder", Body::waffle(), false),
+        ("mesh triangles, Waffle cylinder", Body::waffle(), false),
     ];
     for (name, body, boxes) in models {
         let (c, build) = checker(&aws, body, boxes);

@@ -17,8 +17,8 @@ use flow::{Cls, Scope, TryCx};
 /// What the lowering accepts beyond plain Python + math.
 #[derive(Clone, Debug)]
 pub struct Options {
-    /// Lower `import numpy` (the scalar subset). The interpreted guest cannot import
-    /// numpy today, so a tier that must agree with it should turn this off.
+    /// Lower `import numpy` (the scalar subset, which the interpreted guest provides
+    /// too: `guest-sdk/src/numpy.py`).
     pub numpy: bool,
     /// Most iterations of one unrolled `for` loop.
     pub max_unroll: usize,

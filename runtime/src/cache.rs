@@ -4,9 +4,9 @@
 //! milliseconds. An artifact is keyed by the guest's sha256, the wasmtime version and
 //! a hash of the engine's configuration, and stored beside a blake3 digest. A hit is
 //! mapped, not read: `Module::deserialize_open_file` maps the 44 MB file and pages come
-//! in as they are used, where reading it into memory and wasmtime copying it again
-//! into executable memory took ~100 ms of the ~120 ms sandbox set-up (now ~25-30 ms,
-//! nearly all of it reading the file for its digest: ~25 ms for 44 MB).
+//! in as they are used: reading it into memory and wasmtime copying it again into
+//! executable memory would cost ~100 ms, where what is left of the set-up is nearly
+//! all reading the file for its digest (~25 ms for 44 MB).
 //!
 //! # What the cache protects against, and what it does not
 //! `Module::deserialize` runs whatever machine code the artifact holds, so the cache

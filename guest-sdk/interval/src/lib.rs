@@ -8,8 +8,8 @@
 //!
 //! The lowering parses with the same ruff parser, at the same pinned version and from
 //! the same lock file, that RustPython compiles the source with in the Python guest, so
-//! both tiers see the same program. It used to run in a fresh Python guest instance;
-//! here it needs no interpreter heap (a load's critical path was that instance).
+//! both tiers see the same program. Here, apart from the Python guest, it needs no
+//! interpreter heap: a fresh interpreter instance would be a load's critical path.
 //!
 //! ABI (all pointers into this module's memory):
 //! * `stpr_alloc(len) -> ptr`: a buffer of `len` bytes for the host to write into.
