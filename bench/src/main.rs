@@ -139,6 +139,7 @@ fn markdown_header(suite: Suite) -> String {
             .unwrap_or_else(|| "unknown".into())
     };
     let name = format!("{suite:?}").to_lowercase();
+    let args = std::env::args().skip(1).collect::<Vec<_>>().join(" ");
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
         .and_then(|c| {
@@ -168,7 +169,7 @@ fn markdown_header(suite: Suite) -> String {
     format!(
         "## `stpr-bench {name}`\n\n\
          Machine: {cores} cores, {mem_gib} GiB, {cpu}. Commit `{commit}`{dirty}. {date}.\n\
-         Regenerate: `cargo run --release -p stpr-bench -- {name} --markdown`.\n\n"
+         Regenerate: `cargo run --release -p stpr-bench -- {args}`.\n\n"
     )
 }
 
