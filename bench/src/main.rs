@@ -90,7 +90,7 @@ fn scenarios(rounds: usize) -> anyhow::Result<()> {
     ];
     let sandbox = stpr_runtime::Sandbox::new()?;
     let llm = stpr::llm::LlmConfig::default();
-    println!("## stpr bench scenarios: sampling + planning + certification at K = 1000, median of {rounds} seeds (predicates from replay, prompting excluded)\n");
+    println!("stpr bench scenarios: sampling + planning + certification at K = 1000, median of {rounds} seeds (predicates from replay, prompting excluded)\n");
     println!("| scenario | outcome | STPR-A* | paper STPR-A* | STPR-RRT* (20,000 it.) | paper STPR-RRT* |");
     println!("| --- | --- | --- | --- | --- | --- |");
     for (stem, paper_a, paper_r) in paper {
@@ -282,7 +282,7 @@ fn sandbox(args: &BenchArgs) -> anyhow::Result<()> {
     let w = median(wasm_ns.clone());
     let n = median(native_ns);
     println!(
-        "## stpr bench sandbox ({} points, median of {} rounds)\n",
+        "stpr bench sandbox ({} points, median of {} rounds)\n",
         pts.len(),
         args.rounds
     );

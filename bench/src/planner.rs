@@ -58,7 +58,9 @@ fn paper_style_clearance() -> anyhow::Result<()> {
         }
         m
     };
-    println!("\n## Soundness on the TurtleBot3 house (R = 0.2 m, A* at 5 cm, (-3,-2) -> (-3,3))\n");
+    println!(
+        "\n### Soundness on the TurtleBot3 house (R = 0.2 m, A* at 5 cm, (-3,-2) -> (-3,3))\n"
+    );
     println!("| obstacles as | status | path length | true clearance of the path |");
     println!("| --- | --- | --- | --- |");
     for k in [100usize, 1000, 10000] {
@@ -117,7 +119,7 @@ const MAPS: [(&str, &str); 5] = [
 ];
 
 fn astar_vs_pathfinding(rounds: usize) -> anyhow::Result<()> {
-    println!("## A* on the MovingAI problems (all 2295, octile, no corner cutting)\n");
+    println!("### A* on the MovingAI problems (all 2295, octile, no corner cutting)\n");
     println!("| map | problems | stpr A* | pathfinding::astar | stpr expansions/s | pathfinding expansions/s | speed-up |");
     println!("| --- | --- | --- | --- | --- | --- | --- |");
     let dir = shared().join("movingai");
@@ -230,7 +232,7 @@ fn index_queries() -> anyhow::Result<()> {
         kd_hits == grid_hits,
         "the indexes disagree: {kd_hits} vs {grid_hits}"
     );
-    println!("## Obstacle index: \"any point within R = 0.2 m\" ({} lattice points of the TurtleBot3 house, 200,000 queries at z = 0.1)\n", cloud.len());
+    println!("### Obstacle index: \"any point within R = 0.2 m\" ({} lattice points of the TurtleBot3 house, 200,000 queries at z = 0.1)\n", cloud.len());
     println!("| index | build | queries/s | ratio |");
     println!("| --- | --- | --- | --- |");
     let qps = |d: Duration| queries.len() as f64 / d.as_secs_f64();
@@ -344,7 +346,7 @@ fn rrtstar_vs_ompl() -> anyhow::Result<()> {
         })
         .collect();
     let ompl = ompl_costs(&budgets, seeds.clone());
-    println!("## RRT* on the 10 x 10 box (obstacle [4,6] x [2,8], optimum {optimum:.5}), mean path length of 5 seeds\n");
+    println!("### RRT* on the 10 x 10 box (obstacle [4,6] x [2,8], optimum {optimum:.5}), mean path length of 5 seeds\n");
     println!("| time budget | stpr RRT* | OMPL 1.5 RRT* |");
     println!("| --- | --- | --- |");
     for (i, t) in budgets.iter().enumerate() {

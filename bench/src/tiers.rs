@@ -51,7 +51,7 @@ pub fn run(points: usize, rounds: usize, eval: bool) -> anyhow::Result<()> {
     // first instance) is not any one predicate's lowering and compiling.
     let sandbox = Sandbox::with_options(SandboxOptions::default())?;
     sandbox.warm_up()?;
-    println!("## stpr bench compiled: ns per point, median of {rounds} rounds of {points} points (one evaluate call each: fresh instance, fuel, deadline and time budget on)\n");
+    println!("stpr bench compiled: ns per point, median of {rounds} rounds of {points} points (one evaluate call each: fresh instance, fuel, deadline and time budget on)\n");
     println!("| predicate | compiled, one-point pass | compiled, two-lane pass | interpreted | python3 | native | compiled (two-lane) vs python3 | lower + compile |");
     println!("| --- | --- | --- | --- | --- | --- | --- | --- |");
     let cases: [(&str, &str, Native); 2] = [
