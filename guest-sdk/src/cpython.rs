@@ -141,7 +141,10 @@ fn int_true_divide(a: &PyObject, b: &PyObject, vm: &VirtualMachine) -> PyResult 
         return Ok(vm.ctx.not_implemented());
     };
     let r = orig(a, b, vm);
-    let Err(e) = &r else { return r };
+    let e = match &r {
+        Ok(q) => return Ok(signed_zero_quotient(q, a, b, vm).unwrap_or_else(|| q.clone())),
+        Err(e) => e,
+    };
     if !e.fast_isinstance(vm.ctx.exceptions.overflow_error) {
         return r;
     }
@@ -160,6 +163,22 @@ fn int_true_divide(a: &PyObject, b: &PyObject, vm: &VirtualMachine) -> PyResult 
             .into());
     }
     r
+}
+
+/// A zero quotient of two ints has the sign of the true quotient (CPython: `0 / -13` and
+/// `1 / -10**400` are -0.0); RustPython gives 0.0. `None`: `q` is not such a zero.
+fn signed_zero_quotient(
+    q: &PyObjectRef,
+    a: &PyObject,
+    b: &PyObject,
+    vm: &VirtualMachine,
+) -> Option<PyObjectRef> {
+    let (x, y) = (a.downcast_ref::<PyInt>()?, b.downcast_ref::<PyInt>()?);
+    if q.downcast_ref::<PyFloat>()?.to_f64() != 0.0 {
+        return None;
+    }
+    let negative = x.as_bigint().is_negative() != y.as_bigint().is_negative();
+    Some(vm.ctx.new_float(if negative { -0.0 } else { 0.0 }).into())
 }
 
 /// `int ** negative int` is float `**` of the two converted (CPython's `long_pow`).

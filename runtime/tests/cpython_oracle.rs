@@ -88,6 +88,16 @@ const CASES: &[(&str, &str, bool)] = &[
         true,
     ),
     (
+        // A zero int quotient has the true quotient's sign: 0 / -13 is -0.0, so atan2
+        // gives pi.
+        "int_zero_quotient_sign",
+        "import math\n\
+         def is_in_constraints_wall(x, y, z):\n\
+         \x20   q = int(0.0 * x) / round(y - 0.5)\n\
+         \x20   return math.atan2(0.0, q) > 1.0 and math.atan2(0.0, 1 / -(10 ** 400)) > 1.0\n",
+        false,
+    ),
+    (
         "round_just_above_half",
         "def is_in_constraints_wall(x, y, z):\n\
          \x20   return round(0.5000000000000001 + 0.0 * x) == 1 and round(-0.5000000000000001 + 0.0 * y) == -1\n",
