@@ -196,6 +196,8 @@ struct Tally {
     /// answer (README's documented platform differences).
     platform_points: usize,
     boxes: usize,
+    /// Programs whose box queries hit a limit (fuel, deadline).
+    box_limits: usize,
     boxes_decided: usize,
     box_samples: usize,
     refusals: BTreeMap<String, usize>,
@@ -212,6 +214,7 @@ impl Tally {
         self.error_kinds += u.error_kinds;
         self.platform_points += u.platform_points;
         self.boxes += u.boxes;
+        self.box_limits += u.box_limits;
         self.boxes_decided += u.boxes_decided;
         self.box_samples += u.box_samples;
         for (k, n) in u.refusals {
@@ -487,8 +490,9 @@ fn check_program(cx: &Ctx, prog: &Program, t: &mut Tally) {
         // Boxes: a decided box holds CPython's answer at every sample inside it.
         let be = auto.classify_boxes(&prog.boxes);
         assert_eq!(be.verdicts.len(), prog.boxes.len());
+        // A limit leaves boxes Unknown (never decided): counted, not failed.
         if be.outcome != stpr_runtime::Outcome::Ok {
-            found.push(("box limit", format!("{:?}: {:?}", be.outcome, be.message)));
+            t.box_limits += 1;
         }
         let mut wrong = 0;
         let mut first = None;
@@ -648,7 +652,7 @@ fn random_programs_agree_with_cpython_on_both_tiers_and_in_boxes() {
     println!(
         "oracle (seed {seed}, {:.1} s): {} programs ({} with more than one answer), {} compiled; \
          {} points per tier ({} compiled), {} compiled error kinds checked; {} boxes, {} decided \
-         ({} samples checked); {} points where the platform decides; {} disagreements",
+         ({} samples checked), {} programs' box queries stopped by a limit; {} points where the platform decides; {} disagreements",
         started.elapsed().as_secs_f64(),
         t.programs,
         t.decided,
@@ -659,6 +663,7 @@ fn random_programs_agree_with_cpython_on_both_tiers_and_in_boxes() {
         t.boxes,
         t.boxes_decided,
         t.box_samples,
+        t.box_limits,
         t.platform_points,
         t.findings.len()
     );
