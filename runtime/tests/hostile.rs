@@ -632,7 +632,7 @@ fn deep_nesting_on_a_small_thread_does_not_crash_the_host() {
 fn a_call_never_outlives_its_deadline_whatever_its_traps_cost() {
     // A slow module body and a point that always traps: a call's new instances (after
     // each trap) must come out of its deadline. (The reload path, which repeats the
-    // body, is tested in predicate.rs; here new instances come from the post-load
+    // body, is tested in runtime/src/predicate/; here new instances come from the post-load
     // image.) The deadline is four loads, at least 500 ms; 40 traps at 400 M fuel each
     // take several seconds.
     let src = "n = 0\nfor i in range(300000):\n    n += i\ndef is_in_constraints_o(x, y, z):\n    while True:\n        pass\n";
