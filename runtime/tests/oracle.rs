@@ -45,6 +45,9 @@ use stpr_runtime::{
     BoxVerdict, PointError, Predicate, Sandbox, SandboxOptions, Tier, TierUsed, Verdict,
 };
 
+mod common;
+use common::verdict_code as code;
+
 const DEFAULT_SEED: u64 = 1;
 const DEFAULT_PROGRAMS: usize = 500;
 
@@ -121,17 +124,6 @@ fn read_program(dir: &Path, name: &str) -> Program {
         spans,
         cpy,
         exc,
-    }
-}
-
-/// run_python.py's codes; 9 for a limit or trap (never CPython's answer here).
-fn code(v: &Verdict) -> u8 {
-    match v {
-        Verdict::Allowed => 0,
-        Verdict::Forbidden => 1,
-        Verdict::Error(PointError::Raised) => 2,
-        Verdict::Error(PointError::NotBool) => 3,
-        Verdict::Error(_) => 9,
     }
 }
 
