@@ -1646,7 +1646,7 @@ fn every_interval_rule_contains_cpython() {
     }
     table_at.push(lines.len());
     let scale = env_u64("STPR_RULES_SCALE", 1) as usize;
-    let mut g = Rng(0x5eed_1e55_0f_c0de ^ env_u64("STPR_RULES_SEED", 0));
+    let mut g = Rng(0x005e_ed1e_550f_c0de ^ env_u64("STPR_RULES_SEED", 0));
     let mut boxes = Vec::new();
     for (n, o) in ops.iter().enumerate() {
         let pools: Vec<Vec<f64>> = o

@@ -499,7 +499,7 @@ fn min_max<'a>(fx: &mut Fx<'a, '_>, is_max: bool, args: Vec<Lv<'a>>) -> R<Lv<'a>
     for it in items {
         scalars.push(scalar(fx, it)?);
     }
-    let ty = unify_minmax(fx, &mut scalars)?;
+    let ty = unify_minmax(fx, &scalars)?;
     let mut best = scalars[0].clone();
     for s in &scalars[1..] {
         let op = if is_max { CmpOp::Gt } else { CmpOp::Lt };

@@ -71,10 +71,9 @@ fn a_predicate_too_large_to_compile_runs_interpreted_and_says_why() {
         .and_then(|r| r.split(' ').next())
         .and_then(|n| n.parse().ok())
         .expect("the cap is named");
-    assert!(
-        cap < MAX_COMPILED_OPERATORS && cap <= 1_000_000_000 / COMPILE_NANOS_PER_OPERATOR,
-        "{why}"
-    );
+    // What one second pays for, below the fixed cap.
+    assert!(cap <= 1_000_000_000 / COMPILE_NANOS_PER_OPERATOR, "{why}");
+    assert!(cap < MAX_COMPILED_OPERATORS, "{why}");
 }
 
 #[test]

@@ -775,7 +775,7 @@ fn check_chunk(sb: &Sandbox, name: &str, cases: &[String], kw: bool, part: usize
             break;
         }
         let v = at(&mut p, &off, tol as f64, false);
-        if v.iter().any(|v| *v == Verdict::Forbidden) {
+        if v.contains(&Verdict::Forbidden) {
             t.worst = t.worst.max(tol);
         }
         off = off

@@ -392,7 +392,7 @@ impl<'a, 'g> Fx<'a, 'g> {
         if scalars.is_empty() {
             return Ok(self.raise_now(ErrKind::Value));
         }
-        let ty = builtins::unify_minmax(self, &mut scalars)?;
+        let ty = builtins::unify_minmax(self, &scalars)?;
         let best = self.slot(ty.ir())?;
         let have = self.slot(Ty::Bool)?;
         self.emit(IStmt::Set(have, Expr::B(false)));
