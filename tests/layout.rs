@@ -1,5 +1,6 @@
-//! The shape of the code, checked: only the command line knows clap or prints, and
-//! the planner knows nothing of wasm or LLMs.
+//! The shape of the code, checked: only the command line knows clap or prints, the
+//! planner knows nothing of wasm or LLMs, the IR nothing of the parser, the sandbox
+//! or the planner, and the lowering nothing of the sandbox or the planner.
 
 use std::path::{Path, PathBuf};
 
@@ -49,7 +50,7 @@ fn only_the_cli_knows_clap() {
         "clap outside src/cli and main.rs:\n{}",
         bad.join("\n")
     );
-    for lib in ["runtime/src", "planner/src"] {
+    for lib in ["runtime/src", "planner/src", "ir/src", "lower/src"] {
         let bad = offenders(lib, &["clap"], &|_| false);
         assert!(bad.is_empty(), "clap in a library:\n{}", bad.join("\n"));
     }
@@ -60,7 +61,7 @@ fn only_the_cli_prints() {
     let cli = root().join("src/cli");
     let main = root().join("src/main.rs");
     let words = ["println!", "print!(", "eprintln!", "eprint!("];
-    for dir in ["src", "runtime/src", "planner/src"] {
+    for dir in ["src", "runtime/src", "planner/src", "ir/src", "lower/src"] {
         let bad = offenders(dir, &words, &|f| f.starts_with(&cli) || f == main);
         assert!(
             bad.is_empty(),
@@ -86,5 +87,45 @@ fn the_planner_knows_nothing_of_wasm_or_llms() {
     assert!(
         !runtime.contains("stpr-planner"),
         "runtime depends on the planner"
+    );
+}
+
+/// `crate`'s sources and manifest mention none of `words` (a crate name's `-` form in
+/// the manifest).
+fn knows_nothing_of(crate_dir: &str, words: &[&str]) {
+    let bad = offenders(&format!("{crate_dir}/src"), words, &|_| false);
+    assert!(bad.is_empty(), "{}", bad.join("\n"));
+    let manifest = std::fs::read_to_string(root().join(crate_dir).join("Cargo.toml")).unwrap();
+    for w in words {
+        assert!(
+            !manifest.contains(&w.replace('_', "-")),
+            "{crate_dir} depends on {w}"
+        );
+    }
+}
+
+#[test]
+fn the_ir_knows_nothing_of_the_parser_the_sandbox_or_the_planner() {
+    // The IR is what the host receives untrusted: it must not need what made it.
+    knows_nothing_of(
+        "ir",
+        &[
+            "ruff_",
+            "rustpython",
+            "wasmtime",
+            "reqwest",
+            "stpr_runtime",
+            "stpr_planner",
+            "stpr_lower",
+        ],
+    );
+}
+
+#[test]
+fn the_lowering_knows_nothing_of_the_sandbox_or_the_planner() {
+    // It runs inside the interval guest; only the IR joins it to the host.
+    knows_nothing_of(
+        "lower",
+        &["wasmtime", "reqwest", "stpr_runtime", "stpr_planner"],
     );
 }
