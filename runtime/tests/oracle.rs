@@ -28,8 +28,8 @@
 //! disagreed). The default run is CI-sized. A longer one, or a replay of saved programs:
 //!
 //! ```text
-//! STPR_ORACLE_SEED=7 STPR_ORACLE_PROGRAMS=5000 cargo test --release -p stpr-runtime --test oracle -- --nocapture
-//! STPR_ORACLE_SOURCES=target/tmp/oracle-failures/seed-7 STPR_ORACLE_SEED=7 cargo test --release -p stpr-runtime --test oracle -- --nocapture
+//! STPR_ORACLE_SEED=7 STPR_ORACLE_PROGRAMS=5000 cargo test --release --workspace --test oracle -- --nocapture
+//! STPR_ORACLE_SOURCES=target/tmp/oracle-failures/seed-7 STPR_ORACLE_SEED=7 cargo test --release --workspace --test oracle -- --nocapture
 //! ```
 //!
 //! (a replay uses the same seed, so each saved program gets the same points and boxes).
