@@ -24,6 +24,8 @@ impl Predicate {
     ) -> Result<Predicate, Rejected> {
         let started = Instant::now();
         let limits = sandbox.limits().clone();
+        // The whole load, its translation check included, ends by this.
+        let load_deadline = started + limits.deadline.min(limits.predicate_time);
         let mut audit = Audit {
             function: String::new(),
             source_sha256: hex::encode(Sha256::digest(source.as_bytes())),
@@ -85,7 +87,7 @@ impl Predicate {
         } else {
             let budget = LoadBudget {
                 fuel: limits.fuel_load,
-                deadline: started + limits.deadline.min(limits.predicate_time),
+                deadline: load_deadline,
             };
             on_guest_stack(&limits, || {
                 // The interpreted load is what says the source is a valid predicate, it
@@ -186,7 +188,7 @@ impl Predicate {
                     kept_output: String::new(),
                 };
                 if p.compiled.is_some() {
-                    p.check_translation();
+                    p.check_translation(load_deadline);
                 }
                 let keep = translation.is_none();
                 if let (Some(c), true, Ok(mut kept)) =

@@ -8,15 +8,17 @@ impl Predicate {
     /// [`translation_probes`]; on any difference the predicate runs interpreted and
     /// `tier_reason` names the point. Points where either tier hit a limit prove
     /// nothing and are skipped. The probes are part of the load: their time counts,
-    /// their verdicts do not.
-    pub(super) fn check_translation(&mut self) {
+    /// their verdicts do not, and the interpreter answers them by the load's deadline
+    /// (`load_deadline`), not by a call's of its own.
+    pub(super) fn check_translation(&mut self, load_deadline: Instant) {
         let started = Instant::now();
         let probes = translation_probes(self.info.bbox);
         let limits = self.sandbox.limits().clone();
         let saved = (self.audit.clone(), self.fuel_samples.mark(), self.spent);
         let answers = on_guest_stack(&limits, || {
             let compiled = self.evaluate_compiled(&probes);
-            let call = CallDeadline::new(&limits, self.spent, Instant::now());
+            let mut call = CallDeadline::new(&limits, self.spent, Instant::now());
+            call.at = call.at.min(load_deadline);
             let interpreted = self.uncounted_interpreted(&probes, &call);
             (compiled.verdicts, interpreted.verdicts)
         });
