@@ -230,11 +230,12 @@ pub fn plan(problem: &GridProblem, checker: &ClearanceChecker) -> PlanStatus {
     };
     let success = |id: usize| (lat.point(lat.cell(id)) - goal).norm() <= tol;
     let deadline = problem.time_budget.map(|t| started + t);
-    let outcome = astar(n, start_id, successors, heuristic, success, deadline);
+    let outcome = astar(n, &[start_id], successors, heuristic, success, deadline);
     let stats = |expanded: usize, generated: usize| Stats {
         expansions: expanded,
         nodes: generated,
         seconds: secs(started.elapsed()),
+        stopped_by: None,
     };
     match outcome {
         Outcome::Found {

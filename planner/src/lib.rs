@@ -16,7 +16,6 @@
 pub mod astar;
 pub mod body;
 pub mod cells;
-pub mod certificate;
 pub mod certified;
 mod footprint;
 pub mod geometry;
@@ -24,6 +23,7 @@ pub mod index;
 pub mod movingai;
 pub mod region;
 pub mod rrtstar;
+pub mod sampled_certificate;
 pub mod sampling;
 pub mod search;
 pub mod shape;

@@ -152,7 +152,7 @@ impl GridMap {
         };
         match astar(
             w * self.height,
-            start.1 * w + start.0,
+            &[start.1 * w + start.0],
             |n, out| self.successors(n, out),
             octile,
             |n| n == gid,

@@ -22,8 +22,11 @@ pub struct RrtStarConfig {
     pub goal_bias: f64,
     /// Stop after this many iterations ([`PlanStatus::NoPathWithinBudget`] if none found).
     pub max_iterations: usize,
-    /// Stop after this long ([`PlanStatus::Timeout`]).
+    /// Stop after this long ([`PlanStatus::Timeout`] if none found).
     pub time_budget: Option<Duration>,
+    /// Stop once a path is found and its cost has stopped improving: see
+    /// [`Convergence`]. `None` runs the whole iteration budget.
+    pub convergence: Option<Convergence>,
     /// Seed of the sampler: same seed, same tree.
     pub seed: u64,
     /// Multiplies the theory's minimum gamma (OMPL's default is 1.1).
@@ -32,6 +35,29 @@ pub struct RrtStarConfig {
     pub dims: usize,
 }
 
+/// RRT*'s stopping rule: the best path's cost has improved by less than `relative` (a
+/// fraction of it) over the last `window` iterations. The cost is looked at every
+/// [`CONVERGENCE_STRIDE`] iterations.
+#[derive(Clone, Copy, Debug)]
+pub struct Convergence {
+    /// Iterations without enough improvement before stopping.
+    pub window: usize,
+    /// The improvement that counts, as a fraction of the best cost.
+    pub relative: f64,
+}
+
+impl Default for Convergence {
+    fn default() -> Self {
+        Convergence {
+            window: 5_000,
+            relative: 0.001,
+        }
+    }
+}
+
+/// Iterations between looks at the best cost (and at the clock).
+pub const CONVERGENCE_STRIDE: usize = 256;
+
 impl Default for RrtStarConfig {
     fn default() -> Self {
         RrtStarConfig {
@@ -39,6 +65,7 @@ impl Default for RrtStarConfig {
             goal_bias: 0.05,
             max_iterations: 20_000,
             time_budget: None,
+            convergence: Some(Convergence::default()),
             seed: 0,
             rewire_factor: 1.1,
             dims: 2,
@@ -213,13 +240,29 @@ pub fn plan_in(
     let mut goal_nodes: Vec<u32> = Vec::new();
     let mut near = Vec::new();
     let mut iterations = 0;
-    let mut timed_out = false;
+    let mut stopped_by = "iteration_budget";
+    // (best cost when it last improved enough, at which iteration)
+    let mut last_gain = (f64::INFINITY, 0usize);
 
     while iterations < cfg.max_iterations {
         iterations += 1;
-        if iterations % 256 == 0 && cfg.time_budget.is_some_and(|t| started.elapsed() >= t) {
-            timed_out = true;
-            break;
+        if iterations % CONVERGENCE_STRIDE == 0 {
+            if cfg.time_budget.is_some_and(|t| started.elapsed() >= t) {
+                stopped_by = "time_budget";
+                break;
+            }
+            if let Some(rule) = cfg.convergence {
+                let best = goal_nodes
+                    .iter()
+                    .map(|&g| cost[g as usize])
+                    .fold(f64::INFINITY, f64::min);
+                if best < last_gain.0 * (1.0 - rule.relative) {
+                    last_gain = (best, iterations);
+                } else if best.is_finite() && iterations - last_gain.1 >= rule.window {
+                    stopped_by = "cost_converged";
+                    break;
+                }
+            }
         }
         let target = if r.random::<f64>() < cfg.goal_bias {
             problem.goal
@@ -302,6 +345,7 @@ pub fn plan_in(
         expansions: iterations,
         nodes: nodes.len(),
         seconds: secs(started.elapsed()),
+        stopped_by: Some(stopped_by),
     };
     // The best goal node, counting the last hop to the exact goal when it is free.
     let best = goal_nodes
@@ -331,7 +375,7 @@ pub fn plan_in(
                 stats,
             })
         }
-        None if timed_out => PlanStatus::Timeout { stats },
+        None if stopped_by == "time_budget" => PlanStatus::Timeout { stats },
         None => PlanStatus::NoPathWithinBudget { stats },
     }
 }

@@ -9,7 +9,7 @@
 //! // A line 0 - 1 - 2 - 3 with unit costs.
 //! let out = astar(
 //!     4,
-//!     0,
+//!     &[0],
 //!     |n, succ| { if n > 0 { succ.push((n - 1, 1.0)) } if n < 3 { succ.push((n + 1, 1.0)) } },
 //!     |n| (3 - n) as f64,
 //!     |n| n == 3,
@@ -148,21 +148,22 @@ thread_local! {
     };
 }
 
-/// A* from `start` over nodes `0..n`. `successors(node, out)` pushes `(next, cost)`.
+/// A* from any of `starts` (each at cost 0) over nodes `0..n`, to the first node where
+/// `success` holds. `successors(node, out)` pushes `(next, cost)`.
 pub fn astar(
     n: usize,
-    start: usize,
+    starts: &[usize],
     mut successors: impl FnMut(usize, &mut Vec<(usize, f64)>),
     heuristic: impl Fn(usize) -> f64,
     success: impl Fn(usize) -> bool,
     deadline: Option<Instant>,
 ) -> Outcome {
-    assert!(n < u32::MAX as usize && start < n);
+    assert!(n < u32::MAX as usize && starts.iter().all(|&s| s < n));
     SCRATCH.with(|s| match s.try_borrow_mut() {
         Ok(mut s) => search(
             &mut s,
             n,
-            start,
+            starts,
             &mut successors,
             &heuristic,
             &success,
@@ -180,7 +181,7 @@ pub fn astar(
             search(
                 &mut own,
                 n,
-                start,
+                starts,
                 &mut successors,
                 &heuristic,
                 &success,
@@ -193,7 +194,7 @@ pub fn astar(
 fn search(
     s: &mut Scratch,
     n: usize,
-    start: usize,
+    starts: &[usize],
     successors: &mut impl FnMut(usize, &mut Vec<(usize, f64)>),
     heuristic: &impl Fn(usize) -> f64,
     success: &impl Fn(usize) -> bool,
@@ -202,14 +203,16 @@ fn search(
     s.begin(n);
     let mut open = BinaryHeap::new();
     let mut succ = Vec::with_capacity(26);
-    s.touch(start);
-    s.g[start] = 0.0;
-    open.push(Entry {
-        f: f_key(heuristic(start)),
-        g: 0.0,
-        node: start as u32,
-    });
-    let (mut expanded, mut generated) = (0usize, 1usize);
+    for &start in starts {
+        s.touch(start);
+        s.g[start] = 0.0;
+        open.push(Entry {
+            f: f_key(heuristic(start)),
+            g: 0.0,
+            node: start as u32,
+        });
+    }
+    let (mut expanded, mut generated) = (0usize, starts.len());
     while let Some(Entry { g: gn, node, .. }) = open.pop() {
         let node = node as usize;
         if s.closed[node] || gn > s.g[node] {

@@ -16,6 +16,10 @@ pub struct Stats {
     pub nodes: usize,
     /// Wall-clock time.
     pub seconds: f64,
+    /// What ended a search that could have gone on (RRT*: `iteration_budget`,
+    /// `time_budget` or `cost_converged`); absent when the search ran to its end.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stopped_by: Option<&'static str>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -73,6 +77,17 @@ impl PlanStatus {
             PlanStatus::Timeout { .. } => "timeout",
             PlanStatus::InvalidStart { .. } => "invalid_start",
             PlanStatus::InvalidGoal { .. } => "invalid_goal",
+        }
+    }
+
+    /// What the search cost, when it ran.
+    pub fn stats(&self) -> Option<&Stats> {
+        match self {
+            PlanStatus::Found(p) => Some(&p.stats),
+            PlanStatus::Infeasible { stats }
+            | PlanStatus::NoPathWithinBudget { stats }
+            | PlanStatus::Timeout { stats } => Some(stats),
+            PlanStatus::InvalidStart { .. } | PlanStatus::InvalidGoal { .. } => None,
         }
     }
 

@@ -826,3 +826,63 @@ fn static_walls_block_the_cylinder_so_a_narrow_door_is_proved_closed() {
         }
     }
 }
+
+/// The budgets hold: with a cell budget too small for a narrow gap the answer is
+/// undecided naming the cell budget, and the decomposition never has more leaves than
+/// the budget; with no time at all it is undecided naming the time budget after the
+/// first round. With the budgets lifted the same problem is found (2R + 5 mm gap).
+#[test]
+fn the_cell_and_time_budgets_are_honoured_and_named() {
+    let w = 2.0 * R + 0.005;
+    let south = Slab([2.8, 3.2, 0.0, 1.5 - w / 2.0, -5.0, 5.0]);
+    let north = Slab([2.8, 3.2, 1.5 + w / 2.0, 3.0, -5.0, 5.0]);
+    let run = |c: &CertifiedConfig| {
+        let (mut a, mut b) = (south.region("south"), north.region("north"));
+        plan(
+            [0.0, 6.0, 0.0, 3.0],
+            &[],
+            &mut [&mut a, &mut b],
+            sphere(),
+            (1.0, 1.5),
+            (5.0, 1.5),
+            c,
+        )
+    };
+    let open = run(&cfg(0.001));
+    assert_eq!(open.status.name(), "found", "{:?}", open.stats);
+    let needed = open.stats.cells;
+    for max_cells in [needed / 4, needed / 2, needed - 4] {
+        let r = run(&CertifiedConfig {
+            max_cells,
+            ..cfg(0.001)
+        });
+        assert!(
+            r.stats.cells <= max_cells,
+            "{} > {max_cells}",
+            r.stats.cells
+        );
+        match &r.status {
+            CertifiedStatus::Undecided { reason, .. } => {
+                assert!(reason.contains("cell budget"), "{reason}");
+                // The budget was used, not given up early: another split would not fit.
+                assert!(
+                    r.stats.cells + 3 > max_cells,
+                    "{} of {max_cells}",
+                    r.stats.cells
+                );
+            }
+            // Splitting fewer cells per round can reach a proof with fewer leaves.
+            CertifiedStatus::Found { .. } => assert!(r.stats.cells <= max_cells),
+            other => panic!("{other:?}"),
+        }
+    }
+    let r = run(&CertifiedConfig {
+        time_limit: Duration::ZERO,
+        ..cfg(0.001)
+    });
+    let CertifiedStatus::Undecided { reason, .. } = &r.status else {
+        panic!("{:?}", r.status.name())
+    };
+    assert!(reason.contains("time budget"), "{reason}");
+    assert_eq!(r.stats.rounds, 1);
+}

@@ -101,6 +101,74 @@ fn rrtstar_reaches_the_known_optimum_within_two_percent() {
     assert_eq!(again.plan().unwrap().length, plan.length);
 }
 
+/// The stopping rule: with convergence on, RRT* stops once the best cost has gained
+/// less than the set fraction over the window (well before a large iteration budget),
+/// says so, and the path is still near the optimum; with it off, it runs every
+/// iteration and says the budget stopped it.
+#[test]
+fn rrtstar_stops_when_the_cost_has_converged_and_says_what_stopped_it() {
+    let checker = box_world(0.0, 0.02, &[wall(4.0, 6.0, 2.0, 8.0)]);
+    let problem = RrtProblem {
+        start: Point::new(1.0, 5.0, 0.0),
+        goal: Point::new(9.0, 5.0, 0.0),
+        goal_tolerance: 0.1,
+        bounds: Aabb::from_bounds([0.0, 10.0, 0.0, 10.0, 0.0, 0.0]),
+    };
+    let rule = rrtstar::Convergence {
+        window: 3_000,
+        relative: 0.001,
+    };
+    let converging = RrtStarConfig {
+        step: 1.0,
+        max_iterations: 400_000,
+        seed: 7,
+        convergence: Some(rule),
+        ..Default::default()
+    };
+    let PlanStatus::Found(plan) = rrtstar::plan(&problem, &converging, &checker) else {
+        panic!("no path")
+    };
+    assert_eq!(plan.stats.stopped_by, Some("cost_converged"));
+    assert!(
+        plan.stats.expansions < 400_000,
+        "{} iterations",
+        plan.stats.expansions
+    );
+    assert!(plan.stats.expansions >= rule.window);
+    // The optimum for a point robot (solved by hand): 6 sqrt 2 + 2.
+    let optimum = 6.0 * 2f64.sqrt() + 2.0;
+    assert!(plan.length >= optimum - 1e-6 && plan.length <= optimum * 1.05);
+
+    let fixed = RrtStarConfig {
+        max_iterations: 4_000,
+        convergence: None,
+        ..converging
+    };
+    let PlanStatus::Found(plan) = rrtstar::plan(&problem, &fixed, &checker) else {
+        panic!("no path")
+    };
+    assert_eq!(plan.stats.stopped_by, Some("iteration_budget"));
+    assert_eq!(plan.stats.expansions, 4_000);
+
+    // No path at all: the rule never fires, the budget ends the search.
+    let walled = box_world(0.0, 0.02, &[wall(7.0, 7.5, 0.0, 10.0)]);
+    let s = rrtstar::plan(
+        &problem,
+        &RrtStarConfig {
+            max_iterations: 10_000,
+            ..converging
+        },
+        &walled,
+    );
+    let PlanStatus::NoPathWithinBudget { stats } = s else {
+        panic!("{}", s.name())
+    };
+    assert_eq!(
+        (stats.expansions, stats.stopped_by),
+        (10_000, Some("iteration_budget"))
+    );
+}
+
 #[test]
 fn a_walled_in_goal_is_proved_infeasible_and_rrtstar_never_finds_it() {
     let cage = [

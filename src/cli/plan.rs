@@ -32,6 +32,13 @@ pub struct PlanArgs {
     /// Certified mode: cells are not split below this side (m).
     #[arg(long, default_value_t = defaults::MIN_CELL, value_parser = positive)]
     pub min_cell: f64,
+    /// Certified mode: the most cells the decomposition may have; past it the answer
+    /// is undecided.
+    #[arg(long, default_value_t = defaults::MAX_CELLS, value_parser = at_least_one)]
+    pub max_cells: usize,
+    /// Certified mode: seconds before the answer is undecided.
+    #[arg(long, default_value_t = defaults::CERTIFIED_TIME_S, value_parser = positive)]
+    pub time_limit: f64,
     /// Points sampled per constraint region (the paper's K; sampled mode).
     #[arg(long, default_value_t = defaults::K, value_parser = at_least_one)]
     pub k: usize,
@@ -84,6 +91,8 @@ impl From<&PlanArgs> for PlanOptions {
             body: a.body,
             sampling: a.sampling,
             min_cell: a.min_cell,
+            max_cells: a.max_cells,
+            time_limit: a.time_limit,
         }
     }
 }
@@ -173,6 +182,9 @@ fn summary(r: &PlanReport) -> String {
     }
     if r.mode == PlanMode::Sampled {
         s += &format!("  clouds: {}; refinements {}\n", clouds(r), r.refinements);
+    }
+    if let Some(why) = r.stopped_by {
+        s += &format!("  search stopped by: {}\n", why.replace('_', " "));
     }
     s += &format!(
         "  expected {:?}: {}\n",

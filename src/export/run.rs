@@ -2,9 +2,9 @@
 
 use std::path::Path;
 
-use stpr_planner::certificate::layers;
 use stpr_planner::geometry::Point;
 use stpr_planner::region::{Region, ShapeRegion};
+use stpr_planner::sampled_certificate::layers;
 use stpr_planner::sampling::rejection_sample;
 use stpr_planner::world::World;
 

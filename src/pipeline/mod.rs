@@ -149,6 +149,10 @@ pub struct PlanOptions {
     pub sampling: Sampling,
     /// Certified mode: cells are not split below this side (metres).
     pub min_cell: f64,
+    /// Certified mode: the most cells (quadtree leaves) the decomposition may have.
+    pub max_cells: usize,
+    /// Certified mode: seconds before the answer is undecided.
+    pub time_limit: f64,
 }
 
 impl Default for PlanOptions {
@@ -164,6 +168,8 @@ impl Default for PlanOptions {
             body: None,
             sampling: Sampling::Auto,
             min_cell: defaults::MIN_CELL,
+            max_cells: defaults::MAX_CELLS,
+            time_limit: defaults::CERTIFIED_TIME_S,
         }
     }
 }
@@ -230,6 +236,7 @@ pub fn run(
         static_shapes: world.collisions.len(),
         clouds: Vec::new(),
         expansions: 0,
+        stopped_by: None,
         timings: Timings::default(),
         audits: Vec::new(),
         warnings: Vec::new(),
@@ -295,6 +302,7 @@ fn run_certified(
         Some(plan) => plan.stats.expansions,
         None => proved.stats.rounds,
     };
+    report.stopped_by = proved.rrt.as_ref().and_then(|p| p.stats.stopped_by);
     report.cells = Some(proved.stats);
     report.certificate = proved.certificate.map(PathCertificate::Proof);
     report.timings.planning = proved.planning;
@@ -347,6 +355,7 @@ fn run_sampled(
     report.refinements = refined.refinements;
     report.clouds = cloud_reports;
     report.expansions = refined.expansions;
+    report.stopped_by = refined.status.stats().and_then(|s| s.stopped_by);
     report.timings.planning = refined.planning;
     report.timings.certification = refined.certification;
     report.cloud_points = clouds;

@@ -80,8 +80,8 @@ pub fn plan_proved(
     let statics = world.statics(problem.body, problem.height);
     let cfg = CertifiedConfig {
         min_cell: opts.min_cell,
-        max_cells: defaults::MAX_CELLS,
-        time_limit: Duration::from_secs_f64(defaults::CERTIFIED_TIME_S),
+        max_cells: opts.max_cells,
+        time_limit: Duration::from_secs_f64(opts.time_limit),
         ..Default::default()
     };
     let t = Instant::now();

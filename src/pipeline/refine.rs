@@ -4,8 +4,8 @@
 
 use std::time::Instant;
 
-use stpr_planner::certificate::{certify_path, Certificate};
 use stpr_planner::geometry::Point;
+use stpr_planner::sampled_certificate::{certify_path, Certificate};
 use stpr_planner::status::PlanStatus;
 use stpr_planner::world::World;
 

@@ -2,9 +2,9 @@
 
 use serde::Serialize;
 use stpr_planner::body::Body;
-use stpr_planner::certificate::Certificate;
 use stpr_planner::certified::{CertifiedStats, CertifiedStatus, SweptCertificate};
 use stpr_planner::geometry::{Aabb, Point};
+use stpr_planner::sampled_certificate::Certificate;
 use stpr_planner::status::PlanStatus;
 use stpr_runtime::Audit;
 
@@ -99,6 +99,10 @@ pub struct PlanReport {
     pub clouds: Vec<CloudReport>,
     /// Expansions (A*) or iterations (RRT*) over all rounds.
     pub expansions: usize,
+    /// What ended the last search before its end (RRT*: `iteration_budget`,
+    /// `time_budget` or `cost_converged`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stopped_by: Option<&'static str>,
     /// Seconds per stage.
     pub timings: Timings,
     /// One per predicate: what it cost and how it ended.
