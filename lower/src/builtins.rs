@@ -4,20 +4,24 @@
 use ruff_python_ast::{self as ast, CmpOp, Stmt};
 use stpr_ir::{BinOp, ErrKind, Expr, Fun, Stmt as IStmt, UnOp};
 
-use crate::func::{as_int, fold, Fx, Options};
-use crate::value::{Lv, Modu, PyTy, Scalar};
-use crate::{NotCompiled, R};
+use crate::func::{as_int, fold, FnLowering, Options};
+use crate::value::{PyModule, PyTy, Scalar, Value};
+use crate::{LowerResult, NotCompiled};
 
 const TWO63: f64 = 9_223_372_036_854_775_808.0;
 
 /// The names an import statement binds.
-pub(crate) fn import<'a>(s: &Stmt, opts: &Options, line: u32) -> R<Vec<(String, Lv<'a>)>> {
+pub(crate) fn import<'a>(
+    s: &Stmt,
+    opts: &Options,
+    line: u32,
+) -> LowerResult<Vec<(String, Value<'a>)>> {
     let refuse = |reason: String| Err(NotCompiled { reason, line });
-    let module = |name: &str| -> Result<Modu, String> {
+    let module = |name: &str| -> Result<PyModule, String> {
         match name {
-            "math" => Ok(Modu::Math),
-            "numpy" if opts.numpy => Ok(Modu::Numpy),
-            "numpy.linalg" if opts.numpy => Ok(Modu::Linalg),
+            "math" => Ok(PyModule::Math),
+            "numpy" if opts.numpy => Ok(PyModule::Numpy),
+            "numpy.linalg" if opts.numpy => Ok(PyModule::Linalg),
             "numpy" | "numpy.linalg" => Err("numpy (turned off for this tier)".into()),
             other => Err(format!("import of {other}")),
         }
@@ -32,11 +36,11 @@ pub(crate) fn import<'a>(s: &Stmt, opts: &Options, line: u32) -> R<Vec<(String, 
                     Err(e) => return refuse(e),
                 };
                 match &a.asname {
-                    Some(n) => out.push((n.id.as_str().to_owned(), Lv::Module(m))),
+                    Some(n) => out.push((n.id.as_str().to_owned(), Value::Module(m))),
                     // `import numpy.linalg` binds `numpy`.
                     None => out.push((
                         full.split('.').next().unwrap_or(full).to_owned(),
-                        Lv::Module(module(full.split('.').next().unwrap_or(full)).unwrap_or(m)),
+                        Value::Module(module(full.split('.').next().unwrap_or(full)).unwrap_or(m)),
                     )),
                 }
             }
@@ -58,7 +62,7 @@ pub(crate) fn import<'a>(s: &Stmt, opts: &Options, line: u32) -> R<Vec<(String, 
                     return refuse("from ... import *".into());
                 }
                 let v = module_attr(m, n);
-                if let Lv::Unsupported(_) = v {
+                if let Value::Unsupported(_) = v {
                     return refuse(format!(
                         "{n} from {} is outside the compiled subset",
                         mname.id.as_str()
@@ -75,7 +79,7 @@ pub(crate) fn import<'a>(s: &Stmt, opts: &Options, line: u32) -> R<Vec<(String, 
     Ok(out)
 }
 
-pub(crate) fn builtin<'a>(name: &str) -> Option<Lv<'a>> {
+pub(crate) fn builtin<'a>(name: &str) -> Option<Value<'a>> {
     const NAMES: &[&str] = &[
         "abs",
         "min",
@@ -94,7 +98,7 @@ pub(crate) fn builtin<'a>(name: &str) -> Option<Lv<'a>> {
         "all",
     ];
     if let Some(n) = NAMES.iter().find(|n| **n == name) {
-        return Some(Lv::Builtin(n));
+        return Some(Value::Builtin(n));
     }
     const KNOWN: &[&str] = &[
         "print",
@@ -135,23 +139,23 @@ pub(crate) fn builtin<'a>(name: &str) -> Option<Lv<'a>> {
     ];
     KNOWN
         .contains(&name)
-        .then(|| Lv::Unsupported(format!("builtin {name}")))
+        .then(|| Value::Unsupported(format!("builtin {name}")))
 }
 
-fn module_attr<'a>(m: Modu, attr: &str) -> Lv<'a> {
+fn module_attr<'a>(m: PyModule, attr: &str) -> Value<'a> {
     // numpy's pi, e, inf and nan are Python floats, not float64.
-    let f = |v: f64| Lv::S(Scalar::new(PyTy::Float, Expr::F(v)));
+    let f = |v: f64| Value::Scalar(Scalar::new(PyTy::Float, Expr::F(v)));
     use std::f64::consts;
     match (m, attr) {
-        (Modu::Math | Modu::Numpy, "pi") => f(consts::PI),
-        (Modu::Math | Modu::Numpy, "e") => f(consts::E),
-        (Modu::Math, "tau") => f(consts::TAU),
-        (Modu::Math | Modu::Numpy, "inf") => f(f64::INFINITY),
-        (Modu::Math | Modu::Numpy, "nan") => f(f64::NAN),
-        (Modu::Numpy, "linalg") => Lv::Module(Modu::Linalg),
+        (PyModule::Math | PyModule::Numpy, "pi") => f(consts::PI),
+        (PyModule::Math | PyModule::Numpy, "e") => f(consts::E),
+        (PyModule::Math, "tau") => f(consts::TAU),
+        (PyModule::Math | PyModule::Numpy, "inf") => f(f64::INFINITY),
+        (PyModule::Math | PyModule::Numpy, "nan") => f(f64::NAN),
+        (PyModule::Numpy, "linalg") => Value::Module(PyModule::Linalg),
         _ => {
             let known: &[&'static str] = match m {
-                Modu::Math => &[
+                PyModule::Math => &[
                     "math.sqrt",
                     "math.hypot",
                     "math.dist",
@@ -180,7 +184,7 @@ fn module_attr<'a>(m: Modu, attr: &str) -> Lv<'a> {
                     "math.isinf",
                     "math.isfinite",
                 ],
-                Modu::Numpy => &[
+                PyModule::Numpy => &[
                     "np.sqrt",
                     "np.abs",
                     "np.absolute",
@@ -210,16 +214,16 @@ fn module_attr<'a>(m: Modu, attr: &str) -> Lv<'a> {
                     "np.float64",
                     "np.square",
                 ],
-                Modu::Linalg => &["np.linalg.norm"],
+                PyModule::Linalg => &["np.linalg.norm"],
             };
             match known.iter().find(|k| k.rsplit('.').next() == Some(attr)) {
-                Some(k) => Lv::Builtin(k),
-                None => Lv::Unsupported(format!(
+                Some(k) => Value::Builtin(k),
+                None => Value::Unsupported(format!(
                     "{}.{attr}",
                     match m {
-                        Modu::Math => "math",
-                        Modu::Numpy => "numpy",
-                        Modu::Linalg => "numpy.linalg",
+                        PyModule::Math => "math",
+                        PyModule::Numpy => "numpy",
+                        PyModule::Linalg => "numpy.linalg",
                     }
                 )),
             }
@@ -227,15 +231,19 @@ fn module_attr<'a>(m: Modu, attr: &str) -> Lv<'a> {
     }
 }
 
-pub(crate) fn attribute<'a>(fx: &mut Fx<'a, '_>, base: Lv<'a>, attr: &str) -> R<Lv<'a>> {
+pub(crate) fn attribute<'a>(
+    fx: &mut FnLowering<'a, '_>,
+    base: Value<'a>,
+    attr: &str,
+) -> LowerResult<Value<'a>> {
     match base {
-        Lv::Module(m) => Ok(module_attr(m, attr)),
-        Lv::Dead => Ok(Lv::Dead),
+        Value::Module(m) => Ok(module_attr(m, attr)),
+        Value::Dead => Ok(Value::Dead),
         other => fx.refuse(format!("attribute .{attr} of a {}", other.kind())),
     }
 }
 
-pub(crate) fn float_of_str<'a>(fx: &mut Fx<'a, '_>, s: &str) -> R<Lv<'a>> {
+pub(crate) fn float_of_str<'a>(fx: &mut FnLowering<'a, '_>, s: &str) -> LowerResult<Value<'a>> {
     let t = s.trim().to_ascii_lowercase();
     let v = match t.as_str() {
         "inf" | "+inf" | "infinity" | "+infinity" => f64::INFINITY,
@@ -246,7 +254,7 @@ pub(crate) fn float_of_str<'a>(fx: &mut Fx<'a, '_>, s: &str) -> R<Lv<'a>> {
             _ => return fx.refuse(format!("float({s:?})")),
         },
     };
-    Ok(Lv::S(Scalar::new(PyTy::Float, Expr::F(v))))
+    Ok(Value::Scalar(Scalar::new(PyTy::Float, Expr::F(v))))
 }
 
 fn bx(e: &Expr) -> Box<Expr> {
@@ -272,11 +280,11 @@ fn le(a: &Expr, v: f64) -> Expr {
 }
 
 pub(crate) fn call<'a>(
-    fx: &mut Fx<'a, '_>,
+    fx: &mut FnLowering<'a, '_>,
     name: &'static str,
-    args: Vec<Lv<'a>>,
-    kw: Vec<(String, Lv<'a>)>,
-) -> R<Lv<'a>> {
+    args: Vec<Value<'a>>,
+    kw: Vec<(String, Value<'a>)>,
+) -> LowerResult<Value<'a>> {
     if !kw.is_empty() && name != "math.isclose" {
         return fx.refuse(format!("keyword arguments to {name}"));
     }
@@ -299,56 +307,63 @@ pub(crate) fn call<'a>(
             let [a] = one(fx, name, args)?;
             let s = scalar(fx, a)?;
             if matches!(s.ty, PyTy::Int | PyTy::Bool) {
-                return Ok(Lv::S(fx.val(PyTy::Int, as_int(&s))?));
+                return Ok(Value::Scalar(fx.val(PyTy::Int, as_int(&s))?));
             }
-            to_int(fx, &s, UnOp::FNearest).map(Lv::S)
+            to_int(fx, &s, UnOp::FNearest).map(Value::Scalar)
         }
         "float" => {
             if args.is_empty() {
-                return Ok(Lv::S(Scalar::new(PyTy::Float, Expr::F(0.0))));
+                return Ok(Value::Scalar(Scalar::new(PyTy::Float, Expr::F(0.0))));
             }
             let [a] = one(fx, name, args)?;
             let s = scalar(fx, a)?;
             let f = fx.as_float(&s)?;
-            Ok(Lv::S(Scalar {
+            Ok(Value::Scalar(Scalar {
                 ty: PyTy::Float,
                 ..f
             }))
         }
         "int" => {
             if args.is_empty() {
-                return Ok(Lv::S(Scalar::new(PyTy::Int, Expr::I(0))));
+                return Ok(Value::Scalar(Scalar::new(PyTy::Int, Expr::I(0))));
             }
             let [a] = one(fx, name, args)?;
             let s = scalar(fx, a)?;
             if matches!(s.ty, PyTy::Int | PyTy::Bool) {
-                return Ok(Lv::S(fx.val(PyTy::Int, as_int(&s))?));
+                return Ok(Value::Scalar(fx.val(PyTy::Int, as_int(&s))?));
             }
-            to_int(fx, &s, UnOp::FTrunc).map(Lv::S)
+            to_int(fx, &s, UnOp::FTrunc).map(Value::Scalar)
         }
         "bool" => {
             if args.is_empty() {
-                return Ok(Lv::S(Scalar::new(PyTy::Bool, Expr::B(false))));
+                return Ok(Value::Scalar(Scalar::new(PyTy::Bool, Expr::B(false))));
             }
             let [a] = one(fx, name, args)?;
             let t = fx.truth(&a)?;
-            Ok(Lv::S(fx.val(PyTy::Bool, t)?))
+            Ok(Value::Scalar(fx.val(PyTy::Bool, t)?))
         }
         "pow" => {
             if args.len() != 2 {
                 return fx.refuse("pow() with a modulus".into());
             }
             let mut it = args.into_iter();
-            let (a, b) = (it.next().unwrap_or(Lv::None), it.next().unwrap_or(Lv::None));
+            let (a, b) = (
+                it.next().unwrap_or(Value::None),
+                it.next().unwrap_or(Value::None),
+            );
             fx.binop(ast::Operator::Pow, a, b)
         }
         "len" => {
             let [a] = one(fx, name, args)?;
             match a {
-                Lv::Tuple(items) | Lv::List(items) => {
-                    Ok(Lv::S(Scalar::new(PyTy::Int, Expr::I(items.len() as i64))))
-                }
-                Lv::Array(items) => Ok(Lv::S(Scalar::new(PyTy::Int, Expr::I(items.len() as i64)))),
+                Value::Tuple(items) | Value::List(items) => Ok(Value::Scalar(Scalar::new(
+                    PyTy::Int,
+                    Expr::I(items.len() as i64),
+                ))),
+                Value::Array(items) => Ok(Value::Scalar(Scalar::new(
+                    PyTy::Int,
+                    Expr::I(items.len() as i64),
+                ))),
                 _ => Ok(fx.raise_now(ErrKind::Type)),
             }
         }
@@ -360,11 +375,11 @@ pub(crate) fn call<'a>(
                 return fx.refuse("sum() with other than one or two arguments".into());
             };
             let items = match a {
-                Lv::Tuple(items) | Lv::List(items) => items,
-                Lv::Array(items) => items.into_iter().map(Lv::S).collect(),
+                Value::Tuple(items) | Value::List(items) => items,
+                Value::Array(items) => items.into_iter().map(Value::Scalar).collect(),
                 _ => return fx.refuse("sum() of something other than a literal sequence".into()),
             };
-            let mut acc = start.unwrap_or(Lv::S(Scalar::new(PyTy::Int, Expr::I(0))));
+            let mut acc = start.unwrap_or(Value::Scalar(Scalar::new(PyTy::Int, Expr::I(0))));
             for it in items {
                 acc = fx.binop(ast::Operator::Add, acc, it)?;
             }
@@ -372,10 +387,10 @@ pub(crate) fn call<'a>(
         }
         "any" | "all" => {
             let [a] = one(fx, name, args)?;
-            let items: Vec<Lv<'a>> = match a {
-                Lv::Tuple(items) | Lv::List(items) => items,
-                Lv::Array(items) => items.into_iter().map(Lv::S).collect(),
-                Lv::Dead => return Ok(Lv::Dead),
+            let items: Vec<Value<'a>> = match a {
+                Value::Tuple(items) | Value::List(items) => items,
+                Value::Array(items) => items.into_iter().map(Value::Scalar).collect(),
+                Value::Dead => return Ok(Value::Dead),
                 _ => return Ok(fx.raise_now(ErrKind::Type)),
             };
             // The items exist already, so their truth values are pure: no short circuit.
@@ -386,7 +401,7 @@ pub(crate) fn call<'a>(
                 let op = if any { BinOp::BOr } else { BinOp::BAnd };
                 acc = fx.val(PyTy::Bool, bin(op, &acc, &t))?.e;
             }
-            Ok(Lv::S(Scalar::new(PyTy::Bool, acc)))
+            Ok(Value::Scalar(Scalar::new(PyTy::Bool, acc)))
         }
         _ => fx.refuse(format!(
             "{name}() here (range/enumerate/zip only as a for loop's iterable)"
@@ -394,18 +409,22 @@ pub(crate) fn call<'a>(
     }
 }
 
-fn one<'a, const N: usize>(fx: &mut Fx<'a, '_>, name: &str, args: Vec<Lv<'a>>) -> R<[Lv<'a>; N]> {
+fn one<'a, const N: usize>(
+    fx: &mut FnLowering<'a, '_>,
+    name: &str,
+    args: Vec<Value<'a>>,
+) -> LowerResult<[Value<'a>; N]> {
     let n = args.len();
-    match <[Lv<'a>; N]>::try_from(args) {
+    match <[Value<'a>; N]>::try_from(args) {
         Ok(a) => Ok(a),
         Err(_) => fx.refuse(format!("{name}() with {n} arguments")),
     }
 }
 
-fn scalar<'a>(fx: &mut Fx<'a, '_>, v: Lv<'a>) -> R<Scalar> {
+fn scalar<'a>(fx: &mut FnLowering<'a, '_>, v: Value<'a>) -> LowerResult<Scalar> {
     match v {
-        Lv::Dead => Ok(Scalar::new(PyTy::Float, Expr::F(f64::NAN))),
-        Lv::S(s) => {
+        Value::Dead => Ok(Scalar::new(PyTy::Float, Expr::F(f64::NAN))),
+        Value::Scalar(s) => {
             if s.cplx.is_some() {
                 return fx.refuse("a possibly complex number passed to a function".into());
             }
@@ -416,9 +435,9 @@ fn scalar<'a>(fx: &mut Fx<'a, '_>, v: Lv<'a>) -> R<Scalar> {
 }
 
 /// A float argument of a `math` function: ints convert, a complex raises TypeError.
-fn farg<'a>(fx: &mut Fx<'a, '_>, v: Lv<'a>) -> R<Scalar> {
+fn farg<'a>(fx: &mut FnLowering<'a, '_>, v: Value<'a>) -> LowerResult<Scalar> {
     match v {
-        Lv::S(s) => {
+        Value::Scalar(s) => {
             if s.ty == PyTy::NpBool {
                 return fx.refuse("a numpy bool passed to math".into());
             }
@@ -429,8 +448,8 @@ fn farg<'a>(fx: &mut Fx<'a, '_>, v: Lv<'a>) -> R<Scalar> {
             f.ty = PyTy::Float;
             Ok(f)
         }
-        Lv::Dead => Ok(Scalar::new(PyTy::Float, Expr::F(f64::NAN))),
-        Lv::None | Lv::Tuple(_) | Lv::List(_) => {
+        Value::Dead => Ok(Scalar::new(PyTy::Float, Expr::F(f64::NAN))),
+        Value::None | Value::Tuple(_) | Value::List(_) => {
             fx.raise_now(ErrKind::Type);
             Ok(Scalar::new(PyTy::Float, Expr::F(f64::NAN)))
         }
@@ -438,15 +457,15 @@ fn farg<'a>(fx: &mut Fx<'a, '_>, v: Lv<'a>) -> R<Scalar> {
     }
 }
 
-fn abs<'a>(fx: &mut Fx<'a, '_>, a: Lv<'a>) -> R<Lv<'a>> {
-    if let Lv::Array(items) = a {
+fn abs<'a>(fx: &mut FnLowering<'a, '_>, a: Value<'a>) -> LowerResult<Value<'a>> {
+    if let Value::Array(items) = a {
         let mut out = Vec::new();
         for s in items {
             let mut r = fx.val(s.ty, un(UnOp::FAbs, &s.e))?;
             r.nonneg = true;
             out.push(r);
         }
-        return Ok(Lv::Array(out));
+        return Ok(Value::Array(out));
     }
     let s = scalar(fx, a)?;
     match s.ty {
@@ -458,12 +477,12 @@ fn abs<'a>(fx: &mut Fx<'a, '_>, a: Lv<'a>) -> R<Lv<'a>> {
             );
             let mut r = fx.val(PyTy::Int, un(UnOp::IAbs, &i))?;
             r.nonneg = true;
-            Ok(Lv::S(r))
+            Ok(Value::Scalar(r))
         }
         PyTy::Float | PyTy::NpFloat => {
             let mut r = fx.val(s.ty, un(UnOp::FAbs, &s.e))?;
             r.nonneg = true;
-            Ok(Lv::S(r))
+            Ok(Value::Scalar(r))
         }
         PyTy::NpBool => fx.refuse("abs of a numpy bool".into()),
     }
@@ -471,7 +490,7 @@ fn abs<'a>(fx: &mut Fx<'a, '_>, a: Lv<'a>) -> R<Lv<'a>> {
 
 /// `int(x)`, `round(x)`, `math.floor(x)`...: float to int, with Python's errors for
 /// nan and inf, and this tier's limit of 64 bits.
-fn to_int(fx: &mut Fx<'_, '_>, s: &Scalar, round: UnOp) -> R<Scalar> {
+fn to_int(fx: &mut FnLowering<'_, '_>, s: &Scalar, round: UnOp) -> LowerResult<Scalar> {
     let f = fx.as_float(s)?;
     fx.check(un(UnOp::FIsNan, &f.e), ErrKind::Value);
     fx.check(un(UnOp::FIsInf, &f.e), ErrKind::Overflow);
@@ -483,11 +502,15 @@ fn to_int(fx: &mut Fx<'_, '_>, s: &Scalar, round: UnOp) -> R<Scalar> {
 
 /// Python's min/max: the first item wins ties and NaN comparisons (`max(nan, 1)` is nan,
 /// `max(1, nan)` is 1), by repeated `<`/`>`.
-fn min_max<'a>(fx: &mut Fx<'a, '_>, is_max: bool, args: Vec<Lv<'a>>) -> R<Lv<'a>> {
+fn min_max<'a>(
+    fx: &mut FnLowering<'a, '_>,
+    is_max: bool,
+    args: Vec<Value<'a>>,
+) -> LowerResult<Value<'a>> {
     let items = match args.len() {
         0 => return Ok(fx.raise_now(ErrKind::Type)),
         1 => match args.into_iter().next() {
-            Some(Lv::Tuple(items) | Lv::List(items)) => items,
+            Some(Value::Tuple(items) | Value::List(items)) => items,
             _ => return fx.refuse("min/max of one argument that is not a literal sequence".into()),
         },
         _ => args,
@@ -503,26 +526,26 @@ fn min_max<'a>(fx: &mut Fx<'a, '_>, is_max: bool, args: Vec<Lv<'a>>) -> R<Lv<'a>
     let mut best = scalars[0].clone();
     for s in &scalars[1..] {
         let op = if is_max { CmpOp::Gt } else { CmpOp::Lt };
-        let (c, cty) = fx.cmp(op, &Lv::S(s.clone()), &Lv::S(best.clone()))?;
+        let (c, cty) = fx.cmp(op, &Value::Scalar(s.clone()), &Value::Scalar(best.clone()))?;
         let _ = cty;
         let e = Expr::Select(Box::new(c), bx(&s.e), bx(&best.e));
         // max: a non-NaN constant >= 0 bounds the result from below (a NaN `best`
         // stays, which is nonneg too); min needs both.
         let nonneg = if is_max {
-            best.nonneg || s.konst_f().is_some_and(|v| v >= 0.0)
+            best.nonneg || s.const_f64().is_some_and(|v| v >= 0.0)
         } else {
             best.nonneg && s.nonneg
         };
         best = fx.val(ty, e)?;
         best.nonneg = nonneg;
     }
-    Ok(Lv::S(best))
+    Ok(Value::Scalar(best))
 }
 
 /// min/max return one of their arguments unchanged, so a mix of ints and floats has a
 /// type decided at run time (`max(0, y)` is the int 0 where `y <= 0`, and `-0` is not
 /// `-0.0`, `0 ** 1100` is not a float overflow): such mixes stay on the interpreter.
-pub(crate) fn unify_minmax(fx: &mut Fx<'_, '_>, items: &[Scalar]) -> R<PyTy> {
+pub(crate) fn unify_minmax(fx: &mut FnLowering<'_, '_>, items: &[Scalar]) -> LowerResult<PyTy> {
     let first = items[0].ty;
     if items.iter().all(|s| s.ty == first) {
         return Ok(first);
@@ -553,16 +576,16 @@ pub(crate) fn unify_minmax(fx: &mut Fx<'_, '_>, items: &[Scalar]) -> R<PyTy> {
     ))
 }
 
-fn flt(fx: &mut Fx<'_, '_>, e: Expr) -> R<Lv<'static>> {
-    Ok(Lv::S(fx.val(PyTy::Float, e)?))
+fn flt(fx: &mut FnLowering<'_, '_>, e: Expr) -> LowerResult<Value<'static>> {
+    Ok(Value::Scalar(fx.val(PyTy::Float, e)?))
 }
 
 fn math_call<'a>(
-    fx: &mut Fx<'a, '_>,
+    fx: &mut FnLowering<'a, '_>,
     f: &str,
-    args: Vec<Lv<'a>>,
-    kw: Vec<(String, Lv<'a>)>,
-) -> R<Lv<'a>> {
+    args: Vec<Value<'a>>,
+    kw: Vec<(String, Value<'a>)>,
+) -> LowerResult<Value<'a>> {
     if f == "isclose" {
         return isclose(fx, args, kw);
     }
@@ -575,7 +598,7 @@ fn math_call<'a>(
     }
     if f == "dist" {
         let mut it = args.into_iter();
-        let (Some(Lv::Tuple(p) | Lv::List(p)), Some(Lv::Tuple(q) | Lv::List(q)), None) =
+        let (Some(Value::Tuple(p) | Value::List(p)), Some(Value::Tuple(q) | Value::List(q)), None) =
             (it.next(), it.next(), it.next())
         else {
             return fx.refuse("math.dist of something other than two literal sequences".into());
@@ -593,9 +616,9 @@ fn math_call<'a>(
     if matches!(f, "floor" | "ceil" | "trunc") && args.len() == 1 {
         // int.__floor__/__ceil__/__trunc__: the int itself (a bool gives its int), even
         // beyond 2**53 where a float could not hold it.
-        if let Lv::S(s) = &args[0] {
+        if let Value::Scalar(s) = &args[0] {
             if s.cplx.is_none() && matches!(s.ty, PyTy::Int | PyTy::Bool) {
-                return Ok(Lv::S(fx.val(PyTy::Int, as_int(s))?));
+                return Ok(Value::Scalar(fx.val(PyTy::Int, as_int(s))?));
             }
         }
     }
@@ -621,7 +644,7 @@ fn math_call<'a>(
             fx.check(lt(&x, 0.0), dom);
             let mut r = fx.val(PyTy::Float, un(UnOp::FSqrt, &x))?;
             r.nonneg = true;
-            Ok(Lv::S(r))
+            Ok(Value::Scalar(r))
         }
         "exp" => {
             let r = fx.val(PyTy::Float, call(Fun::Exp, vec![x.clone()]))?;
@@ -629,7 +652,7 @@ fn math_call<'a>(
                 and(un(UnOp::FIsInf, &r.e), un(UnOp::FIsFinite, &x)),
                 ErrKind::Overflow,
             );
-            Ok(Lv::S(Scalar { nonneg: true, ..r }))
+            Ok(Value::Scalar(Scalar { nonneg: true, ..r }))
         }
         "log" | "log2" | "log10" => {
             fx.check(le(&x, 0.0), dom);
@@ -681,9 +704,9 @@ fn math_call<'a>(
             fx.check(and(both_finite.clone(), domain), dom);
             let range = and(inf, un(UnOp::Not, &zero));
             fx.check(and(both_finite, range), ErrKind::Overflow);
-            Ok(Lv::S(r))
+            Ok(Value::Scalar(r))
         }
-        "fabs" => Ok(Lv::S(Scalar {
+        "fabs" => Ok(Value::Scalar(Scalar {
             nonneg: true,
             ..fx.val(PyTy::Float, un(UnOp::FAbs, &x))?
         })),
@@ -693,7 +716,7 @@ fn math_call<'a>(
                 "ceil" => UnOp::FCeil,
                 _ => UnOp::FTrunc,
             };
-            to_int(fx, &fa[0], op).map(Lv::S)
+            to_int(fx, &fa[0], op).map(Value::Scalar)
         }
         "copysign" => flt(fx, bin(BinOp::FCopysign, &x, &y)),
         "fmod" => {
@@ -715,15 +738,15 @@ fn math_call<'a>(
             fx,
             bin(BinOp::FMul, &x, &Expr::F(180.0 / std::f64::consts::PI)),
         ),
-        "isnan" => Ok(Lv::S(fx.val(PyTy::Bool, un(UnOp::FIsNan, &x))?)),
-        "isinf" => Ok(Lv::S(fx.val(PyTy::Bool, un(UnOp::FIsInf, &x))?)),
-        "isfinite" => Ok(Lv::S(fx.val(PyTy::Bool, un(UnOp::FIsFinite, &x))?)),
+        "isnan" => Ok(Value::Scalar(fx.val(PyTy::Bool, un(UnOp::FIsNan, &x))?)),
+        "isinf" => Ok(Value::Scalar(fx.val(PyTy::Bool, un(UnOp::FIsInf, &x))?)),
+        "isfinite" => Ok(Value::Scalar(fx.val(PyTy::Bool, un(UnOp::FIsFinite, &x))?)),
         _ => fx.refuse(format!("math.{f}")),
     }
 }
 
 /// CPython's `vector_norm` for math.hypot / math.dist.
-fn norm(fx: &mut Fx<'_, '_>, v: Vec<Expr>) -> R<Lv<'static>> {
+fn norm(fx: &mut FnLowering<'_, '_>, v: Vec<Expr>) -> LowerResult<Value<'static>> {
     let e = match v.len() {
         0 => Expr::F(0.0),
         1 => un(UnOp::FAbs, &v[0]),
@@ -732,23 +755,27 @@ fn norm(fx: &mut Fx<'_, '_>, v: Vec<Expr>) -> R<Lv<'static>> {
         4 => Expr::Call(Fun::Norm4, v),
         _ => return fx.refuse("hypot/dist of more than 4 coordinates".into()),
     };
-    Ok(Lv::S(Scalar {
+    Ok(Value::Scalar(Scalar {
         nonneg: true,
         ..fx.val(PyTy::Float, e)?
     }))
 }
 
-fn isclose<'a>(fx: &mut Fx<'a, '_>, args: Vec<Lv<'a>>, kw: Vec<(String, Lv<'a>)>) -> R<Lv<'a>> {
+fn isclose<'a>(
+    fx: &mut FnLowering<'a, '_>,
+    args: Vec<Value<'a>>,
+    kw: Vec<(String, Value<'a>)>,
+) -> LowerResult<Value<'a>> {
     if args.len() != 2 {
         return Ok(fx.raise_now(ErrKind::Type));
     }
     let mut rel = 1e-9;
     let mut abs_tol = 0.0;
     for (k, v) in kw {
-        let Lv::S(s) = v else {
+        let Value::Scalar(s) = v else {
             return fx.refuse("isclose tolerance that is not a number".into());
         };
-        let Some(c) = s.konst_f() else {
+        let Some(c) = s.const_f64() else {
             return fx.refuse("isclose tolerance that is not a constant".into());
         };
         match k.as_str() {
@@ -761,8 +788,8 @@ fn isclose<'a>(fx: &mut Fx<'a, '_>, args: Vec<Lv<'a>>, kw: Vec<(String, Lv<'a>)>
         return Ok(fx.raise_now(ErrKind::Value));
     }
     let mut it = args.into_iter();
-    let a = farg(fx, it.next().unwrap_or(Lv::None))?.e;
-    let b = farg(fx, it.next().unwrap_or(Lv::None))?.e;
+    let a = farg(fx, it.next().unwrap_or(Value::None))?.e;
+    let b = farg(fx, it.next().unwrap_or(Value::None))?.e;
     let diff = fx
         .val(PyTy::Float, un(UnOp::FAbs, &bin(BinOp::FSub, &b, &a)))?
         .e;
@@ -787,15 +814,19 @@ fn isclose<'a>(fx: &mut Fx<'a, '_>, args: Vec<Lv<'a>>, kw: Vec<(String, Lv<'a>)>
         Box::new(Expr::B(true)),
         Box::new(and(un(UnOp::Not, &inf), within)),
     );
-    Ok(Lv::S(fx.val(PyTy::Bool, e)?))
+    Ok(Value::Scalar(fx.val(PyTy::Bool, e)?))
 }
 
 /// numpy's scalar functions: results are numpy.float64, nothing raises (nan/inf).
-fn numpy_call<'a>(fx: &mut Fx<'a, '_>, f: &str, args: Vec<Lv<'a>>) -> R<Lv<'a>> {
+fn numpy_call<'a>(
+    fx: &mut FnLowering<'a, '_>,
+    f: &str,
+    args: Vec<Value<'a>>,
+) -> LowerResult<Value<'a>> {
     match f {
         "array" | "asarray" => {
             let [a] = one(fx, f, args)?;
-            let (Lv::Tuple(items) | Lv::List(items)) = a else {
+            let (Value::Tuple(items) | Value::List(items)) = a else {
                 return fx.refuse("np.array of something other than a literal sequence".into());
             };
             if items.len() < 2 || items.len() > 4 {
@@ -806,7 +837,7 @@ fn numpy_call<'a>(fx: &mut Fx<'a, '_>, f: &str, args: Vec<Lv<'a>>) -> R<Lv<'a>> 
                 let s = np_arg(fx, it)?;
                 out.push(s);
             }
-            return Ok(Lv::Array(out));
+            return Ok(Value::Array(out));
         }
         "dot" => {
             let [a, b] = one(fx, f, args)?;
@@ -814,7 +845,7 @@ fn numpy_call<'a>(fx: &mut Fx<'a, '_>, f: &str, args: Vec<Lv<'a>>) -> R<Lv<'a>> 
             if p.len() != q.len() {
                 return Ok(fx.raise_now(ErrKind::Value));
             }
-            return dot(fx, &p, &q).map(Lv::S);
+            return dot(fx, &p, &q).map(Value::Scalar);
         }
         _ => {}
     }
@@ -823,22 +854,22 @@ fn numpy_call<'a>(fx: &mut Fx<'a, '_>, f: &str, args: Vec<Lv<'a>>) -> R<Lv<'a>> 
         let v = np_vec(fx, a)?;
         let d = dot(fx, &v, &v)?;
         let r = fx.val(PyTy::NpFloat, un(UnOp::FSqrt, &d.e))?;
-        return Ok(Lv::S(Scalar { nonneg: true, ..r }));
+        return Ok(Value::Scalar(Scalar { nonneg: true, ..r }));
     }
     // Elementwise over arrays, scalar otherwise.
-    if let Some(Lv::Array(_)) = args.first() {
+    if let Some(Value::Array(_)) = args.first() {
         if args.len() == 1 {
-            let Some(Lv::Array(items)) = args.into_iter().next() else {
+            let Some(Value::Array(items)) = args.into_iter().next() else {
                 unreachable!()
             };
             let mut out = Vec::new();
             for s in items {
                 match np_scalar(fx, f, vec![s])? {
-                    Lv::S(r) => out.push(r),
+                    Value::Scalar(r) => out.push(r),
                     _ => return fx.refuse(format!("np.{f} of an array")),
                 }
             }
-            return Ok(Lv::Array(out));
+            return Ok(Value::Array(out));
         }
         return fx.refuse(format!("np.{f} of arrays"));
     }
@@ -849,7 +880,7 @@ fn numpy_call<'a>(fx: &mut Fx<'a, '_>, f: &str, args: Vec<Lv<'a>>) -> R<Lv<'a>> 
     np_scalar(fx, f, s)
 }
 
-fn np_scalar<'a>(fx: &mut Fx<'a, '_>, f: &str, a: Vec<Scalar>) -> R<Lv<'a>> {
+fn np_scalar<'a>(fx: &mut FnLowering<'a, '_>, f: &str, a: Vec<Scalar>) -> LowerResult<Value<'a>> {
     let n = a.len();
     let want = match f {
         "hypot" | "arctan2" | "minimum" | "maximum" => 2,
@@ -861,10 +892,10 @@ fn np_scalar<'a>(fx: &mut Fx<'a, '_>, f: &str, a: Vec<Scalar>) -> R<Lv<'a>> {
     }
     let x = a[0].e.clone();
     let c1 = |fun: Fun| Expr::Call(fun, vec![x.clone()]);
-    let np = |fx: &mut Fx<'a, '_>, e: Expr, nonneg: bool| -> R<Lv<'a>> {
+    let np = |fx: &mut FnLowering<'a, '_>, e: Expr, nonneg: bool| -> LowerResult<Value<'a>> {
         let mut s = fx.val(PyTy::NpFloat, e)?;
         s.nonneg = nonneg;
-        Ok(Lv::S(s))
+        Ok(Value::Scalar(s))
     };
     let max = |p: &Expr, q: &Expr| {
         Expr::Select(
@@ -918,7 +949,7 @@ fn np_scalar<'a>(fx: &mut Fx<'a, '_>, f: &str, a: Vec<Scalar>) -> R<Lv<'a>> {
 }
 
 /// A numpy function's scalar argument as float64 (numpy converts ints and bools).
-fn np_arg<'a>(fx: &mut Fx<'a, '_>, v: Lv<'a>) -> R<Scalar> {
+fn np_arg<'a>(fx: &mut FnLowering<'a, '_>, v: Value<'a>) -> LowerResult<Scalar> {
     let s = scalar(fx, v)?;
     if s.ty == PyTy::NpBool {
         return fx.refuse("a numpy bool as a number".into());
@@ -930,17 +961,19 @@ fn np_arg<'a>(fx: &mut Fx<'a, '_>, v: Lv<'a>) -> R<Scalar> {
     })
 }
 
-fn np_vec<'a>(fx: &mut Fx<'a, '_>, v: Lv<'a>) -> R<Vec<Scalar>> {
+fn np_vec<'a>(fx: &mut FnLowering<'a, '_>, v: Value<'a>) -> LowerResult<Vec<Scalar>> {
     match v {
-        Lv::Array(items) => Ok(items),
-        Lv::Tuple(items) | Lv::List(items) => items.into_iter().map(|i| np_arg(fx, i)).collect(),
+        Value::Array(items) => Ok(items),
+        Value::Tuple(items) | Value::List(items) => {
+            items.into_iter().map(|i| np_arg(fx, i)).collect()
+        }
         other => fx.refuse(format!("a {} where numpy expects a vector", other.kind())),
     }
 }
 
 /// `np.dot` of short vectors: products summed left to right (numpy's BLAS-free path
 /// for tiny vectors; checked against numpy in the differential tests).
-fn dot(fx: &mut Fx<'_, '_>, p: &[Scalar], q: &[Scalar]) -> R<Scalar> {
+fn dot(fx: &mut FnLowering<'_, '_>, p: &[Scalar], q: &[Scalar]) -> LowerResult<Scalar> {
     let mut acc: Option<Expr> = None;
     for (a, b) in p.iter().zip(q) {
         let m = bin(BinOp::FMul, &a.e, &b.e);

@@ -4,7 +4,7 @@
 //! refused keeps running on RustPython; nothing is ever approximated.
 //!
 //! The lowering is an abstract interpretation of the module: names map to compile-time
-//! values ([`value::Lv`]): IR scalars with their Python type, tuples, numpy arrays,
+//! values ([`value::Value`]): IR scalars with their Python type, tuples, numpy arrays,
 //! modules and functions. Helpers are inlined, `for` loops over static sequences
 //! unrolled, module constants folded with the IR's own evaluator.
 
@@ -18,7 +18,7 @@ use ruff_python_ast::{self as ast, Stmt};
 use ruff_text_size::Ranged;
 
 pub use func::Options;
-use value::Lv;
+use value::Value;
 
 /// Why a module stays on the interpreted tier.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -35,14 +35,14 @@ impl std::fmt::Display for NotCompiled {
 }
 impl std::error::Error for NotCompiled {}
 
-pub(crate) type R<T> = Result<T, NotCompiled>;
+pub(crate) type LowerResult<T> = Result<T, NotCompiled>;
 
 pub const PREDICATE_PREFIX: &str = "is_in_constraints_";
 pub const BBOX_PREFIX: &str = "get_bounding_box_";
 
 /// Lowers `source`, selecting `is_in_constraints_<object>` (or the only predicate when
 /// `object` is empty), with the guest's rules for choosing.
-pub fn lower_source(source: &str, object: &str, opts: &Options) -> R<stpr_ir::Module> {
+pub fn lower_source(source: &str, object: &str, opts: &Options) -> LowerResult<stpr_ir::Module> {
     let parsed = ruff_python_parser::parse_module(source).map_err(|e| NotCompiled {
         reason: format!("syntax error: {}", e.error),
         line: 0,
@@ -56,7 +56,7 @@ pub fn lower_module(
     source: &str,
     object: &str,
     opts: &Options,
-) -> R<stpr_ir::Module> {
+) -> LowerResult<stpr_ir::Module> {
     let src = Src::new(source);
     let globals = module_globals(&m.body, &src, opts)?;
     let (pred_name, pred) = pick_predicate(&globals, object)?;
@@ -64,7 +64,7 @@ pub fn lower_module(
     let predicate = func::lower_predicate(pred, &globals, &src, opts)?;
     let bbox_name = format!("{BBOX_PREFIX}{obj}");
     let bbox = match globals.get(&bbox_name) {
-        Some(Lv::User(def)) => Some(func::lower_bbox(def, &globals, &src, opts)?),
+        Some(Value::User(def)) => Some(func::lower_bbox(def, &globals, &src, opts)?),
         _ => None,
     };
     let mut module = stpr_ir::Module {
@@ -89,11 +89,14 @@ pub fn lower_module(
     Ok(module)
 }
 
-fn pick_predicate<'a>(g: &Globals<'a>, object: &str) -> R<(String, &'a ast::StmtFunctionDef)> {
+fn pick_predicate<'a>(
+    g: &Globals<'a>,
+    object: &str,
+) -> LowerResult<(String, &'a ast::StmtFunctionDef)> {
     let mut preds: Vec<(&String, &'a ast::StmtFunctionDef)> = g
         .iter()
         .filter_map(|(k, v)| match v {
-            Lv::User(d) if k.starts_with(PREDICATE_PREFIX) => Some((k, *d)),
+            Value::User(d) if k.starts_with(PREDICATE_PREFIX) => Some((k, *d)),
             _ => None,
         })
         .collect();
@@ -117,12 +120,12 @@ fn pick_predicate<'a>(g: &Globals<'a>, object: &str) -> R<(String, &'a ast::Stmt
 }
 
 /// Module-level names after the module ran: what the predicate's globals are.
-pub(crate) type Globals<'a> = HashMap<String, Lv<'a>>;
+pub(crate) type Globals<'a> = HashMap<String, Value<'a>>;
 
 /// Runs the module body at compile time. Only effect-free statements are allowed:
 /// imports of allowed modules, function definitions, constant assignments, docstrings,
 /// `pass`, and an `if __name__ == "__main__":` block (which never runs in the guest).
-fn module_globals<'a>(body: &'a [Stmt], src: &Src, opts: &Options) -> R<Globals<'a>> {
+fn module_globals<'a>(body: &'a [Stmt], src: &Src, opts: &Options) -> LowerResult<Globals<'a>> {
     let mut g: Globals<'a> = HashMap::new();
     for stmt in body {
         let line = src.line(stmt.range().start().to_usize());
@@ -142,7 +145,7 @@ fn module_globals<'a>(body: &'a [Stmt], src: &Src, opts: &Options) -> R<Globals<
                 if !def.decorator_list.is_empty() || def.is_async {
                     return refuse("decorated or async function");
                 }
-                g.insert(def.name.id.as_str().to_owned(), Lv::User(def));
+                g.insert(def.name.id.as_str().to_owned(), Value::User(def));
             }
             Stmt::Assign(_) | Stmt::AnnAssign(_) | Stmt::AugAssign(_) => {
                 func::module_assign(stmt, &mut g, src, opts)?;
@@ -175,8 +178,8 @@ fn constant_print(e: &ast::Expr, g: &Globals) -> bool {
             ast::Expr::Name(n) => {
                 matches!(
                     g.get(n.id.as_str()),
-                    Some(Lv::S(s)) if matches!(s.e, stpr_ir::Expr::F(_) | stpr_ir::Expr::I(_) | stpr_ir::Expr::B(_))
-                ) || matches!(g.get(n.id.as_str()), Some(Lv::Str(_) | Lv::None))
+                    Some(Value::Scalar(s)) if matches!(s.e, stpr_ir::Expr::F(_) | stpr_ir::Expr::I(_) | stpr_ir::Expr::B(_))
+                ) || matches!(g.get(n.id.as_str()), Some(Value::Str(_) | Value::None))
             }
             _ => false,
         }

@@ -67,7 +67,8 @@ impl Scalar {
             cplx: None,
         }
     }
-    pub fn konst_f(&self) -> Option<f64> {
+    /// The number when it is a literal (a bool or an int as a float).
+    pub fn const_f64(&self) -> Option<f64> {
         match self.e {
             Expr::F(v) => Some(v),
             Expr::I(v) => Some(v as f64),
@@ -75,7 +76,8 @@ impl Scalar {
             _ => None,
         }
     }
-    pub fn konst_i(&self) -> Option<i64> {
+    /// The int when it is a literal int or bool.
+    pub fn const_i64(&self) -> Option<i64> {
         match (self.ty, &self.e) {
             (PyTy::Int, Expr::I(v)) => Some(*v),
             (PyTy::Bool, Expr::B(b)) => Some(*b as i64),
@@ -84,27 +86,30 @@ impl Scalar {
     }
 }
 
-/// Module-level objects a name can denote.
+/// A library module a name can denote: `math`, `numpy`, `numpy.linalg`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Modu {
+pub enum PyModule {
     Math,
     Numpy,
     Linalg,
 }
 
+/// The compile-time value of a name or an expression: what the lowering knows of the
+/// Python object it denotes.
 #[derive(Clone, Debug)]
-pub enum Lv<'a> {
-    S(Scalar),
+pub enum Value<'a> {
+    /// A number or a bool.
+    Scalar(Scalar),
     /// A tuple.
-    Tuple(Vec<Lv<'a>>),
+    Tuple(Vec<Value<'a>>),
     /// A list: a tuple for every use of the subset, except where Python tells them
     /// apart (`+` of a list and a tuple, `==` between them). Never mutated: methods,
     /// item assignment and `+=` on it are refused.
-    List(Vec<Lv<'a>>),
+    List(Vec<Value<'a>>),
     /// A numpy 1-D array built from a literal sequence of scalars.
     Array(Vec<Scalar>),
     None,
-    Module(Modu),
+    Module(PyModule),
     /// A builtin or library function, by its qualified name (`abs`, `math.sqrt`, `np.clip`).
     Builtin(&'static str),
     /// A module-level `def`, inlined at each call.
@@ -120,21 +125,21 @@ pub enum Lv<'a> {
     Dead,
 }
 
-impl Lv<'_> {
+impl Value<'_> {
     pub fn kind(&self) -> String {
         match self {
-            Lv::S(s) => s.ty.name().to_owned(),
-            Lv::Tuple(_) => "tuple".into(),
-            Lv::List(_) => "list".into(),
-            Lv::Array(_) => "numpy array".into(),
-            Lv::None => "None".into(),
-            Lv::Module(_) => "module".into(),
-            Lv::Builtin(n) => format!("function {n}"),
-            Lv::User(d) => format!("function {}", d.name.id.as_str()),
-            Lv::Unsupported(n) => n.clone(),
-            Lv::Str(_) => "str".into(),
-            Lv::Lambda(_) => "function <lambda>".into(),
-            Lv::Dead => "value that is never computed".into(),
+            Value::Scalar(s) => s.ty.name().to_owned(),
+            Value::Tuple(_) => "tuple".into(),
+            Value::List(_) => "list".into(),
+            Value::Array(_) => "numpy array".into(),
+            Value::None => "None".into(),
+            Value::Module(_) => "module".into(),
+            Value::Builtin(n) => format!("function {n}"),
+            Value::User(d) => format!("function {}", d.name.id.as_str()),
+            Value::Unsupported(n) => n.clone(),
+            Value::Str(_) => "str".into(),
+            Value::Lambda(_) => "function <lambda>".into(),
+            Value::Dead => "value that is never computed".into(),
         }
     }
 }
@@ -145,7 +150,7 @@ impl Lv<'_> {
 pub struct Lambda<'a> {
     pub node: &'a ast::ExprLambda,
     /// One per parameter.
-    pub defaults: Vec<Option<Lv<'a>>>,
+    pub defaults: Vec<Option<Value<'a>>>,
     /// The scope that defined it (0: module scope, where free names are globals).
     pub scope: u32,
 }

@@ -4,9 +4,9 @@
 use ruff_python_ast::{self as ast, CmpOp, Operator};
 use stpr_ir::{BinOp, ErrKind, Expr, Stmt as IStmt, Ty, UnOp};
 
-use super::{fold, Fx};
-use crate::value::{Lv, PyTy, Scalar};
-use crate::{builtins, R};
+use super::{fold, FnLowering};
+use crate::value::{PyTy, Scalar, Value};
+use crate::{builtins, LowerResult};
 
 /// Most elements of one comprehension (all `for` clauses together).
 const MAX_LEAVES: usize = 1024;
@@ -22,19 +22,19 @@ enum Sink<'a> {
         known: Option<bool>,
     },
     /// Every element, in order, with the condition under which it is in the list.
-    List(Vec<(Expr, Lv<'a>)>),
+    List(Vec<(Expr, Value<'a>)>),
 }
 
 /// A materialized comprehension: its elements, each present where its guard holds.
-pub(crate) struct Guarded<'a>(pub Vec<(Expr, Lv<'a>)>);
+pub(crate) struct Guarded<'a>(pub Vec<(Expr, Value<'a>)>);
 
 impl<'a> Guarded<'a> {
     fn is_static(&self) -> bool {
         self.0.iter().all(|(g, _)| *g == Expr::B(true))
     }
     /// The elements as a Python list (what a list comprehension builds).
-    fn into_list(self) -> Lv<'a> {
-        Lv::List(self.0.into_iter().map(|(_, v)| v).collect())
+    fn into_list(self) -> Value<'a> {
+        Value::List(self.0.into_iter().map(|(_, v)| v).collect())
     }
 }
 
@@ -42,9 +42,9 @@ fn and(a: Expr, b: Expr) -> Expr {
     fold(Expr::Bin(BinOp::BAnd, Box::new(a), Box::new(b)))
 }
 
-impl<'a, 'g> Fx<'a, 'g> {
+impl<'a, 'g> FnLowering<'a, 'g> {
     /// `[elt for ...]` as a value: a tuple when no `if` depends on the point.
-    pub(super) fn list_comp(&mut self, lc: &'a ast::ExprListComp) -> R<Lv<'a>> {
+    pub(super) fn list_comp(&mut self, lc: &'a ast::ExprListComp) -> LowerResult<Value<'a>> {
         let g = self.materialize(&lc.elt, &lc.generators, true)?;
         if !g.is_static() {
             return self.refuse(
@@ -61,7 +61,7 @@ impl<'a, 'g> Fx<'a, 'g> {
         &mut self,
         name: &'static str,
         c: &'a ast::ExprCall,
-    ) -> R<Option<Lv<'a>>> {
+    ) -> LowerResult<Option<Value<'a>>> {
         if !matches!(name, "any" | "all" | "min" | "max" | "sum" | "len")
             || !c.arguments.keywords.is_empty()
         {
@@ -110,7 +110,7 @@ impl<'a, 'g> Fx<'a, 'g> {
         elt: &'a ast::Expr,
         gens: &'a [ast::Comprehension],
         list: bool,
-    ) -> R<Guarded<'a>> {
+    ) -> LowerResult<Guarded<'a>> {
         let mut sink = Sink::List(Vec::new());
         self.comprehension(elt, gens, list, &mut sink)?;
         match sink {
@@ -126,7 +126,7 @@ impl<'a, 'g> Fx<'a, 'g> {
         any: bool,
         elt: &'a ast::Expr,
         gens: &'a [ast::Comprehension],
-    ) -> R<Lv<'a>> {
+    ) -> LowerResult<Value<'a>> {
         let r = self.slot(Ty::Bool)?;
         self.emit(IStmt::Set(r, Expr::B(!any)));
         let mut sink = Sink::Short {
@@ -142,7 +142,7 @@ impl<'a, 'g> Fx<'a, 'g> {
             Some(k) => Expr::B(k),
             None => Expr::Local(r),
         };
-        Ok(Lv::S(Scalar::new(PyTy::Bool, e)))
+        Ok(Value::Scalar(Scalar::new(PyTy::Bool, e)))
     }
 
     /// The comprehension's own scope: its targets are local to it and do not leak; the
@@ -153,7 +153,7 @@ impl<'a, 'g> Fx<'a, 'g> {
         gens: &'a [ast::Comprehension],
         list: bool,
         sink: &mut Sink<'a>,
-    ) -> R<()> {
+    ) -> LowerResult<()> {
         let Some(first) = gens.first() else {
             return self.refuse("a comprehension without a for clause".into());
         };
@@ -184,7 +184,7 @@ impl<'a, 'g> Fx<'a, 'g> {
         r
     }
 
-    fn comp_items(&mut self, g: &'a ast::Comprehension) -> R<Vec<Lv<'a>>> {
+    fn comp_items(&mut self, g: &'a ast::Comprehension) -> LowerResult<Vec<Value<'a>>> {
         if g.is_async {
             return self.refuse("async comprehension".into());
         }
@@ -207,11 +207,11 @@ impl<'a, 'g> Fx<'a, 'g> {
         elt: &'a ast::Expr,
         gens: &'a [ast::Comprehension],
         i: usize,
-        items: Option<Vec<Lv<'a>>>,
+        items: Option<Vec<Value<'a>>>,
         path: Expr,
         sink: &mut Sink<'a>,
         leaves: &mut usize,
-    ) -> R<()> {
+    ) -> LowerResult<()> {
         let g = &gens[i];
         let items = match items {
             Some(v) => v,
@@ -236,7 +236,7 @@ impl<'a, 'g> Fx<'a, 'g> {
                 },
                 Sink::List(_) => None,
             };
-            let step = |fx: &mut Self, sink: &mut Sink<'a>| -> R<()> {
+            let step = |fx: &mut Self, sink: &mut Sink<'a>| -> LowerResult<()> {
                 fx.assign(&g.target, item)?;
                 let mut c = Expr::B(true);
                 for test in &g.ifs {
@@ -246,19 +246,20 @@ impl<'a, 'g> Fx<'a, 'g> {
                 if c == Expr::B(false) {
                     return Ok(());
                 }
-                let mut inner = |fx: &mut Self, sink: &mut Sink<'a>, path: Expr| -> R<()> {
-                    if i + 1 < gens.len() {
-                        fx.clause(elt, gens, i + 1, None, path, sink, leaves)
-                    } else {
-                        *leaves += 1;
-                        if *leaves > MAX_LEAVES {
-                            return fx.refuse(format!(
-                                "a comprehension of more than {MAX_LEAVES} elements"
-                            ));
+                let mut inner =
+                    |fx: &mut Self, sink: &mut Sink<'a>, path: Expr| -> LowerResult<()> {
+                        if i + 1 < gens.len() {
+                            fx.clause(elt, gens, i + 1, None, path, sink, leaves)
+                        } else {
+                            *leaves += 1;
+                            if *leaves > MAX_LEAVES {
+                                return fx.refuse(format!(
+                                    "a comprehension of more than {MAX_LEAVES} elements"
+                                ));
+                            }
+                            fx.leaf(elt, path, sink)
                         }
-                        fx.leaf(elt, path, sink)
-                    }
-                };
+                    };
                 if c == Expr::B(true) {
                     return inner(fx, sink, path.clone());
                 }
@@ -278,7 +279,7 @@ impl<'a, 'g> Fx<'a, 'g> {
         Ok(())
     }
 
-    fn leaf(&mut self, elt: &'a ast::Expr, path: Expr, sink: &mut Sink<'a>) -> R<()> {
+    fn leaf(&mut self, elt: &'a ast::Expr, path: Expr, sink: &mut Sink<'a>) -> LowerResult<()> {
         let v = self.expr(elt)?;
         match sink {
             Sink::List(items) => items.push((path, v)),
@@ -302,7 +303,7 @@ impl<'a, 'g> Fx<'a, 'g> {
 
     // ------------------------------------------- reductions of guarded elements
 
-    fn guarded_any_all(&mut self, any: bool, items: Guarded<'a>) -> R<Lv<'a>> {
+    fn guarded_any_all(&mut self, any: bool, items: Guarded<'a>) -> LowerResult<Value<'a>> {
         let mut acc = Expr::B(!any);
         for (g, v) in items.0 {
             let t = self.truth(&v)?;
@@ -316,10 +317,10 @@ impl<'a, 'g> Fx<'a, 'g> {
             };
             acc = self.val(PyTy::Bool, e)?.e;
         }
-        Ok(Lv::S(Scalar::new(PyTy::Bool, acc)))
+        Ok(Value::Scalar(Scalar::new(PyTy::Bool, acc)))
     }
 
-    fn guarded_len(&mut self, items: Guarded<'a>) -> R<Lv<'a>> {
+    fn guarded_len(&mut self, items: Guarded<'a>) -> LowerResult<Value<'a>> {
         let mut acc = Expr::I(0);
         for (g, _) in items.0 {
             let one = Expr::Un(UnOp::BToI, Box::new(g));
@@ -332,19 +333,23 @@ impl<'a, 'g> Fx<'a, 'g> {
         }
         let mut s = Scalar::new(PyTy::Int, acc);
         s.nonneg = true;
-        Ok(Lv::S(s))
+        Ok(Value::Scalar(s))
     }
 
     /// sum(): `start + e0 + e1 + ...` left to right (CPython 3.11's sum is plain
     /// addition; 3.12 compensates float sums), each addition only where its element is.
-    fn guarded_sum(&mut self, items: Guarded<'a>, start: Option<Lv<'a>>) -> R<Lv<'a>> {
-        let mut acc = start.unwrap_or(Lv::S(Scalar::new(PyTy::Int, Expr::I(0))));
+    fn guarded_sum(
+        &mut self,
+        items: Guarded<'a>,
+        start: Option<Value<'a>>,
+    ) -> LowerResult<Value<'a>> {
+        let mut acc = start.unwrap_or(Value::Scalar(Scalar::new(PyTy::Int, Expr::I(0))));
         for (g, v) in items.0 {
             if g == Expr::B(true) {
                 acc = self.binop(Operator::Add, acc, v)?;
                 continue;
             }
-            let Lv::S(a) = acc.clone() else {
+            let Value::Scalar(a) = acc.clone() else {
                 return self.refuse("sum() of something other than numbers".into());
             };
             let mut nv = None;
@@ -353,8 +358,8 @@ impl<'a, 'g> Fx<'a, 'g> {
                 Ok(())
             })?;
             let n = match nv {
-                Some(Lv::S(n)) if n.ty == a.ty && n.cplx.is_none() && a.cplx.is_none() => n,
-                Some(Lv::S(n)) => {
+                Some(Value::Scalar(n)) if n.ty == a.ty && n.cplx.is_none() && a.cplx.is_none() => n,
+                Some(Value::Scalar(n)) => {
                     return self.refuse(format!(
                         "sum() over a filtered sequence whose result is a {} or a {} \
                          depending on the point",
@@ -368,7 +373,7 @@ impl<'a, 'g> Fx<'a, 'g> {
             self.emit(IStmt::Set(s, a.e.clone()));
             body.push(IStmt::Set(s, n.e.clone()));
             self.emit(IStmt::If(g, body, vec![]));
-            acc = Lv::S(Scalar {
+            acc = Value::Scalar(Scalar {
                 nonneg: a.nonneg && n.nonneg,
                 ..Scalar::new(a.ty, Expr::Local(s))
             });
@@ -378,13 +383,15 @@ impl<'a, 'g> Fx<'a, 'g> {
 
     /// min()/max(): the first present element, then `e < best` (`e > best`) replaces
     /// it; ValueError when no element is present.
-    fn guarded_min_max(&mut self, is_max: bool, items: Guarded<'a>) -> R<Lv<'a>> {
+    fn guarded_min_max(&mut self, is_max: bool, items: Guarded<'a>) -> LowerResult<Value<'a>> {
         let mut guards = Vec::new();
         let mut scalars = Vec::new();
         for (g, v) in items.0 {
             match v {
-                Lv::S(s) if s.cplx.is_none() => scalars.push(s),
-                Lv::S(_) => return self.refuse("min/max of a possibly complex number".into()),
+                Value::Scalar(s) if s.cplx.is_none() => scalars.push(s),
+                Value::Scalar(_) => {
+                    return self.refuse("min/max of a possibly complex number".into())
+                }
                 other => return self.refuse(format!("min/max over a {}", other.kind())),
             }
             guards.push(g);
@@ -409,7 +416,11 @@ impl<'a, 'g> Fx<'a, 'g> {
                     return Ok(());
                 }
                 let (mut upd, _) = fx.branch(|fx| {
-                    let (c, _) = fx.cmp(op, &Lv::S(s.clone()), &Lv::S(best_s.clone()))?;
+                    let (c, _) = fx.cmp(
+                        op,
+                        &Value::Scalar(s.clone()),
+                        &Value::Scalar(best_s.clone()),
+                    )?;
                     let e = Expr::Select(
                         Box::new(c),
                         Box::new(s.e.clone()),
@@ -442,6 +453,6 @@ impl<'a, 'g> Fx<'a, 'g> {
                 ErrKind::Value,
             );
         }
-        Ok(Lv::S(Scalar { nonneg, ..best_s }))
+        Ok(Value::Scalar(Scalar { nonneg, ..best_s }))
     }
 }

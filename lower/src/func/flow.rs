@@ -8,14 +8,14 @@ use std::rc::Rc;
 use ruff_python_ast::{self as ast, CmpOp, Stmt};
 use stpr_ir::{ErrKind, Expr, Ret, Stmt as IStmt, Ty};
 
-use super::{collect_assigned, fold, Bind, Fx, Inline, Landing, MAX_INLINE_DEPTH};
-use crate::value::{Lambda, Lv, PyTy};
-use crate::R;
+use super::{collect_assigned, fold, Bind, FnLowering, Inline, Landing, MAX_INLINE_DEPTH};
+use crate::value::{Lambda, PyTy, Value};
+use crate::LowerResult;
 
 /// The Python class of a raise, as far as handlers can tell. [`ErrKind`] is for
 /// messages: `Value` is also an IndexError, `Explicit` a NameError or anything raised.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Cls {
+pub(crate) enum ExceptionClass {
     ZeroDivision,
     Value,
     Overflow,
@@ -31,21 +31,21 @@ pub(crate) enum Cls {
     Never,
 }
 
-impl Cls {
-    pub fn of(k: ErrKind) -> Cls {
+impl ExceptionClass {
+    pub fn of(k: ErrKind) -> ExceptionClass {
         match k {
-            ErrKind::ZeroDivision => Cls::ZeroDivision,
-            ErrKind::MathDomain | ErrKind::Value => Cls::Value,
-            ErrKind::Overflow => Cls::Overflow,
-            ErrKind::Type => Cls::Type,
-            ErrKind::Explicit => Cls::Unknown,
-            ErrKind::IntOverflow | ErrKind::BadBox => Cls::Never,
+            ErrKind::ZeroDivision => ExceptionClass::ZeroDivision,
+            ErrKind::MathDomain | ErrKind::Value => ExceptionClass::Value,
+            ErrKind::Overflow => ExceptionClass::Overflow,
+            ErrKind::Type => ExceptionClass::Type,
+            ErrKind::Explicit => ExceptionClass::Unknown,
+            ErrKind::IntOverflow | ErrKind::BadBox => ExceptionClass::Never,
         }
     }
 
     /// Whether `except <name>` catches it (the builtin class of that name).
     fn is_a(self, name: &str) -> bool {
-        use Cls::*;
+        use ExceptionClass::*;
         match name {
             "Exception" => !matches!(self, Never | Unknown),
             "ArithmeticError" => matches!(self, ZeroDivision | Overflow),
@@ -135,19 +135,19 @@ fn sorted(names: HashSet<String>) -> Vec<String> {
 }
 
 /// A value fixed at compile time (what a module-level lambda's default may be).
-fn is_static(v: &Lv) -> bool {
+fn is_static(v: &Value) -> bool {
     match v {
-        Lv::S(s) => s.cplx.is_none() && matches!(s.e, Expr::F(_) | Expr::I(_) | Expr::B(_)),
-        Lv::Tuple(items) | Lv::List(items) => items.iter().all(is_static),
-        Lv::Array(items) => items
+        Value::Scalar(s) => s.cplx.is_none() && matches!(s.e, Expr::F(_) | Expr::I(_) | Expr::B(_)),
+        Value::Tuple(items) | Value::List(items) => items.iter().all(is_static),
+        Value::Array(items) => items
             .iter()
             .all(|s| matches!(s.e, Expr::F(_) | Expr::I(_) | Expr::B(_))),
-        Lv::Dead => false,
+        Value::Dead => false,
         _ => true,
     }
 }
 
-impl<'a, 'g> Fx<'a, 'g> {
+impl<'a, 'g> FnLowering<'a, 'g> {
     pub(super) fn push_scope(&mut self) {
         self.outer.push(Scope {
             id: self.scope_id,
@@ -182,16 +182,16 @@ impl<'a, 'g> Fx<'a, 'g> {
 
     /// What raising `cls` does here: jump to the innermost handler that catches it
     /// (storing the names it joins), else end the point with `kind`.
-    pub(super) fn raise_stmts(&mut self, kind: ErrKind, cls: Cls) -> Vec<IStmt> {
+    pub(super) fn raise_stmts(&mut self, kind: ErrKind, cls: ExceptionClass) -> Vec<IStmt> {
         let raise = vec![IStmt::Return(Ret::Raise(kind))];
-        if cls == Cls::Never || self.tries.is_empty() {
+        if cls == ExceptionClass::Never || self.tries.is_empty() {
             return raise;
         }
         for t in (0..self.tries.len()).rev() {
             for h in 0..self.tries[t].handlers.len() {
                 let catches = match &self.tries[t].handlers[h] {
                     None => true,
-                    Some(_) if cls == Cls::Unknown => {
+                    Some(_) if cls == ExceptionClass::Unknown => {
                         self.deferred.get_or_insert(crate::NotCompiled {
                             reason: "a raise of an exception whose class is not known, \
                                      inside try/except"
@@ -216,7 +216,7 @@ impl<'a, 'g> Fx<'a, 'g> {
         raise
     }
 
-    fn jump_to_handler(&mut self, t: usize, h: usize) -> R<Vec<IStmt>> {
+    fn jump_to_handler(&mut self, t: usize, h: usize) -> LowerResult<Vec<IStmt>> {
         let env = self.scope_env(self.tries[t].scope);
         let names = self.tries[t].names.clone();
         let l = std::mem::take(&mut self.tries[t].landings[h]);
@@ -233,28 +233,28 @@ impl<'a, 'g> Fx<'a, 'g> {
     }
 
     /// The class a `raise` statement raises, when it names a builtin one.
-    pub(super) fn raised_class(&self, r: &ast::StmtRaise) -> Cls {
+    pub(super) fn raised_class(&self, r: &ast::StmtRaise) -> ExceptionClass {
         let e = match r.exc.as_deref() {
             Some(ast::Expr::Call(c)) => &*c.func,
             Some(e) => e,
-            None => return Cls::Unknown,
+            None => return ExceptionClass::Unknown,
         };
         let ast::Expr::Name(n) = e else {
-            return Cls::Unknown;
+            return ExceptionClass::Unknown;
         };
         let n = n.id.as_str();
         if self.local_names.contains(n) || self.g.contains_key(n) {
-            return Cls::Unknown;
+            return ExceptionClass::Unknown;
         }
         match n {
-            "ValueError" => Cls::Value,
-            "ZeroDivisionError" => Cls::ZeroDivision,
-            "OverflowError" => Cls::Overflow,
-            "TypeError" => Cls::Type,
-            "IndexError" => Cls::Index,
-            "NameError" => Cls::Name,
-            "AssertionError" => Cls::Assertion,
-            _ => Cls::Unknown,
+            "ValueError" => ExceptionClass::Value,
+            "ZeroDivisionError" => ExceptionClass::ZeroDivision,
+            "OverflowError" => ExceptionClass::Overflow,
+            "TypeError" => ExceptionClass::Type,
+            "IndexError" => ExceptionClass::Index,
+            "NameError" => ExceptionClass::Name,
+            "AssertionError" => ExceptionClass::Assertion,
+            _ => ExceptionClass::Unknown,
         }
     }
 
@@ -266,7 +266,7 @@ impl<'a, 'g> Fx<'a, 'g> {
         xo: &mut Vec<IStmt>,
         y: Option<&Bind<'a>>,
         yo: &mut Vec<IStmt>,
-    ) -> R<Bind<'a>> {
+    ) -> LowerResult<Bind<'a>> {
         let side = |b: Option<&Bind<'a>>| match b {
             Some(Bind::Val(v)) => (Expr::B(true), Some(v.clone())),
             Some(Bind::Maybe(f, v)) => (f.clone(), Some(v.clone())),
@@ -290,10 +290,10 @@ impl<'a, 'g> Fx<'a, 'g> {
 
     // ------------------------------------------------------------------- while
 
-    pub(super) fn while_loop(&mut self, w: &'a ast::StmtWhile) -> R<()> {
+    pub(super) fn while_loop(&mut self, w: &'a ast::StmtWhile) -> LowerResult<()> {
         let mut n = 0;
         let max = self.opts.max_unroll;
-        let mut next = |fx: &mut Self| -> R<bool> {
+        let mut next = |fx: &mut Self| -> LowerResult<bool> {
             let c = fx.cond(&w.test)?;
             match fold(c) {
                 Expr::B(false) => Ok(false),
@@ -316,7 +316,7 @@ impl<'a, 'g> Fx<'a, 'g> {
 
     // --------------------------------------------------------------------- try
 
-    pub(super) fn try_stmt(&mut self, t: &'a ast::StmtTry) -> R<()> {
+    pub(super) fn try_stmt(&mut self, t: &'a ast::StmtTry) -> LowerResult<()> {
         if t.is_star {
             return self.refuse("try/except*".into());
         }
@@ -395,7 +395,7 @@ impl<'a, 'g> Fx<'a, 'g> {
                 self.env = l.env();
                 let (code, _) = self.branch(|fx| {
                     if let Some(n) = &h.name {
-                        let v = Lv::Unsupported("the exception object".into());
+                        let v = Value::Unsupported("the exception object".into());
                         fx.env.insert(n.id.as_str().to_owned(), Bind::Val(v));
                     }
                     fx.body(&h.body)?;
@@ -425,7 +425,7 @@ impl<'a, 'g> Fx<'a, 'g> {
     }
 
     /// This path leaves the try statement (its block starts at `b0`).
-    fn end_try(&mut self, end: &mut Landing<'a>, names: &[String], b0: usize) -> R<()> {
+    fn end_try(&mut self, end: &mut Landing<'a>, names: &[String], b0: usize) -> LowerResult<()> {
         let env = self.env.clone();
         let l = std::mem::take(end);
         *end = self.land_env(l, names, &env)?;
@@ -434,7 +434,10 @@ impl<'a, 'g> Fx<'a, 'g> {
         Ok(())
     }
 
-    fn handler_classes(&mut self, ty: Option<&ast::Expr>) -> R<Option<Vec<&'static str>>> {
+    fn handler_classes(
+        &mut self,
+        ty: Option<&ast::Expr>,
+    ) -> LowerResult<Option<Vec<&'static str>>> {
         let Some(ty) = ty else {
             return Ok(None);
         };
@@ -467,7 +470,7 @@ impl<'a, 'g> Fx<'a, 'g> {
 
     // ------------------------------------------------------------------ lambda
 
-    pub(super) fn lambda(&mut self, l: &'a ast::ExprLambda) -> R<Lv<'a>> {
+    pub(super) fn lambda(&mut self, l: &'a ast::ExprLambda) -> LowerResult<Value<'a>> {
         let mut defaults = Vec::new();
         if let Some(p) = &l.parameters {
             if p.vararg.is_some() || p.kwarg.is_some() || !p.kwonlyargs.is_empty() {
@@ -490,14 +493,18 @@ impl<'a, 'g> Fx<'a, 'g> {
                 });
             }
         }
-        Ok(Lv::Lambda(Rc::new(Lambda {
+        Ok(Value::Lambda(Rc::new(Lambda {
             node: l,
             defaults,
             scope: self.scope_id,
         })))
     }
 
-    pub(super) fn lambda_call(&mut self, lam: Rc<Lambda<'a>>, c: &'a ast::ExprCall) -> R<Lv<'a>> {
+    pub(super) fn lambda_call(
+        &mut self,
+        lam: Rc<Lambda<'a>>,
+        c: &'a ast::ExprCall,
+    ) -> LowerResult<Value<'a>> {
         if self.inline.len() >= MAX_INLINE_DEPTH {
             return self.refuse(format!(
                 "lambdas and helpers nested more than {MAX_INLINE_DEPTH} deep (a recursive call whose depth is not decided at compile time?)"
@@ -555,7 +562,8 @@ impl<'a, 'g> Fx<'a, 'g> {
         }
         for (p, v) in params.iter().zip(bound) {
             self.local_names.insert(p.clone());
-            self.env.insert(p.clone(), Bind::Val(v.unwrap_or(Lv::None)));
+            self.env
+                .insert(p.clone(), Bind::Val(v.unwrap_or(Value::None)));
         }
         let saved_loops = std::mem::take(&mut self.loops);
         let saved_line = self.line;
@@ -575,21 +583,28 @@ impl<'a, 'g> Fx<'a, 'g> {
     // ----------------------------------------------------------------- strings
 
     /// `==`, `!=`, `in` with a string: decided now (strings never reach run time).
-    pub(super) fn str_cmp(&mut self, op: CmpOp, l: &Lv<'a>, r: &Lv<'a>) -> R<(Expr, PyTy)> {
+    pub(super) fn str_cmp(
+        &mut self,
+        op: CmpOp,
+        l: &Value<'a>,
+        r: &Value<'a>,
+    ) -> LowerResult<(Expr, PyTy)> {
         let b = match (op, l, r) {
-            (CmpOp::Eq | CmpOp::NotEq, Lv::Str(a), Lv::Str(b)) => (a == b) == (op == CmpOp::Eq),
+            (CmpOp::Eq | CmpOp::NotEq, Value::Str(a), Value::Str(b)) => {
+                (a == b) == (op == CmpOp::Eq)
+            }
             // A string never equals a number or None.
             (
                 CmpOp::Eq | CmpOp::NotEq,
-                Lv::Str(_),
-                Lv::S(_) | Lv::None | Lv::Tuple(_) | Lv::List(_),
+                Value::Str(_),
+                Value::Scalar(_) | Value::None | Value::Tuple(_) | Value::List(_),
             )
             | (
                 CmpOp::Eq | CmpOp::NotEq,
-                Lv::S(_) | Lv::None | Lv::Tuple(_) | Lv::List(_),
-                Lv::Str(_),
+                Value::Scalar(_) | Value::None | Value::Tuple(_) | Value::List(_),
+                Value::Str(_),
             ) => op == CmpOp::NotEq,
-            (CmpOp::In | CmpOp::NotIn, Lv::Str(a), Lv::Str(b)) => {
+            (CmpOp::In | CmpOp::NotIn, Value::Str(a), Value::Str(b)) => {
                 b.contains(a.as_str()) == (op == CmpOp::In)
             }
             _ => {
