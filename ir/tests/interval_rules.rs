@@ -18,8 +18,9 @@
 //!   (`if cond: return Raise(kind)`), and the interval evaluator treats a `Raise` it
 //!   may reach as an error point (the box is Unknown). So "may raise" is "the check's
 //!   condition, evaluated over the intervals, may be True". Each op here carries the
-//!   check the lowering emits for it (`lower/src/func.rs`, `lower/src/builtins.rs`),
-//!   over the argument intervals and the op's interval result.
+//!   check the lowering emits for it (`lower/src/func/arithmetic.rs` for operators,
+//!   `lower/src/builtins.rs` and `builtins/math.rs` for functions), over the argument
+//!   intervals and the op's interval result.
 //!
 //! Where CPython's value differs from the point evaluator's (libm against glibc, or a
 //! lowering check that fires where CPython returns a value), the table prints it: that
