@@ -2,9 +2,11 @@
 //! (Latombe's approximate cell decomposition: EMPTY / FULL / MIXED).
 //!
 //! * [`CellLabel::Free`]: every state in the cell keeps more than `R` from every
-//!   possibly forbidden point: each region answered [`BoxVerdict::Allowed`] on the cell
-//!   grown by `R` (plus [`SLACK`]) horizontally and over the body's band vertically, and
-//!   every static shape is farther than the half-diagonal plus `R` from the centre.
+//!   possibly forbidden point: each region allows every point within `R` (plus
+//!   [`SLACK`]) of the cell horizontally, over the body's band vertically (it answered
+//!   [`BoxVerdict::Allowed`] on the cell grown by `R` as a square, or on boxes covering
+//!   the rounded rectangle of those points: [`rounded_allowed`]), and every static shape
+//!   is farther than the half-diagonal plus `R` from the centre.
 //! * [`CellLabel::Blocked`]: every state in the cell is closer than `R` to a point that
 //!   is certainly forbidden: a box on which a region answered `Forbidden` lies within
 //!   `R` of all four corners (distance to a box is convex, so the corners bound the
@@ -121,6 +123,132 @@ impl Rect {
             .map(|&(x, y)| other.distance(x, y))
             .fold(0.0, f64::max)
     }
+}
+
+/// The finest angle [`rounded_allowed`] cuts a corner's quarter disk into.
+const MIN_ARC: f64 = std::f64::consts::FRAC_PI_2 / 256.0;
+
+/// Box queries per cell and region that [`rounded_allowed`] may ask.
+pub const ROUNDED_BUDGET: usize = 128;
+
+/// A piece of the points within `r` of a cell.
+#[derive(Clone, Copy, Debug)]
+enum Reach {
+    /// A box inside the rounded rectangle (a part of the cross).
+    Inside(Rect),
+    /// The points of the quarter disk round corner `(x, y)` on the side `(sx, sy)` at
+    /// angles `a..b` from the x axis, held in the box from the corner to
+    /// `(x + sx r cos a, y + sy r sin b)`: a point at angle t in `a..b` and radius at
+    /// most `r` is at most `r cos t <= r cos a` across and `r sin t <= r sin b` up.
+    Arc {
+        x: f64,
+        y: f64,
+        sx: f64,
+        sy: f64,
+        a: f64,
+        b: f64,
+    },
+}
+
+impl Reach {
+    fn rect(&self, r: f64) -> Rect {
+        match *self {
+            Reach::Inside(rect) => rect,
+            Reach::Arc { x, y, sx, sy, a, b } => {
+                let (x2, y2) = (x + sx * r * a.cos(), y + sy * r * b.sin());
+                Rect {
+                    x0: x.min(x2),
+                    x1: x.max(x2),
+                    y0: y.min(y2),
+                    y1: y.max(y2),
+                }
+            }
+        }
+    }
+
+    /// Smaller pieces holding the same points, if it may still be cut. A box of the
+    /// cross is not: all of it is within reach, so a region that does not allow it
+    /// almost always forbids some point of it, and cutting would only spend queries.
+    fn split(&self) -> Option<Vec<Reach>> {
+        match *self {
+            Reach::Inside(_) => None,
+            Reach::Arc { a, b, .. } if (b - a) / 2.0 >= MIN_ARC => {
+                let m = 0.5 * (a + b);
+                let half = |a, b| match *self {
+                    Reach::Arc { x, y, sx, sy, .. } => Reach::Arc { x, y, sx, sy, a, b },
+                    inside => inside,
+                };
+                Some(vec![half(a, m), half(m, b)])
+            }
+            Reach::Arc { .. } => None,
+        }
+    }
+}
+
+/// Which of `cells` have every point within `r` of them (horizontally, at heights `z0`
+/// to `z1`) allowed by `region`, though the square of side `cell + 2r` may not be.
+/// Those points (a rounded rectangle) are a cross of two boxes (the cell grown by `r`
+/// along x, and along y) and four quarter disks at the corners, each held by boxes
+/// that hug its arc ([`Reach::Arc`]); a piece that is not Allowed is cut (an arc into
+/// halves of its angle; a box of the cross is not cut), and the cell passes when every
+/// piece is Allowed before an arc of [`MIN_ARC`] or more than [`ROUNDED_BUDGET`]
+/// queries are needed. A diagonal corridor only a little wider
+/// than the body's disk needs this: the square's corners reach `0.41 r` past the disk.
+/// All cells' pieces of a level go to the region in one batch. `queries` counts the
+/// box queries.
+pub fn rounded_allowed(
+    region: &mut dyn Region,
+    cells: &[Rect],
+    r: f64,
+    (z0, z1): (f64, f64),
+    queries: &mut usize,
+) -> Vec<bool> {
+    let mut ok = vec![true; cells.len()];
+    let mut asked = vec![0usize; cells.len()];
+    let mut level: Vec<(usize, Reach)> = Vec::new();
+    for (i, c) in cells.iter().enumerate() {
+        let inside =
+            |x0: f64, x1: f64, y0: f64, y1: f64| (i, Reach::Inside(Rect { x0, x1, y0, y1 }));
+        level.push(inside(c.x0 - r, c.x1 + r, c.y0, c.y1));
+        level.push(inside(c.x0, c.x1, c.y0 - r, c.y1 + r));
+        for (x, sx) in [(c.x0, -1.0), (c.x1, 1.0)] {
+            for (y, sy) in [(c.y0, -1.0), (c.y1, 1.0)] {
+                let (a, b) = (0.0, std::f64::consts::FRAC_PI_2);
+                level.push((i, Reach::Arc { x, y, sx, sy, a, b }));
+            }
+        }
+    }
+    while !level.is_empty() {
+        for &(i, _) in &level {
+            asked[i] += 1;
+            if asked[i] > ROUNDED_BUDGET {
+                ok[i] = false;
+            }
+        }
+        level.retain(|&(i, _)| ok[i]);
+        if level.is_empty() {
+            break;
+        }
+        let boxes: Vec<Aabb> = level
+            .iter()
+            .map(|(_, p)| p.rect(r).to_box(0.0, z0, z1))
+            .collect();
+        *queries += boxes.len();
+        let mut next = Vec::new();
+        for (&(i, piece), v) in level.iter().zip(region.classify_boxes(&boxes)) {
+            match v {
+                BoxVerdict::Allowed => {}
+                BoxVerdict::Forbidden => ok[i] = false,
+                BoxVerdict::Unknown => match piece.split() {
+                    Some(parts) => next.extend(parts.into_iter().map(|p| (i, p))),
+                    None => ok[i] = false,
+                },
+            }
+        }
+        next.retain(|&(i, _)| ok[i]);
+        level = next;
+    }
+    ok
 }
 
 /// A cell's label. See the module docs.
@@ -453,7 +581,25 @@ impl Labeller<'_, '_> {
                 allowed[i][k] = v == BoxVerdict::Allowed;
             }
         }
-        for (f, a) in free.iter_mut().zip(&allowed) {
+        // The cells a region did not allow as a square: the rounded rectangle may be.
+        let mut rounded = allowed.clone();
+        let r = self.body.radius() + SLACK;
+        let band = self.band();
+        for (k, reg) in self.regions.iter_mut().enumerate() {
+            let ask: Vec<usize> = (0..cells.len())
+                .filter(|&i| free[i] && !allowed[i][k] && shape_blocked[i].is_none())
+                .collect();
+            if ask.is_empty() {
+                continue;
+            }
+            let ask_cells: Vec<Rect> = ask.iter().map(|&i| cells[i]).collect();
+            let passed = rounded_allowed(&mut **reg, &ask_cells, r, band, &mut self.box_queries);
+            for (&i, p) in ask.iter().zip(passed) {
+                rounded[i][k] = p;
+                free[i] &= p;
+            }
+        }
+        for (f, a) in free.iter_mut().zip(&rounded) {
             *f &= a.iter().all(|&x| x);
         }
         let masks: Vec<u64> = allowed
@@ -493,5 +639,82 @@ impl Labeller<'_, '_> {
             .zip(masks)
             .map(|((l, b), m)| (l, b, m))
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::region::FnBoxRegion;
+    use rand::{Rng, SeedableRng};
+
+    /// A forbidden disk of radius `rho` round `c` (all heights), with its exact box test.
+    fn disk(c: (f64, f64), rho: f64) -> impl Region {
+        FnBoxRegion {
+            name: "disk".into(),
+            bbox: None,
+            f: move |p: &Point| dist(p.x - c.0, p.y - c.1) <= rho,
+            g: move |q: &Aabb| {
+                let s = Rect {
+                    x0: q.min.x,
+                    x1: q.max.x,
+                    y0: q.min.y,
+                    y1: q.max.y,
+                };
+                let far = s
+                    .corners()
+                    .iter()
+                    .map(|&(x, y)| dist(x - c.0, y - c.1))
+                    .fold(0.0, f64::max);
+                if s.distance(c.0, c.1) > rho {
+                    BoxVerdict::Allowed
+                } else if far <= rho {
+                    BoxVerdict::Forbidden
+                } else {
+                    BoxVerdict::Unknown
+                }
+            },
+        }
+    }
+
+    /// The rounded cover never passes a cell with a forbidden point within `r` (the
+    /// distance from the cell to the disk, solved by hand: distance from the cell to
+    /// the centre minus the disk's radius), and passes every cell whose clearance is at
+    /// least 2 % of `r` more than needed, including those the grown square refuses.
+    #[test]
+    fn the_rounded_cover_is_sound_and_hugs_the_disk() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let r = 0.2;
+        let (mut passed_beyond_square, mut cases) = (0, 0);
+        for _ in 0..4000 {
+            let s = 10f64.powf(rng.random_range(-3.0..-0.5));
+            let (x0, y0) = (rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+            let cell = Rect {
+                x0,
+                x1: x0 + s,
+                y0,
+                y1: y0 + s,
+            };
+            let c = (rng.random_range(-1.5..1.5), rng.random_range(-1.5..1.5));
+            let rho = rng.random_range(0.01..0.3);
+            let clearance = cell.distance(c.0, c.1) - rho;
+            let mut region = disk(c, rho);
+            let mut q = 0;
+            let ok = rounded_allowed(&mut region, &[cell], r, (-1.0, 1.0), &mut q)[0];
+            assert!(q <= ROUNDED_BUDGET);
+            if ok {
+                assert!(clearance > r, "passed at clearance {clearance}");
+            }
+            if clearance > r * 1.02 {
+                assert!(ok, "refused at clearance {clearance}, cell {cell:?}, disk {c:?} {rho}");
+                cases += 1;
+                let square = cell.to_box(r, -1.0, 1.0);
+                if region.classify_boxes(&[square])[0] != BoxVerdict::Allowed {
+                    passed_beyond_square += 1;
+                }
+            }
+        }
+        // The square refuses many of them: the cover is what passes them.
+        assert!(cases > 1000 && passed_beyond_square > 20, "{cases} {passed_beyond_square}");
     }
 }

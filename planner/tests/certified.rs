@@ -829,7 +829,7 @@ fn static_walls_block_the_cylinder_so_a_narrow_door_is_proved_closed() {
 
 /// The budgets hold: with a cell budget too small for a narrow gap the answer is
 /// undecided naming the cell budget, and the decomposition never has more leaves than
-/// the budget; with no time at all it is undecided naming the time budget after the
+/// the budget (or than the first grid, which is always made); with no time at all it is undecided naming the time budget after the
 /// first round. With the budgets lifted the same problem is found (2R + 5 mm gap).
 #[test]
 fn the_cell_and_time_budgets_are_honoured_and_named() {
@@ -851,7 +851,14 @@ fn the_cell_and_time_budgets_are_honoured_and_named() {
     let open = run(&cfg(0.001));
     assert_eq!(open.status.name(), "found", "{:?}", open.stats);
     let needed = open.stats.cells;
-    for max_cells in [needed / 4, needed / 2, needed - 4] {
+    // The first grid (cells of side R: 30 x 15) is always made.
+    let roots = 450;
+    assert!(needed > roots + 100, "{needed}");
+    for max_cells in [
+        roots + (needed - roots) / 3,
+        roots + (needed - roots) / 2,
+        needed - 4,
+    ] {
         let r = run(&CertifiedConfig {
             max_cells,
             ..cfg(0.001)
@@ -885,4 +892,82 @@ fn the_cell_and_time_budgets_are_honoured_and_named() {
     };
     assert!(reason.contains("time budget"), "{reason}");
     assert_eq!(r.stats.rounds, 1);
+}
+
+/// Everything farther than `half` from the line y = x (a 45 degree corridor of width
+/// `2 half`), at all heights, with its exact box test: over a box, (x - y) / sqrt 2
+/// ranges over [(x0 - y1), (x1 - y0)] / sqrt 2.
+#[derive(Clone, Copy)]
+struct Diagonal {
+    half: f64,
+}
+
+impl Diagonal {
+    fn offset(p: &Point) -> f64 {
+        (p.x - p.y) / 2f64.sqrt()
+    }
+    fn region(self) -> impl Region {
+        FnBoxRegion {
+            name: "outside_the_corridor".into(),
+            bbox: None,
+            f: move |p: &Point| Diagonal::offset(p).abs() > self.half,
+            g: move |q: &Aabb| {
+                let lo = (q.min.x - q.max.y) / 2f64.sqrt();
+                let hi = (q.max.x - q.min.y) / 2f64.sqrt();
+                if -self.half <= lo && hi <= self.half {
+                    BoxVerdict::Allowed
+                } else if lo > self.half || hi < -self.half {
+                    BoxVerdict::Forbidden
+                } else {
+                    BoxVerdict::Unknown
+                }
+            },
+        }
+    }
+    /// Distance from a point inside the corridor to the forbidden set (0 outside).
+    fn clearance(&self, p: &Point) -> f64 {
+        (self.half - Diagonal::offset(p).abs()).max(0.0)
+    }
+}
+
+/// The body's clearance is a disk: a cell is FREE when the points within R of it (a
+/// rounded rectangle) are allowed, not the square of side cell + 2R, whose corners
+/// reach 0.41 R (8 cm here) past the disk on a diagonal. Corridors at 45 degrees with
+/// 1 to 3 cm to spare are found with a proof, the path checked every 1 mm against the
+/// exact distance; a corridor narrower than the body is never found.
+#[test]
+fn diagonal_corridors_a_little_wider_than_the_body_are_found() {
+    for (spare, min_cell) in [(0.03, 0.01), (0.02, 0.005), (0.01, 0.0025)] {
+        let corridor = Diagonal {
+            half: R + spare / 2.0,
+        };
+        let mut region = corridor.region();
+        let r = plan(
+            [0.0, 5.0, 0.0, 5.0],
+            &[],
+            &mut [&mut region],
+            sphere(),
+            (1.0, 1.0),
+            (4.0, 4.0),
+            &cfg(min_cell),
+        );
+        eprintln!("spare {spare}: {} {:?}", r.status.name(), r.stats);
+        let length = check_found(&r, (1.0, 1.0), (4.0, 4.0), [0.0, 5.0, 0.0, 5.0], &|p| {
+            corridor.clearance(p)
+        });
+        // Nearly straight: the straight line is 3 sqrt 2.
+        assert!(length < 3.0 * 2f64.sqrt() * 1.01, "{length}");
+    }
+    let narrow = Diagonal { half: R - 0.005 };
+    let mut region = narrow.region();
+    let r = plan(
+        [0.0, 5.0, 0.0, 5.0],
+        &[],
+        &mut [&mut region],
+        sphere(),
+        (1.0, 1.0),
+        (4.0, 4.0),
+        &cfg(0.01),
+    );
+    assert_ne!(r.status.name(), "found");
 }

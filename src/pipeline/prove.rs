@@ -21,7 +21,6 @@ use stpr_planner::world::World;
 use super::regions::SandboxRegion;
 use super::search::{self, Problem};
 use super::{PlanOptions, PlannerKind};
-use crate::defaults;
 
 /// Smallest box the swept-body certificate splits down to (metres).
 const SWEPT_MIN_BOX: f64 = 1e-4;

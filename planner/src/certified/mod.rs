@@ -2,8 +2,8 @@
 //!
 //! An adaptive quadtree over the world's bounds at the planning height, cells labelled
 //! by [`crate::cells`]. Three answers:
-//! * **found**: a path through FREE cells, each segment checked to lie in the union of
-//!   the path's FREE cells. Every point within [`SLACK`] of a FREE cell is safe (its
+//! * **found**: a path through FREE cells (consecutive ones share an edge or a
+//!   corner), each segment checked to lie in the union of the path's FREE cells. Every point within [`SLACK`] of a FREE cell is safe (its
 //!   queries were grown by `R + SLACK`), which absorbs the rounding of the check.
 //! * **infeasible**: the cells reachable from the start through FREE ∪ MIXED cells
 //!   (edge-adjacent) do not hold the goal. The cells tile the bounds, every point of a
@@ -247,7 +247,7 @@ pub fn plan_certified(
         if let Some(found) = p.free_path(&sl, &gl) {
             break p.tightened(found, &sl, &gl);
         }
-        let Some(best) = route(&p.tree, &sl, &gl, open, g, |m| p.mixed_weight(m)) else {
+        let Some(best) = route(&p.tree, &sl, &gl, open, g, |m| p.mixed_weight(m), false) else {
             break p.infeasible(&sl);
         };
         match p.refinement(&best, &sl) {
@@ -411,7 +411,7 @@ impl Planning<'_, '_, '_> {
     /// A route through FREE leaves and a path through it that stays in their union.
     fn free_path(&self, sl: &[usize], gl: &[usize]) -> Option<ProvedPath> {
         let free = |c: CellLabel| c == CellLabel::Free;
-        let cells = route(&self.tree, sl, gl, free, self.goal, |_| 1.0)?;
+        let cells = route(&self.tree, sl, gl, free, self.goal, |_| 1.0, true)?;
         let rects: Vec<Rect> = cells.iter().map(|&l| self.tree.leaves[l].rect).collect();
         let p = path_through(&rects, self.start, self.goal)?;
         let path: Vec<Point> = p

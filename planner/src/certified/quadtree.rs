@@ -187,6 +187,23 @@ impl Tree {
         out
     }
 
+    /// Leaves that meet leaf `l` only at one of its corners (a path may pass through
+    /// that point from one to the other).
+    pub(super) fn corner_neighbours(&self, l: usize) -> Vec<usize> {
+        let a = self.leaves[l].rect;
+        let mut out = Vec::new();
+        for (x, y) in a.corners() {
+            for m in self.leaves_at(x, y) {
+                let b = self.leaves[m].rect;
+                let only_corner = (b.x1 == a.x0 || b.x0 == a.x1) && (b.y1 == a.y0 || b.y0 == a.y1);
+                if m != l && only_corner && !out.contains(&m) {
+                    out.push(m);
+                }
+            }
+        }
+        out
+    }
+
     /// The neighbours of leaf `l` ([`Tree::find_neighbours`]), kept.
     pub(super) fn neighbours_of(&self, l: usize) -> &[usize] {
         self.around[l].get_or_init(|| self.find_neighbours(l).into_boxed_slice())

@@ -12,7 +12,10 @@ use super::quadtree::Tree;
 /// 1) times the step's length: FREE 1, MIXED more, which steers routes through FREE
 /// cells. The heuristic is the straight-line distance from a leaf's centre to `goal`:
 /// a guide (it can overestimate by half a goal leaf's diagonal), so a route is short,
-/// not always the shortest; nothing proved rests on its length.
+/// not always the shortest; nothing proved rests on its length. Steps go between
+/// leaves that share an edge, and with `corners` also between leaves that meet at a
+/// corner only (a path through FREE cells may pass through that point; an
+/// infeasibility proof walks edges only, see the module docs of [`super`]).
 pub(super) fn route(
     tree: &Tree,
     starts: &[usize],
@@ -20,6 +23,7 @@ pub(super) fn route(
     ok: impl Fn(CellLabel) -> bool,
     goal: (f64, f64),
     weight: impl Fn(usize) -> f64,
+    corners: bool,
 ) -> Option<Vec<usize>> {
     let n = tree.leaves.len();
     let mut is_goal = vec![false; n];
@@ -32,11 +36,15 @@ pub(super) fn route(
     let centre = |l: usize| tree.leaves[l].rect.centre();
     let successors = |l: usize, out: &mut Vec<(usize, f64)>| {
         let (ax, ay) = centre(l);
-        for &m in tree.neighbours_of(l) {
+        let mut step = |m: usize| {
             if ok(tree.leaves[m].label) {
                 let (bx, by) = centre(m);
                 out.push((m, weight(m) * dist(ax - bx, ay - by)));
             }
+        };
+        tree.neighbours_of(l).iter().for_each(|&m| step(m));
+        if corners {
+            tree.corner_neighbours(l).into_iter().for_each(step);
         }
     };
     let heuristic = |l: usize| {

@@ -5,7 +5,7 @@
 use serde::Serialize;
 
 use crate::body::Body;
-use crate::cells::{dist, Rect, SLACK};
+use crate::cells::{dist, rounded_allowed, Rect, SLACK};
 use crate::geometry::{Aabb, Point};
 use crate::region::{BoxVerdict, Region};
 
@@ -110,9 +110,10 @@ pub fn certify_swept(
 }
 
 /// Checks a found path's proof again, on its own: every segment lies in the union of
-/// `cells` ([`segment_covered`]), and every region answers Allowed on each cell grown
-/// by `R` (plus [`SLACK`]) over the body's band, so the body at every state of the path
-/// keeps more than `R` from every forbidden point of the regions. (Static shapes are
+/// `cells` ([`segment_covered`]), and every region allows every point within `R` (plus
+/// [`SLACK`]) of each cell over the body's band (the grown square Allowed, or the
+/// rounded rectangle covered by Allowed boxes: [`rounded_allowed`]), so the body at
+/// every state of the path keeps more than `R` from every forbidden point of the regions. (Static shapes are
 /// not asked again: the cells' static clearance came from exact distances.)
 pub fn certify_cells(
     path: &[Point],
@@ -137,8 +138,16 @@ pub fn certify_cells(
     let mut box_queries = 0;
     for reg in regions.iter_mut() {
         box_queries += boxes.len();
-        for (a, v) in allowed.iter_mut().zip(reg.classify_boxes(&boxes)) {
-            *a &= v == BoxVerdict::Allowed;
+        let verdicts = reg.classify_boxes(&boxes);
+        // Not Allowed as a square: the rounded rectangle may still be.
+        let ask: Vec<usize> = (0..cells.len())
+            .filter(|&i| allowed[i] && verdicts[i] != BoxVerdict::Allowed)
+            .collect();
+        let ask_cells: Vec<Rect> = ask.iter().map(|&i| cells[i]).collect();
+        let band = (z0 - SLACK, z1 + SLACK);
+        let rounded = rounded_allowed(&mut **reg, &ask_cells, r, band, &mut box_queries);
+        for (&i, ok) in ask.iter().zip(rounded) {
+            allowed[i] &= ok;
         }
     }
     let unproved: Vec<Aabb> = boxes
