@@ -17,6 +17,7 @@ pub mod exp;
 pub mod guard;
 pub mod interval;
 pub mod mathlib;
+pub mod prune;
 pub mod validate;
 
 pub use codec::{decode, encode, DecodeError};

@@ -12,7 +12,7 @@
 //! * the point evaluator's value (what the compiled tier computes, and what the
 //!   lowering's raise checks read);
 //! * CPython's value, when CPython returns one (NaN by the `nan` flag, bools by the
-//!   BI set);
+//!   BoolInterval set);
 //! * when CPython raises (or returns a complex number): the box must be able to raise.
 //!   IR ops never raise: the lowering puts an explicit check before or after each op
 //!   (`if cond: return Raise(kind)`), and the interval evaluator treats a `Raise` it
@@ -32,7 +32,7 @@ use std::fmt::Write as _;
 use std::process::Command;
 
 use stpr_ir::eval::{self, Val};
-use stpr_ir::interval::{self, AVal, BI, FI, II};
+use stpr_ir::interval::{self, AbstractValue, BoolInterval, FloatInterval, IntInterval};
 use stpr_ir::{BinOp, Expr, Fun, Ty, UnOp};
 
 // ---------- expressions ----------
@@ -132,7 +132,7 @@ enum Ends {
     /// {True}, {False}, {True, False}. (The empty set has no point to check.)
     B,
     /// These float intervals only.
-    FSet(Vec<FI>),
+    FSet(Vec<FloatInterval>),
 }
 
 struct Op {
@@ -497,11 +497,11 @@ fn table() -> Vec<Op> {
     ));
     let few = || {
         Ends::FSet(vec![
-            FI::point(0.0),
-            FI::new(-1.0, 2.0),
-            FI::point(1e308),
-            FI::TOP,
-            FI::NAN,
+            FloatInterval::point(0.0),
+            FloatInterval::new(-1.0, 2.0),
+            FloatInterval::point(1e308),
+            FloatInterval::TOP,
+            FloatInterval::NAN,
         ])
     };
     let class = || Ends::F(CLASS_F.to_vec());
@@ -725,7 +725,7 @@ fn key(v: Val) -> (u8, u64) {
 /// `points`, which every interval of the argument shares).
 struct ArgSet {
     points: Vec<Val>,
-    ivs: Vec<(AVal, Vec<usize>)>,
+    ivs: Vec<(AbstractValue, Vec<usize>)>,
 }
 
 impl ArgSet {
@@ -741,7 +741,7 @@ impl ArgSet {
                 points.len() - 1
             })
         };
-        let mut fint = |s: &mut ArgSet, iv: FI| {
+        let mut fint = |s: &mut ArgSet, iv: FloatInterval| {
             let mut pts = Vec::new();
             if iv.nan {
                 pts.push(f64::NAN);
@@ -783,18 +783,18 @@ impl ArgSet {
                 .into_iter()
                 .map(|v| add(&mut s.points, Val::F(v)))
                 .collect();
-            s.ivs.push((AVal::F(iv), idx));
+            s.ivs.push((AbstractValue::F(iv), idx));
         };
         match ends {
             Ends::F(e) => {
                 for (x, &lo) in e.iter().enumerate() {
                     for &hi in &e[x..] {
                         for nan in [false, true] {
-                            fint(&mut s, FI { lo, hi, nan });
+                            fint(&mut s, FloatInterval { lo, hi, nan });
                         }
                     }
                 }
-                fint(&mut s, FI::NAN);
+                fint(&mut s, FloatInterval::NAN);
             }
             Ends::FSet(ivs) => {
                 for &iv in ivs {
@@ -822,7 +822,7 @@ impl ArgSet {
                             .into_iter()
                             .map(|v| add(&mut s.points, Val::I(v)))
                             .collect();
-                        s.ivs.push((AVal::I(II { lo, hi }), idx));
+                        s.ivs.push((AbstractValue::I(IntInterval { lo, hi }), idx));
                     }
                 }
             }
@@ -835,7 +835,8 @@ impl ArgSet {
                     if fl {
                         idx.push(add(&mut s.points, Val::B(false)));
                     }
-                    s.ivs.push((AVal::B(BI { t, f: fl }), idx));
+                    s.ivs
+                        .push((AbstractValue::B(BoolInterval { t, f: fl }), idx));
                 }
             }
         }
@@ -1067,11 +1068,11 @@ fn cpython(ops: &[Op], lines: &[(usize, Vec<Val>)]) -> Vec<Py> {
 
 // ---------- checks ----------
 
-fn holds(r: &AVal, v: &Val) -> Option<bool> {
+fn holds(r: &AbstractValue, v: &Val) -> Option<bool> {
     match (r, v) {
-        (AVal::F(r), Val::F(v)) => Some(r.contains(*v)),
-        (AVal::I(r), Val::I(v)) => Some(r.lo <= *v && *v <= r.hi),
-        (AVal::B(r), Val::B(v)) => Some(if *v { r.t } else { r.f }),
+        (AbstractValue::F(r), Val::F(v)) => Some(r.contains(*v)),
+        (AbstractValue::I(r), Val::I(v)) => Some(r.lo <= *v && *v <= r.hi),
+        (AbstractValue::B(r), Val::B(v)) => Some(if *v { r.t } else { r.f }),
         _ => None,
     }
 }
@@ -1100,16 +1101,16 @@ fn show(v: &Val) -> String {
     }
 }
 
-fn show_iv(v: &AVal) -> String {
+fn show_iv(v: &AbstractValue) -> String {
     match v {
-        AVal::F(x) => format!(
+        AbstractValue::F(x) => format!(
             "[{:e}, {:e}]{}",
             x.lo,
             x.hi,
             if x.nan { "+nan" } else { "" }
         ),
-        AVal::I(x) => format!("[{}, {}]", x.lo, x.hi),
-        AVal::B(x) => format!(
+        AbstractValue::I(x) => format!("[{}, {}]", x.lo, x.hi),
+        AbstractValue::B(x) => format!(
             "{{{}{}}}",
             if x.t { "T" } else { "" },
             if x.f { "F" } else { "" }
@@ -1218,13 +1219,13 @@ fn point_case(o: &Op, vals: Vec<Val>, py: Py, rep: &mut Report) -> PointCase {
 }
 
 /// The op over one tuple of intervals: its result, and whether the box may raise.
-fn over(o: &Op, locals: &[AVal]) -> (AVal, Option<bool>) {
+fn over(o: &Op, locals: &[AbstractValue]) -> (AbstractValue, Option<bool>) {
     let r = interval::expr(&o.e, locals);
     let may_raise = o.guard.as_ref().map(|g| {
         let mut gl = locals.to_vec();
         gl.push(r);
         match interval::expr(g, &gl) {
-            AVal::B(b) => b.t,
+            AbstractValue::B(b) => b.t,
             _ => true,
         }
     });
@@ -1234,8 +1235,8 @@ fn over(o: &Op, locals: &[AVal]) -> (AVal, Option<bool>) {
 /// One case: a point tuple inside the interval tuple `locals`, whose result is `r`.
 fn check_case(
     o: &Op,
-    locals: &[AVal],
-    r: &AVal,
+    locals: &[AbstractValue],
+    r: &AbstractValue,
     may_raise: Option<bool>,
     c: &PointCase,
     rep: &mut Report,
@@ -1323,7 +1324,7 @@ fn check_table(o: &Op, sets: &[ArgSet], py: &[Py], rep: &mut Report) {
     }
     let iv_sizes: Vec<usize> = sets.iter().map(|a| a.ivs.len()).collect();
     for it in tuples(&iv_sizes) {
-        let locals: Vec<AVal> = sets.iter().zip(&it).map(|(a, &j)| a.ivs[j].0).collect();
+        let locals: Vec<AbstractValue> = sets.iter().zip(&it).map(|(a, &j)| a.ivs[j].0).collect();
         let (r, may_raise) = over(o, &locals);
         let pts: Vec<&Vec<usize>> = sets.iter().zip(&it).map(|(a, &j)| &a.ivs[j].1).collect();
         let psizes: Vec<usize> = pts.iter().map(|p| p.len()).collect();
@@ -1446,11 +1447,11 @@ fn random_end(g: &mut Rng, pool: &[f64]) -> f64 {
     }
 }
 
-fn random_fi(g: &mut Rng, pool: &[f64]) -> (FI, Vec<f64>) {
+fn random_fi(g: &mut Rng, pool: &[f64]) -> (FloatInterval, Vec<f64>) {
     let nan = g.below(4) == 0;
     if g.below(40) == 0 {
         return (
-            FI::NAN,
+            FloatInterval::NAN,
             vec![if g.below(2) == 0 { f64::NAN } else { -f64::NAN }],
         );
     }
@@ -1488,7 +1489,7 @@ fn random_fi(g: &mut Rng, pool: &[f64]) -> (FI, Vec<f64>) {
     if nan {
         pts.push(sign(g, f64::NAN));
     }
-    (FI { lo, hi, nan }, pts)
+    (FloatInterval { lo, hi, nan }, pts)
 }
 
 fn random_int(g: &mut Rng) -> i64 {
@@ -1507,7 +1508,7 @@ fn random_int(g: &mut Rng) -> i64 {
     }
 }
 
-fn random_ii(g: &mut Rng) -> (II, Vec<i64>) {
+fn random_ii(g: &mut Rng) -> (IntInterval, Vec<i64>) {
     let a = random_int(g);
     let b = if g.below(6) == 0 { a } else { random_int(g) };
     let (lo, hi) = (a.min(b), a.max(b));
@@ -1519,28 +1520,28 @@ fn random_ii(g: &mut Rng) -> (II, Vec<i64>) {
         let w = (hi as i128 - lo as i128) as u128 + 1;
         pts.push((lo as i128 + (g.next() as u128 % w) as i128) as i64);
     }
-    (II { lo, hi }, pts)
+    (IntInterval { lo, hi }, pts)
 }
 
 /// A random box for `o`: an interval per argument and the points sampled in each.
-fn random_box(g: &mut Rng, o: &Op, pools: &[Vec<f64>]) -> (Vec<AVal>, Vec<Vec<Val>>) {
+fn random_box(g: &mut Rng, o: &Op, pools: &[Vec<f64>]) -> (Vec<AbstractValue>, Vec<Vec<Val>>) {
     let mut ivs = Vec::new();
     let mut pts = Vec::new();
     for (e, pool) in o.ends.iter().zip(pools) {
         match e {
             Ends::F(_) | Ends::FSet(_) => {
                 let (iv, p) = random_fi(g, pool);
-                ivs.push(AVal::F(iv));
+                ivs.push(AbstractValue::F(iv));
                 pts.push(p.into_iter().map(Val::F).collect());
             }
             Ends::I(_) => {
                 let (iv, p) = random_ii(g);
-                ivs.push(AVal::I(iv));
+                ivs.push(AbstractValue::I(iv));
                 pts.push(p.into_iter().map(Val::I).collect());
             }
             Ends::B => {
                 let (t, f) = g.pick(&[(true, false), (false, true), (true, true)]);
-                ivs.push(AVal::B(BI { t, f }));
+                ivs.push(AbstractValue::B(BoolInterval { t, f }));
                 let mut p = Vec::new();
                 if t {
                     p.push(Val::B(true));
@@ -1774,32 +1775,36 @@ fn every_interval_rule_contains_cpython() {
 /// exponent interval {0} that may be NaN gives 1 or NaN.
 #[test]
 fn pow_of_a_zero_exponent_that_may_be_nan() {
-    let pow = |a: FI, b: FI| match interval::expr(
+    let pow = |a: FloatInterval, b: FloatInterval| match interval::expr(
         &call(Fun::Pow, vec![l(0), l(1)]),
-        &[AVal::F(a), AVal::F(b)],
+        &[AbstractValue::F(a), AbstractValue::F(b)],
     ) {
-        AVal::F(r) => r,
+        AbstractValue::F(r) => r,
         r => panic!("{r:?}"),
     };
-    let zero_or_nan = FI {
+    let zero_or_nan = FloatInterval {
         nan: true,
-        ..FI::point(0.0)
+        ..FloatInterval::point(0.0)
     };
     // 0.0 ** nan, (-2.0) ** nan, 3.0 ** nan are NaN.
-    for base in [FI::point(0.0), FI::new(-2.0, 3.0), FI::point(3.0)] {
+    for base in [
+        FloatInterval::point(0.0),
+        FloatInterval::new(-2.0, 3.0),
+        FloatInterval::point(3.0),
+    ] {
         let r = pow(base, zero_or_nan);
         assert!(r.nan && r.contains(1.0), "{base:?} ** {{0, nan}} = {r:?}");
     }
     // nan ** 0.0 and 1.0 ** nan are 1.
-    assert!(pow(FI::NAN, FI::point(0.0)).contains(1.0));
-    assert!(pow(FI::point(1.0), zero_or_nan).contains(1.0));
+    assert!(pow(FloatInterval::NAN, FloatInterval::point(0.0)).contains(1.0));
+    assert!(pow(FloatInterval::point(1.0), zero_or_nan).contains(1.0));
     // Without a NaN exponent, x ** 0.0 is exactly 1, a NaN base too.
     let r = pow(
-        FI {
+        FloatInterval {
             nan: true,
-            ..FI::new(-2.0, 3.0)
+            ..FloatInterval::new(-2.0, 3.0)
         },
-        FI::point(0.0),
+        FloatInterval::point(0.0),
     );
     assert_eq!((r.lo, r.hi, r.nan), (1.0, 1.0, false));
 }

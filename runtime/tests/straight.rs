@@ -3,7 +3,7 @@
 //! Random programs of exactly those shapes, compiled and run under wasmtime, must
 //! answer every point as the reference evaluator does: the first return in program
 //! order wins, each side of an `if` sees what it would have seen, errors stay errors,
-//! and only error checks that cannot fire are dropped (codegen's `prune`).
+//! and only error checks that cannot fire are dropped (`stpr_ir::prune`).
 
 mod common;
 
@@ -415,7 +415,7 @@ fn branchless_code_answers_as_the_reference_evaluator() {
         }
         programs += 1;
         let mut pruned = m.predicate.clone();
-        compiled::prune::prune(&mut pruned);
+        stpr_ir::prune::prune(&mut pruned);
         pruning += (pruned != m.predicate) as usize;
         let (mut store, inst, paired) = instance(&engine, &linker, &m, compiled::Passes::Paired);
         two_lanes += paired as usize;

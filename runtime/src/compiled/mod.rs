@@ -9,8 +9,6 @@
 
 /// IR → Wasm.
 pub mod codegen;
-/// Error checks that cannot fire, removed before code generation.
-pub mod prune;
 
 use std::time::{Duration, Instant};
 
@@ -142,7 +140,7 @@ pub fn compile_within(
     }
     let mut m = stpr_ir::decode(ir)?;
     stpr_ir::validate(&m, &stpr_ir::Limits::default())?;
-    prune::prune(&mut m.predicate);
+    stpr_ir::prune::prune(&mut m.predicate);
     let pairable = codegen::pairable(&m.predicate);
     let wasm = codegen::generate(&m, passes == Passes::Paired);
     wasmparser::Validator::new()

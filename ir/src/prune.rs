@@ -12,7 +12,7 @@
 //! such a slot holds either that expression's value or, before the write or on a
 //! path without it, the 0.0 every local starts from, and 0.0 has every fact below.
 
-use stpr_ir::{BinOp, Expr, Fun, Func, Stmt, UnOp};
+use crate::{BinOp, Expr, Fun, Func, Stmt, UnOp};
 
 /// What is known of an f64 value; each fact also allows NaN.
 #[derive(Clone, Copy, Default, PartialEq, Debug)]
@@ -197,7 +197,7 @@ impl Facts {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use stpr_ir::{ErrKind, Ret, Ty};
+    use crate::{ErrKind, Ret, Ty};
 
     fn raise_if(c: Expr) -> Stmt {
         Stmt::If(
