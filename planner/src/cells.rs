@@ -8,8 +8,8 @@
 //!   the rounded rectangle of those points: [`rounded_allowed`]), and every static shape
 //!   is farther than the half-diagonal plus `R` from the centre.
 //! * [`CellLabel::Blocked`]: every state in the cell is closer than `R` to a point that
-//!   is certainly forbidden: a box on which a region answered `Forbidden` lies within
-//!   `R` of all four corners (distance to a box is convex, so the corners bound the
+//!   is certainly forbidden: a box on which a region answered `Forbidden` (it may be
+//!   thin, or a plane: see [`Labeller::region_blocker`]) lies within `R` of all four corners (distance to a box is convex, so the corners bound the
 //!   whole cell), or a static shape's distance at the centre plus the half-diagonal
 //!   is below `R` (distance is 1-Lipschitz).
 //! * [`CellLabel::Mixed`]: neither was proved.
@@ -251,6 +251,34 @@ pub fn rounded_allowed(
     ok
 }
 
+/// Box queries per cell, region and axis in the slab search for blockers.
+pub const SLAB_BUDGET: usize = 40;
+
+/// The number in `lo..=hi` with the fewest decimal digits (0 or an integer when there
+/// is one, else one decimal, two, ...; the middle when none has 15 or fewer): where a
+/// predicate written by hand puts a threshold such as `x == 0.5`.
+pub fn simplest_in(lo: f64, hi: f64) -> f64 {
+    if lo <= 0.0 && 0.0 <= hi {
+        return 0.0;
+    }
+    for digits in 0..=15 {
+        let scale = 10f64.powi(digits);
+        // The one nearest zero with this many digits.
+        let n = if lo > 0.0 {
+            (lo * scale).ceil()
+        } else {
+            (hi * scale).floor()
+        };
+        for m in [n - 1.0, n, n + 1.0] {
+            let v = m / scale;
+            if lo <= v && v <= hi {
+                return v;
+            }
+        }
+    }
+    0.5 * (lo + hi)
+}
+
 /// A cell's label. See the module docs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -484,8 +512,119 @@ impl Labeller<'_, '_> {
                     }
                 }
             }
+            if budget >= self.probe_budget {
+                self.slab_blockers(k, cells, skip, &mut found);
+            }
         }
         found
+    }
+
+    /// The slab search for blockers of the cells `found` lacks, against region `k`: for
+    /// each axis, boxes as wide as the body's reach allows on the two other axes and
+    /// bisected along this one ([`SLAB_BUDGET`] queries per cell and axis). It finds
+    /// sheets the cube-shrinking search misses (a horizontal sheet 1 mm thick needs a
+    /// box 1 mm high but wide), and at the bottom of the bisection it asks the plane
+    /// at the simplest number of the last interval ([`simplest_in`]): a forbidden line
+    /// such as `x == 0.5`, or points where the predicate raises such as `x == 0`, is
+    /// Forbidden only on a box of zero width.
+    fn slab_blockers(
+        &mut self,
+        k: usize,
+        cells: &[Rect],
+        skip: &[Vec<bool>],
+        found: &mut [Option<Blocker>],
+    ) {
+        let r = self.body.radius() - SLACK;
+        let h = self.planning_height;
+        let sphere = matches!(self.body, Body::Sphere { .. });
+        let (z0, z1) = match self.body {
+            Body::Sphere { .. } => (h - r, h + r),
+            Body::Cylinder { z_min, z_max, .. } => (z_min, z_max),
+        };
+        // The box for cell `c` whose range on `axis` is `lo..hi`: on the horizontal
+        // axes left free, the points within `rho` of the far corners, where `rho` is
+        // what the body's reach leaves at that height.
+        let slab = |c: &Rect, axis: usize, lo: f64, hi: f64| -> Option<Aabb> {
+            let (zl, zh) = if axis == 2 { (lo, hi) } else { (z0, z1) };
+            let dz = if sphere {
+                (zl - h).max(h - zh).max(0.0)
+            } else {
+                0.0
+            };
+            let rho = (r * r - dz * dz).max(0.0).sqrt() * (1.0 - 1e-9);
+            let (mut x0, mut x1, mut y0, mut y1) = (c.x1 - rho, c.x0 + rho, c.y1 - rho, c.y0 + rho);
+            if axis == 0 {
+                (x0, x1) = (lo, hi);
+            }
+            if axis == 1 {
+                (y0, y1) = (lo, hi);
+            }
+            (x0 <= x1 && y0 <= y1).then(|| Aabb {
+                min: Point::new(x0, y0, zl),
+                max: Point::new(x1, y1, zh),
+            })
+        };
+        // (cell, axis, stack of (lo, hi, plane), queries)
+        let mut searches: Vec<(usize, usize, Vec<(f64, f64, bool)>, usize)> = Vec::new();
+        for (i, c) in cells.iter().enumerate() {
+            if found[i].is_some() || skip[i].get(k) == Some(&true) {
+                continue;
+            }
+            let (x0, x1, y0, y1) = (c.x1 - r, c.x0 + r, c.y1 - r, c.y0 + r);
+            if x0 > x1 || y0 > y1 {
+                continue;
+            }
+            for (axis, lo, hi) in [(0, x0, x1), (1, y0, y1), (2, z0, z1)] {
+                searches.push((i, axis, vec![(lo, hi, false)], 0));
+            }
+        }
+        loop {
+            let mut batch = Vec::new();
+            let mut owners = Vec::new();
+            for (si, (i, axis, stack, asked)) in searches.iter_mut().enumerate() {
+                if found[*i].is_some() || *asked >= SLAB_BUDGET {
+                    continue;
+                }
+                while let Some((lo, hi, plane)) = stack.pop() {
+                    let Some(b) = slab(&cells[*i], *axis, lo, hi) else {
+                        continue;
+                    };
+                    if self.reach(&cells[*i], &b) < r {
+                        batch.push(b);
+                        owners.push((si, lo, hi, plane));
+                        *asked += 1;
+                        break;
+                    }
+                }
+            }
+            if batch.is_empty() {
+                break;
+            }
+            self.box_queries += batch.len();
+            let verdicts = self.regions[k].classify_boxes(&batch);
+            for ((b, (si, lo, hi, plane)), v) in batch.into_iter().zip(owners).zip(verdicts) {
+                let i = searches[si].0;
+                match v {
+                    BoxVerdict::Forbidden if found[i].is_none() => {
+                        found[i] = Some(Blocker::Region {
+                            name: self.regions[k].name().to_string(),
+                            forbidden: b,
+                        });
+                    }
+                    BoxVerdict::Unknown if !plane => {
+                        let mid = 0.5 * (lo + hi);
+                        let stack = &mut searches[si].2;
+                        if (hi - lo) / 2.0 >= self.probe_min {
+                            stack.extend([(mid, hi, false), (lo, mid, false)]);
+                        } else {
+                            let v = simplest_in(lo, hi);
+                            stack.push((v, v, true));
+                        }
+                    }
+                    _ => {}
+                }
+            }
+        }
     }
 
     /// Does labelling give cells the full blocker search (the quick one is as long)?
@@ -706,7 +845,10 @@ mod tests {
                 assert!(clearance > r, "passed at clearance {clearance}");
             }
             if clearance > r * 1.02 {
-                assert!(ok, "refused at clearance {clearance}, cell {cell:?}, disk {c:?} {rho}");
+                assert!(
+                    ok,
+                    "refused at clearance {clearance}, cell {cell:?}, disk {c:?} {rho}"
+                );
                 cases += 1;
                 let square = cell.to_box(r, -1.0, 1.0);
                 if region.classify_boxes(&[square])[0] != BoxVerdict::Allowed {
@@ -715,6 +857,9 @@ mod tests {
             }
         }
         // The square refuses many of them: the cover is what passes them.
-        assert!(cases > 1000 && passed_beyond_square > 20, "{cases} {passed_beyond_square}");
+        assert!(
+            cases > 1000 && passed_beyond_square > 20,
+            "{cases} {passed_beyond_square}"
+        );
     }
 }

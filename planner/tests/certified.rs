@@ -971,3 +971,68 @@ fn diagonal_corridors_a_little_wider_than_the_body_are_found() {
     );
     assert_ne!(r.status.name(), "found");
 }
+
+/// Thin and horizontal barriers across the whole room and beyond (no way round), each proved
+/// infeasible: a forbidden line `x == 3` (measure zero: only a box of zero width is
+/// Forbidden), a band 0.1 mm wide, and horizontal sheets 0.5, 1 and 5 mm thick at
+/// 5 cm above the planning height over x in [2.9, 3.1]. Solved by hand: the sphere
+/// (radius R at height H) is within R of the sheet wherever its centre is within
+/// sqrt(R^2 - 0.05^2) = 0.19 m of the strip, and that band crosses every y. A shelf
+/// just above the body's reach and a film just below it change nothing: found, the
+/// path checked every 1 mm against the exact 3D distances.
+#[test]
+fn lines_bands_and_horizontal_sheets_are_proved_to_block() {
+    let bounds = [0.0, 6.0, 0.0, 3.0];
+    let run = |reg: &mut dyn Region| {
+        plan(
+            bounds,
+            &[],
+            &mut [reg],
+            sphere(),
+            (1.0, 1.5),
+            (5.0, 1.5),
+            &cfg(0.01),
+        )
+    };
+    let expect_wall = |r: &CertifiedResult, what: &str| {
+        let CertifiedStatus::Infeasible { proof } = &r.status else {
+            panic!("{what}: {:?} {:?}", r.status, r.stats)
+        };
+        assert!(!proof.reachable.iter().any(|(c, _)| c.contains(5.0, 1.5)));
+        assert!(!proof.wall.is_empty(), "{what}");
+        eprintln!("{what}: {:?}", r.stats);
+    };
+    let mut line = FnBoxRegion {
+        name: "line".into(),
+        bbox: None,
+        f: |p: &Point| p.x == 3.0,
+        g: |q: &Aabb| {
+            if q.min.x == 3.0 && q.max.x == 3.0 {
+                BoxVerdict::Forbidden
+            } else if q.min.x <= 3.0 && 3.0 <= q.max.x {
+                BoxVerdict::Unknown
+            } else {
+                BoxVerdict::Allowed
+            }
+        },
+    };
+    expect_wall(&run(&mut line), "the line x == 3");
+    let band = Slab([3.0 - 0.00005, 3.0 + 0.00005, -5.0, 8.0, -5.0, 5.0]);
+    expect_wall(&run(&mut band.region("band")), "a 0.1 mm band");
+    for t in [0.0005, 0.001, 0.005] {
+        let z = H + 0.05;
+        let sheet = Slab([2.9, 3.1, -5.0, 8.0, z - t / 2.0, z + t / 2.0]);
+        expect_wall(
+            &run(&mut sheet.region("sheet")),
+            &format!("a {t} m horizontal sheet"),
+        );
+    }
+    for (what, z0, z1) in [
+        ("shelf", H + R + 0.01, H + R + 0.02),
+        ("film", H - R - 0.02, H - R - 0.01),
+    ] {
+        let s = Slab([2.0, 4.0, 0.0, 3.0, z0, z1]);
+        let r = run(&mut s.region(what));
+        check_found(&r, (1.0, 1.5), (5.0, 1.5), bounds, &|p| s.distance(p));
+    }
+}
