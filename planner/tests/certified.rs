@@ -1036,3 +1036,64 @@ fn lines_bands_and_horizontal_sheets_are_proved_to_block() {
         check_found(&r, (1.0, 1.5), (5.0, 1.5), bounds, &|p| s.distance(p));
     }
 }
+
+/// Doors half a millimetre either side of 2R are decided with the default settings
+/// (1 cm cells): the stuck route's cells go finer where the decision is stuck, not the
+/// whole component. By hand: a state in the middle of a door of width 2R + 0.5 mm keeps
+/// R + 0.25 mm from both jambs, so a path through it exists (found, checked every 1 mm
+/// against the exact distances to the wall rectangles); in a door of 2R - 0.5 mm every
+/// state is within R - 0.25 mm of a jamb (infeasible).
+#[test]
+fn doors_half_a_millimetre_from_2r_are_decided_with_default_settings() {
+    let wall = |y0: f64, y1: f64| Shape::Box {
+        pose: pose_xyz_rpy(3.0, 0.5 * (y0 + y1), 1.0, 0.0, 0.0, 0.0),
+        size: Vector::new(0.2, y1 - y0, 2.0),
+    };
+    let cyl = Body::Cylinder {
+        radius: R,
+        z_min: 0.01,
+        z_max: 0.141,
+    };
+    for body in [sphere(), cyl] {
+        for (door, want) in [
+            (2.0 * R + 0.0005, "found"),
+            (2.0 * R - 0.0005, "infeasible"),
+        ] {
+            let (south, north) = (1.5 - door / 2.0, 1.5 + door / 2.0);
+            let shapes = vec![
+                ("south".to_string(), wall(0.0, south)),
+                ("north".to_string(), wall(north, 3.0)),
+            ];
+            let c = CertifiedConfig::default();
+            let r = plan(
+                [0.0, 6.0, 0.0, 3.0],
+                &shapes,
+                &mut [],
+                body,
+                (1.0, 1.5),
+                (5.0, 1.5),
+                &c,
+            );
+            eprintln!("{body:?} door {door}: {} {:?}", r.status.name(), r.stats);
+            assert_eq!(
+                r.status.name(),
+                want,
+                "{body:?} door {door}: {:?}",
+                r.status
+            );
+            assert!(r.stats.cells <= c.max_cells);
+            if let CertifiedStatus::Found { path, .. } = &r.status {
+                let rect = |p: &Point, y0: f64, y1: f64| {
+                    let dx = (2.9 - p.x).max(p.x - 3.1).max(0.0);
+                    let dy = (y0 - p.y).max(p.y - y1).max(0.0);
+                    dx.hypot(dy)
+                };
+                let worst = dense(path)
+                    .iter()
+                    .map(|p| rect(p, 0.0, south).min(rect(p, north, 3.0)))
+                    .fold(f64::INFINITY, f64::min);
+                assert!(worst >= R, "the path comes {worst} m from a jamb");
+            }
+        }
+    }
+}

@@ -47,8 +47,13 @@ use route::route;
 /// Budgets and resolutions of the certified planner.
 #[derive(Clone, Debug, Serialize)]
 pub struct CertifiedConfig {
-    /// Cells are not split below this side length (metres).
+    /// Cells are not split below this side length (metres), except on the route where
+    /// the decision is stuck (see [`CertifiedConfig::stuck_min_cell`]).
     pub min_cell: f64,
+    /// When the best route is stuck on cells of `min_cell`, its MIXED cells (the
+    /// narrowest part of the way: a door barely wider or narrower than the body) are
+    /// split further, down to this side, before the rest of the component is refined.
+    pub stuck_min_cell: f64,
     /// The most leaves the quadtree may have: cells are split while the leaves stay
     /// within it, then the answer is undecided.
     pub max_cells: usize,
@@ -70,6 +75,7 @@ impl Default for CertifiedConfig {
     fn default() -> Self {
         CertifiedConfig {
             min_cell: 0.01,
+            stuck_min_cell: 1e-4,
             max_cells: 200_000,
             time_limit: Duration::from_secs(30),
             probe_min: 1e-4,
@@ -258,6 +264,10 @@ pub fn plan_certified(
     };
     finish(status, &p.lab, Some(&p.tree), rounds, t0)
 }
+
+/// The largest share of a route's length that counts as its narrow part
+/// ([`Planning::narrow_part`]).
+const NARROW_PART: f64 = 0.25;
 
 /// Cells split or searched between looks at the clock.
 const TIME_CHECK_CELLS: usize = 256;
@@ -481,8 +491,10 @@ impl Planning<'_, '_, '_> {
     /// What to refine on the best FREE ∪ MIXED route `best`. Its MIXED cells that had
     /// only the quick blocker search get the full one before any is split; one found
     /// blocked sends the next round round it. When the route is stuck on minimum-size
-    /// cells, the rest of the component that separates or joins start and goal is
-    /// refined, after the full search of its cells (a blocked one may separate them).
+    /// cells, they are split further (to [`CertifiedConfig::stuck_min_cell`]); when
+    /// those are at that size too, the rest of the component that separates or joins
+    /// start and goal is refined, after the full search of its cells (a blocked one
+    /// may separate them).
     fn refinement(&mut self, best: &[usize], sl: &[usize]) -> Refinement {
         if self.deepen_in_time(best) {
             return Refinement::Again;
@@ -497,6 +509,15 @@ impl Planning<'_, '_, '_> {
             .copied()
             .filter(|&l| self.splittable(l))
             .collect();
+        if todo.is_empty() && self.narrow_part(best, &on_route) {
+            // Stuck at the minimum size on a short stretch: its cells go finer.
+            let floor = self.cfg.stuck_min_cell.min(self.cfg.min_cell);
+            todo = on_route
+                .iter()
+                .copied()
+                .filter(|&l| self.tree.leaves[l].rect.size() / 2.0 >= floor)
+                .collect();
+        }
         if todo.is_empty() {
             let component = self.tree.reachable(sl, open);
             if self.deepen_in_time(&component) {
@@ -509,8 +530,8 @@ impl Planning<'_, '_, '_> {
         }
         let reason = if todo.is_empty() {
             format!(
-                "every MIXED cell in the way is at the minimum size {} m",
-                self.cfg.min_cell
+                "every MIXED cell in the way is at the minimum size ({} m; {} m on the route)",
+                self.cfg.min_cell, self.cfg.stuck_min_cell
             )
         } else if self.splits_left() == 0 {
             format!("the cell budget ({} cells) is spent", self.cfg.max_cells)
@@ -525,6 +546,16 @@ impl Planning<'_, '_, '_> {
             reason,
             in_the_way: on_route,
         }
+    }
+
+    /// Whether the MIXED cells of the route `best` are a short stretch of it (at most
+    /// [`NARROW_PART`] of its length, by cell sides): a door or a gap, worth splitting
+    /// below the minimum size. When most of the way is undecided, finer cells along
+    /// all of it would only spend the budget.
+    fn narrow_part(&self, best: &[usize], mixed: &[usize]) -> bool {
+        let side =
+            |ls: &[usize]| -> f64 { ls.iter().map(|&l| self.tree.leaves[l].rect.size()).sum() };
+        side(mixed) <= NARROW_PART * side(best)
     }
 
     /// Undecided, with the MIXED cells in the way.
