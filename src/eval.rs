@@ -331,6 +331,7 @@ pub fn run_eval(
             }
             all_reports.extend(reports.iter().cloned());
         }
+        let certified_first = certified.first().cloned();
         if !certified.is_empty() {
             table1.push(summarise(
                 &scen_name,
@@ -342,7 +343,17 @@ pub fn run_eval(
         }
         if let Some(run) = first_run {
             if by_config.iter().all(|(_, r)| !r.is_empty()) {
-                written.extend(plot_scenario(&cfg.out, path, &run, &by_config, k_main)?);
+                let certified_path = certified_first
+                    .as_ref()
+                    .map(|r: &PlanReport| r.path.clone());
+                written.extend(plot_scenario(
+                    &cfg.out,
+                    path,
+                    &run,
+                    &by_config,
+                    k_main,
+                    certified_path,
+                )?);
             }
         }
     }
@@ -701,6 +712,7 @@ fn plot_scenario(
     run: &crate::pipeline::PlanRun,
     by_config: &[(Config, Vec<PlanReport>)],
     k_main: usize,
+    certified_path: Option<Vec<[f64; 3]>>,
 ) -> anyhow::Result<Vec<PathBuf>> {
     let statics = export::static_cloud(&run.world, export::STATIC_POINTS_PER_OBJECT);
     let stpr_points: Vec<_> = by_config
@@ -708,7 +720,7 @@ fn plot_scenario(
         .find(|((_, v, k), _)| !*v && *k == Some(k_main))
         .map(|(_, r)| r[0].cloud_points.iter().flatten().copied().collect())
         .unwrap_or_default();
-    let lines = by_config
+    let mut lines: Vec<plot::PathLine> = by_config
         .iter()
         .filter(|((_, v, k), _)| *v || *k == Some(k_main))
         .map(|((p, v, _), r)| plot::PathLine {
@@ -717,6 +729,15 @@ fn plot_scenario(
             path: r[0].path.clone(),
         })
         .collect();
+    // Beside the paper's methods, the certified path (its cells belong to another run:
+    // the figure shows the clouds the sampled methods planned around).
+    if let Some(path) = certified_path.filter(|p| !p.is_empty()) {
+        lines.push(plot::PathLine {
+            label: CERTIFIED_METHOD.into(),
+            color: plot::CERTIFIED,
+            path,
+        });
+    }
     let stem = path
         .file_stem()
         .and_then(|s| s.to_str())

@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 use stpr_planner::world::World;
-use stpr_runtime::{PointError, Sandbox, Verdict};
+use stpr_runtime::{PointError, Sandbox, Verdict, BBOX_PREFIX, PREDICATE_PREFIX};
 
 use rand::{Rng, SeedableRng};
 
@@ -114,7 +114,7 @@ pub fn extract_code(reply: &str) -> Result<String, String> {
     if !defining.is_empty() {
         return Ok(defining.join("\n\n"));
     }
-    if reply.contains("def is_in_constraints_") && !reply.contains("```") {
+    if reply.contains(&format!("def {PREDICATE_PREFIX}")) && !reply.contains("```") {
         return Ok(reply.trim().to_owned());
     }
     Err("the reply has no Python code block defining the functions".into())
@@ -367,8 +367,8 @@ pub fn validate_with(
     object: &str,
     probe_seed: Option<u64>,
 ) -> Result<Accepted, Refused> {
-    let want = format!("is_in_constraints_{object}");
-    let want_box = format!("get_bounding_box_{object}");
+    let want = format!("{PREDICATE_PREFIX}{object}");
+    let want_box = format!("{BBOX_PREFIX}{object}");
     let mut notes = Vec::new();
     let mut problems = Vec::new();
     let (mut source, offset) = if !imports_math(code) && uses_math(code) {
@@ -379,7 +379,7 @@ pub fn validate_with(
     };
     // Names as written, for when the sandbox cannot say (the code does not load).
     let mut name_problems = Vec::new();
-    let defs = defined_functions(code, "is_in_constraints_");
+    let defs = defined_functions(code, PREDICATE_PREFIX);
     if !defs.contains(&want) {
         let found = if defs.is_empty() {
             "none".to_owned()
@@ -397,7 +397,7 @@ pub fn validate_with(
             "the code must also define {want_box}() returning (xmin, xmax, ymin, ymax, zmin, zmax)"
         ),
     );
-    if !defined_functions(code, "get_bounding_box_").contains(&want_box) {
+    if !defined_functions(code, BBOX_PREFIX).contains(&want_box) {
         name_problems.push(missing_box.clone());
     }
     let refused = |mut problems: Vec<Problem>, notes: Vec<String>| {

@@ -286,6 +286,86 @@ fn a_ring_around_a_free_goal_is_infeasible_and_regions_out_of_the_band_change_no
     }
 }
 
+/// Barriers made only of points where the predicate raises, each across the only way
+/// to the goal, are proved infeasible: stpr counts an error as forbidden, and a box on
+/// which no point returns False is Forbidden. A ZeroDivisionError on the line x = 3
+/// (only a box of zero width is certain to raise), an OverflowError from `math.exp` on
+/// a ring 7.5 cm wide round the goal (|d - 0.5| < 0.0375, where 1 / (d - 0.5)^2 passes
+/// 709.78), and a TypeError from ordering the complex square root of a product that is
+/// negative on a band 2 cm wide. None of them ever returns True. Solved by hand: each
+/// set crosses the door (or surrounds the goal), so every path meets it.
+#[test]
+fn barriers_of_errors_are_proved_to_block() {
+    let walls = room_with_door(1.0);
+    let cases = [
+        (
+            "zerodiv",
+            "def is_in_constraints_zerodiv(x, y, z):\n    return 1.0 / (x - 3.0) > 1e300\n",
+        ),
+        (
+            "overflow",
+            "import math\n\ndef is_in_constraints_overflow(x, y, z):\n    d = math.hypot(x - 5.0, y - 1.5)\n    return math.exp(1.0 / (d - 0.5) ** 2) < 0.0\n",
+        ),
+        (
+            "complex",
+            "def is_in_constraints_complex(x, y, z):\n    return ((x - 2.99) * (x - 3.01)) ** 0.5 < 0.0\n",
+        ),
+    ];
+    for (object, source) in cases {
+        let c = Constraint {
+            object,
+            source: source.into(),
+            bbox: [0.0, 6.0, 0.0, 3.0, 0.0, 2.5],
+        };
+        let r = plan(&walls, &[c], [1.0, 1.5], [5.0, 1.5], &certified());
+        assert_eq!(r.audits[0].tier, TierUsed::Compiled, "{object}");
+        assert_eq!(
+            r.status,
+            PlanOutcome::Infeasible,
+            "{object}: {:?}",
+            r.message
+        );
+        assert!(r.proof, "{object}");
+    }
+}
+
+/// Sectors written with `math.atan2` round an object at (3.5, 1.5): the upper-right
+/// quadrant within 3 m is forbidden, raw and normalised to [0, 2 pi) with `%` as LLMs
+/// write it. Every way from start (1, 1) to goal (1, 2) crosses the ray x < 3.5, y = 1.5:
+/// atan2's branch cut, where cells straddle y = 0 of the arguments. Found with a proof;
+/// the path keeps R from the quadrant (a superset of the sector: distance to the
+/// rectangle [3.5, inf) x [1.5, inf), by hand) and from the walls.
+#[test]
+fn sectors_written_with_atan2_are_crossed_at_the_branch_cut() {
+    let walls: Vec<Wall> = room_with_door(1.0).into_iter().take(4).collect();
+    let sectors = [
+        "import math\n\ndef is_in_constraints_sector(x, y, z):\n    a = math.atan2(y - 1.5, x - 3.5)\n    return math.hypot(x - 3.5, y - 1.5) < 3.0 and 0.0 <= a <= math.pi / 2\n",
+        "import math\n\ndef is_in_constraints_sector(x, y, z):\n    a = (math.atan2(y - 1.5, x - 3.5) + 2 * math.pi) % (2 * math.pi)\n    return math.hypot(x - 3.5, y - 1.5) < 3.0 and a <= math.pi / 2\n",
+    ];
+    for source in sectors {
+        let c = Constraint {
+            object: "sector",
+            source: source.into(),
+            bbox: [0.0, 6.0, 0.0, 3.0, 0.0, 2.5],
+        };
+        let r = plan(&walls, &[c], [1.0, 1.0], [1.0, 2.0], &certified());
+        assert_eq!(r.audits[0].tier, TierUsed::Compiled);
+        assert_eq!(r.status, PlanOutcome::Found, "{source}: {:?}", r.message);
+        assert!(r.proof);
+        let worst = worst_along(&r, |x, y| {
+            let quadrant = rect_distance(&[3.5, 1e9, 1.5, 1e9], x, y);
+            walls
+                .iter()
+                .map(|w| rect_distance(w, x, y))
+                .fold(quadrant, f64::min)
+        });
+        assert!(
+            worst >= R,
+            "the path comes {worst} m from the sector or a wall"
+        );
+    }
+}
+
 #[test]
 fn nested_and_disjoint_regions_are_all_respected() {
     // Two disjoint disks on the straight line and a disk nested in the first.

@@ -250,6 +250,36 @@ fn a_scenario_with_a_mistake_names_the_file_and_the_field() {
     );
 }
 
+/// In certified mode the plot shows the proof: FREE and BLOCKED cells shaded, the
+/// static shapes' footprints, and the path in the certified colour (plotters writes
+/// colours as hex in SVG).
+#[test]
+fn certified_plots_show_the_cells_and_the_certified_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let plot = dir.path().join("p.svg");
+    let o = stpr(&[
+        "plan",
+        &scen("s4_fireplace.toml"),
+        "--plot",
+        plot.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let svg = std::fs::read_to_string(&plot).unwrap().to_lowercase();
+    for (what, colour) in [
+        ("free cells", "#d6f0d6"),
+        ("blocked cells", "#f2c8c8"),
+        ("the certified path", "#e66e00"),
+        ("static shapes", "#6e6e6e"),
+    ] {
+        assert!(svg.contains(colour), "no {what} ({colour}) in the plot");
+    }
+}
+
 #[test]
 fn exports_and_plots_are_written() {
     let dir = tempfile::tempdir().unwrap();

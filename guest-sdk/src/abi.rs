@@ -3,6 +3,11 @@
 // drift apart in source; a runtime test also checks the built guest against the host.
 // Plain items only: this file is included into two crates.
 
+/// Every predicate's name: `is_in_constraints_<object>`.
+pub const PREDICATE_PREFIX: &str = "is_in_constraints_";
+/// Every bounding-box function's name: `get_bounding_box_<object>`.
+pub const BBOX_PREFIX: &str = "get_bounding_box_";
+
 /// Modules a predicate may import. Pure functions of their inputs only.
 pub const ALLOWED_IMPORTS: &[&str] = &["math", "numpy"];
 

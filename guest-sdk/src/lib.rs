@@ -329,8 +329,6 @@ pub unsafe extern "C" fn stpr_load(src: u32, src_len: u32, obj: u32, obj_len: u3
     })
 }
 
-const PREDICATE_PREFIX: &str = "is_in_constraints_";
-const BBOX_PREFIX: &str = "get_bounding_box_";
 
 fn load(vm: &VirtualMachine, src: &str, obj: &str) -> Result<(Loaded, String), String> {
     coding::check_declared_encoding(src)?;

@@ -5,7 +5,7 @@
 //! prints ns per box, and writes the verdicts to FILE or checks them against it.
 use std::time::Instant;
 
-use stpr_ir::interval::{BoxVerdict, Prepared};
+use stpr_ir::interval::{BoxVerdict, ErrorPoints, Prepared};
 
 /// splitmix64: boxes that are the same on every machine and build.
 struct Rng(u64);
@@ -60,7 +60,9 @@ fn main() {
             })
             .collect();
         let t = Instant::now();
-        let v: Vec<BoxVerdict> = prepared.verdicts(boxes.iter().copied()).collect();
+        let v: Vec<BoxVerdict> = prepared
+            .verdicts(boxes.iter().copied(), ErrorPoints::Forbidden)
+            .collect();
         let ns = t.elapsed().as_secs_f64() * 1e9;
         total_ns += ns;
         total_boxes += boxes.len();

@@ -3,7 +3,7 @@
 //! only allowed ones (an error point is never inside either).
 
 use proptest::prelude::*;
-use stpr_ir::interval::{eval_box, BoxVerdict};
+use stpr_ir::interval::{eval_bounds, eval_box, BoxVerdict, ErrorPoints, Prepared};
 use stpr_ir::{
     eval_predicate, BinOp, ErrKind, EvalVerdict, Expr, Fun, Func, Module, Ret, Stmt, Ty, UnOp,
 };
@@ -303,6 +303,27 @@ proptest! {
         for p in &pts {
             let pv = eval_predicate(m, p[0], p[1], p[2]);
             prop_assert!(point_ok(v, pv), "{} box {:?} verdict {:?} but point {:?} gives {:?}", m.object, bx, v, p, pv);
+        }
+    }
+
+    /// As planning reads boxes (an error point counts as forbidden): a Forbidden box
+    /// has no point that returns False, an Allowed box only points that do, and a
+    /// point past the tier's own limits (IntOverflow) is in neither.
+    #[test]
+    fn corpus_planning_verdicts_count_errors_as_forbidden((bx, pts) in boxes(), which in 0usize..9) {
+        let m = &corpus()[which];
+        let b = [bx[0].0, bx[0].1, bx[1].0, bx[1].1, bx[2].0, bx[2].1];
+        let v = Prepared::new(m.clone()).verdicts([b], ErrorPoints::Forbidden).next().unwrap();
+        for p in &pts {
+            let pv = eval_predicate(m, p[0], p[1], p[2]);
+            let ok = match v {
+                BoxVerdict::Forbidden => {
+                    pv != EvalVerdict::Allowed && pv != EvalVerdict::Raised(ErrKind::IntOverflow)
+                }
+                BoxVerdict::Allowed => pv == EvalVerdict::Allowed,
+                BoxVerdict::Unknown => true,
+            };
+            prop_assert!(ok, "{} box {:?} verdict {:?} but point {:?} gives {:?}", m.object, bx, v, p, pv);
         }
     }
 
@@ -736,7 +757,6 @@ proptest! {
 
 #[test]
 fn a_prepared_predicate_answers_exactly_as_the_plain_one() {
-    use stpr_ir::interval::{eval_bounds, Prepared};
     use BinOp::*;
     // A camera-like prefix of constants (trig of constants), then the box-dependent part.
     let cam = module(
@@ -780,7 +800,10 @@ fn a_prepared_predicate_answers_exactly_as_the_plain_one() {
         }
         // A batch reuses the evaluator's buffers from box to box: nothing of one box
         // may reach the next.
-        for (bx, v) in boxes.iter().zip(p.verdicts(boxes.iter().copied())) {
+        for (bx, v) in boxes
+            .iter()
+            .zip(p.verdicts(boxes.iter().copied(), ErrorPoints::Unknown))
+        {
             assert_eq!(v, eval_bounds(&m, *bx), "{} {bx:?} in a batch", m.object);
         }
     }
@@ -853,4 +876,132 @@ fn a_product_of_zeros_of_two_signs_is_not_a_square() {
     );
     let v = stpr_ir::interval::eval_box(&m, (-1.0, 1.0), (0.0, 0.0), (0.0, 0.0));
     assert_eq!(v, stpr_ir::interval::BoxVerdict::Unknown);
+}
+
+/// A box on which every point raises is Forbidden for planning and Unknown for the
+/// exact reading; a box where some point returns False stays Unknown in both; a box
+/// where the only error is the tier's own (an int past i64) is never Forbidden.
+#[test]
+fn error_barriers_are_forbidden_only_when_no_point_returns_false() {
+    use BinOp::*;
+    // return 1.0 / x > 5.0, with the lowering's ZeroDivisionError check.
+    let zerodiv = module(
+        "zerodiv",
+        vec![],
+        vec![
+            Stmt::If(
+                b(FEq, l(0), f(0.0)),
+                vec![Stmt::Return(Ret::Raise(ErrKind::ZeroDivision))],
+                vec![],
+            ),
+            ret(b(FGt, b(FDiv, f(1.0), l(0)), f(5.0))),
+        ],
+    );
+    let planning = |m: &Module, bx: [f64; 6]| {
+        Prepared::new(m.clone())
+            .verdicts([bx], ErrorPoints::Forbidden)
+            .next()
+            .unwrap()
+    };
+    let on_the_line = [0.0, 0.0, -1.0, 1.0, 0.0, 1.0];
+    assert_eq!(planning(&zerodiv, on_the_line), BoxVerdict::Forbidden);
+    assert_eq!(eval_bounds(&zerodiv, on_the_line), BoxVerdict::Unknown);
+    // 1/x > 5 on x in [0.01, 0.1]: every point returns True, in both readings.
+    let near = [0.01, 0.1, -1.0, 1.0, 0.0, 1.0];
+    assert_eq!(planning(&zerodiv, near), BoxVerdict::Forbidden);
+    assert_eq!(eval_bounds(&zerodiv, near), BoxVerdict::Forbidden);
+    // Across the line: negative x returns False.
+    assert_eq!(
+        planning(&zerodiv, [-0.1, 0.1, -1.0, 1.0, 0.0, 1.0]),
+        BoxVerdict::Unknown
+    );
+    // Only the tier's own limit: never read as Python's answer.
+    let overflow = module(
+        "overflow",
+        vec![],
+        vec![Stmt::Return(Ret::Raise(ErrKind::IntOverflow))],
+    );
+    assert_eq!(planning(&overflow, on_the_line), BoxVerdict::Unknown);
+}
+
+/// A box that straddles atan2's branch cut gets the two narrow angle ranges near -pi
+/// and pi, not all of [-pi, pi]: a sector test away from the cut is decided there, as
+/// the points say (checked on a grid that includes y = +0.0 and -0.0), and a sector
+/// that holds the cut's angle stays undecided or forbidden, never allowed.
+#[test]
+fn boxes_across_the_atan2_cut_are_decided_from_both_sides() {
+    use BinOp::*;
+    let pi = std::f64::consts::PI;
+    // a = atan2(y, x); return lo <= a <= hi, and the same with the angle normalised
+    // to [0, 2 pi) as LLMs write it: (a + 2 pi) % (2 pi).
+    let sector = |lo: f64, hi: f64, normalise: bool| {
+        let a = c(Fun::Atan2, vec![l(1), l(0)]);
+        let a = if normalise {
+            c(Fun::PyMod, vec![b(FAdd, a, f(2.0 * pi)), f(2.0 * pi)])
+        } else {
+            a
+        };
+        module(
+            "sector",
+            vec![Ty::F64],
+            vec![
+                Stmt::Set(3, a),
+                ret(b(BAnd, b(FLe, f(lo), l(3)), b(FLe, l(3), f(hi)))),
+            ],
+        )
+    };
+    let bx = [-2.0, -1.0, -0.01, 0.01, 0.0, 0.0];
+    let points: Vec<[f64; 3]> = (0..=20)
+        .flat_map(|i| {
+            [-0.01, -1e-300, -0.0, 0.0, 1e-300, 0.01]
+                .into_iter()
+                .map(move |y| [-2.0 + i as f64 * 0.05, y, 0.0])
+        })
+        .collect();
+    for (m, want) in [
+        (sector(0.0, pi / 2.0, false), BoxVerdict::Allowed),
+        (sector(0.0, pi / 2.0, true), BoxVerdict::Allowed),
+        (sector(-pi / 2.0, 0.0, false), BoxVerdict::Allowed),
+        (
+            sector(pi / 2.0, 3.0 * pi / 2.0, true),
+            BoxVerdict::Forbidden,
+        ),
+        (sector(3.0, 4.0, false), BoxVerdict::Unknown),
+    ] {
+        let v = eval_bounds(&m, bx);
+        assert_eq!(v, want, "{:?}", m.predicate.body);
+        for p in &points {
+            let pv = eval_predicate(&m, p[0], p[1], p[2]);
+            assert!(point_ok(v, pv), "{v:?} but {p:?} gives {pv:?}");
+        }
+    }
+}
+
+/// Past libm's overflow threshold `exp` is +inf at every point, so a box there is
+/// certain to overflow (the lowering's OverflowError check is then certain), while a box
+/// reaching below the threshold is not.
+#[test]
+fn exp_past_the_overflow_threshold_is_infinite_on_the_whole_box() {
+    use BinOp::*;
+    let m = module(
+        "exp",
+        vec![],
+        vec![ret(b(FEq, c(Fun::Exp, vec![l(0)]), f(f64::INFINITY)))],
+    );
+    assert_eq!(
+        eval_bounds(&m, [709.79, 800.0, 0.0, 0.0, 0.0, 0.0]),
+        BoxVerdict::Forbidden
+    );
+    assert_eq!(
+        eval_bounds(&m, [709.0, 800.0, 0.0, 0.0, 0.0, 0.0]),
+        BoxVerdict::Unknown
+    );
+    for x in [709.79, 750.0, 800.0] {
+        assert_eq!(
+            eval_predicate(&m, x, 0.0, 0.0),
+            EvalVerdict::Forbidden,
+            "{x}"
+        );
+    }
+    assert_eq!(eval_predicate(&m, 709.78, 0.0, 0.0), EvalVerdict::Allowed);
 }

@@ -37,8 +37,12 @@ impl std::error::Error for NotCompiled {}
 
 pub(crate) type LowerResult<T> = Result<T, NotCompiled>;
 
-pub const PREDICATE_PREFIX: &str = "is_in_constraints_";
-pub const BBOX_PREFIX: &str = "get_bounding_box_";
+/// The guest/host contract, whose name prefixes the lowering shares.
+#[allow(dead_code)]
+mod abi {
+    include!("../../guest-sdk/src/abi.rs");
+}
+pub use abi::{BBOX_PREFIX, PREDICATE_PREFIX};
 
 /// Lowers `source`, selecting `is_in_constraints_<object>` (or the only predicate when
 /// `object` is empty), with the guest's rules for choosing.

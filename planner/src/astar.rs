@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 
 use crate::geometry::{Aabb, Point, Vector};
-use crate::search::{astar, Outcome, OCTILE_MOVES};
+use crate::search::{astar, SearchOutcome, OCTILE_MOVES};
 use crate::status::{check_endpoints, path_length, secs, Plan, PlanStatus, Stats};
 use crate::validity::ClearanceChecker;
 
@@ -238,7 +238,7 @@ pub fn plan(problem: &GridProblem, checker: &ClearanceChecker) -> PlanStatus {
         stopped_by: None,
     };
     match outcome {
-        Outcome::Found {
+        SearchOutcome::Found {
             path,
             expanded,
             generated,
@@ -256,13 +256,13 @@ pub fn plan(problem: &GridProblem, checker: &ClearanceChecker) -> PlanStatus {
             }
             .into()
         }
-        Outcome::Exhausted {
+        SearchOutcome::Exhausted {
             expanded,
             generated,
         } => PlanStatus::Infeasible {
             stats: stats(expanded, generated),
         },
-        Outcome::OutOfTime {
+        SearchOutcome::OutOfTime {
             expanded,
             generated,
         } => PlanStatus::Timeout {

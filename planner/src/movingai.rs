@@ -5,7 +5,7 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use crate::search::{astar, Outcome, OCTILE_MOVES};
+use crate::search::{astar, SearchOutcome, OCTILE_MOVES};
 
 /// A MovingAI `.map`: passable cells, for the grid-search benchmark.
 pub struct GridMap {
@@ -158,10 +158,9 @@ impl GridMap {
             |n| n == gid,
             None,
         ) {
-            Outcome::Found { cost, expanded, .. } => (Some(cost), expanded),
-            Outcome::Exhausted { expanded, .. } | Outcome::OutOfTime { expanded, .. } => {
-                (None, expanded)
-            }
+            SearchOutcome::Found { cost, expanded, .. } => (Some(cost), expanded),
+            SearchOutcome::Exhausted { expanded, .. }
+            | SearchOutcome::OutOfTime { expanded, .. } => (None, expanded),
         }
     }
 }

@@ -5,7 +5,7 @@
 //! remaining cost, or the path found may not be the shortest.
 //!
 //! ```
-//! use stpr_planner::search::{astar, Outcome};
+//! use stpr_planner::search::{astar, SearchOutcome};
 //! // A line 0 - 1 - 2 - 3 with unit costs.
 //! let out = astar(
 //!     4,
@@ -15,7 +15,7 @@
 //!     |n| n == 3,
 //!     None,
 //! );
-//! let Outcome::Found { path, cost, .. } = out else { panic!() };
+//! let SearchOutcome::Found { path, cost, .. } = out else { panic!() };
 //! assert_eq!((path, cost), (vec![0, 1, 2, 3], 3.0));
 //! ```
 
@@ -25,7 +25,7 @@ use std::time::Instant;
 
 /// How a search ended. "No path" is a value, not an error.
 #[derive(Clone, Debug, PartialEq)]
-pub enum Outcome {
+pub enum SearchOutcome {
     /// A cheapest path (within [`F_QUANTUM`]).
     Found {
         /// Nodes from the start to the goal reached.
@@ -157,7 +157,7 @@ pub fn astar(
     heuristic: impl Fn(usize) -> f64,
     success: impl Fn(usize) -> bool,
     deadline: Option<Instant>,
-) -> Outcome {
+) -> SearchOutcome {
     assert!(n < u32::MAX as usize && starts.iter().all(|&s| s < n));
     SCRATCH.with(|s| match s.try_borrow_mut() {
         Ok(mut s) => search(
@@ -199,7 +199,7 @@ fn search(
     heuristic: &impl Fn(usize) -> f64,
     success: &impl Fn(usize) -> bool,
     deadline: Option<Instant>,
-) -> Outcome {
+) -> SearchOutcome {
     s.begin(n);
     let mut open = BinaryHeap::new();
     let mut succ = Vec::with_capacity(26);
@@ -226,7 +226,7 @@ fn search(
                 path.push(cur);
             }
             path.reverse();
-            return Outcome::Found {
+            return SearchOutcome::Found {
                 path,
                 cost: gn,
                 expanded,
@@ -236,7 +236,7 @@ fn search(
         s.closed[node] = true;
         expanded += 1;
         if expanded % 4096 == 0 && deadline.is_some_and(|d| Instant::now() >= d) {
-            return Outcome::OutOfTime {
+            return SearchOutcome::OutOfTime {
                 expanded,
                 generated,
             };
@@ -261,7 +261,7 @@ fn search(
             }
         }
     }
-    Outcome::Exhausted {
+    SearchOutcome::Exhausted {
         expanded,
         generated,
     }

@@ -35,7 +35,10 @@ fn main() {
         let mut n = 0usize;
         for _ in 0..200 {
             n += prepared
-                .verdicts(boxes.iter().copied())
+                .verdicts(
+                    boxes.iter().copied(),
+                    stpr_ir::interval::ErrorPoints::Forbidden,
+                )
                 .filter(|v| *v == stpr_ir::interval::BoxVerdict::Allowed)
                 .count();
         }
@@ -48,7 +51,12 @@ fn main() {
         let sandboxed = t.elapsed().as_secs_f64() / boxes.len() as f64;
         let t = Instant::now();
         // A batch, as the guest runs it.
-        let native_verdicts: Vec<_> = prepared.verdicts(boxes.iter().copied()).collect();
+        let native_verdicts: Vec<_> = prepared
+            .verdicts(
+                boxes.iter().copied(),
+                stpr_ir::interval::ErrorPoints::Forbidden,
+            )
+            .collect();
         let agree = native_verdicts
             .iter()
             .zip(&e.verdicts)

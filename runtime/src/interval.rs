@@ -217,9 +217,10 @@ impl IntervalLive {
 impl Predicate {
     /// What the predicate does on every point of each box
     /// (`[xmin, xmax, ymin, ymax, zmin, zmax]`), by interval evaluation of its
-    /// compiled IR inside the sandbox: [`BoxVerdict::Forbidden`] and
-    /// [`BoxVerdict::Allowed`] are proofs about every point of the closed box,
-    /// [`BoxVerdict::Unknown`] proves nothing. Interpreted predicates answer Unknown
+    /// compiled IR inside the sandbox: [`BoxVerdict::Forbidden`] (no point returns
+    /// False: each returns True or raises, and an error counts as forbidden) and
+    /// [`BoxVerdict::Allowed`] (every point returns False) are proofs about every point
+    /// of the closed box, [`BoxVerdict::Unknown`] proves nothing. Interpreted predicates answer Unknown
     /// for every box (the message says why), as does any box a limit stopped.
     ///
     /// Each box may use `Limits::fuel_per_point` fuel, a call at most

@@ -34,6 +34,7 @@ pub use predicate::{
 };
 pub use sandbox::{ModuleOrigin, Sandbox, SandboxOptions, GUEST_WASM};
 pub use tier::{Tier, TierUsed};
+pub use verdict::abi::{BBOX_PREFIX, PREDICATE_PREFIX};
 pub use verdict::{PointError, Verdict};
 
 /// The modules a predicate may import (the guest's allowlist, from the shared ABI file).

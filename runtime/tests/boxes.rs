@@ -78,16 +78,19 @@ fn box_verdicts_agree_with_every_point_inside_on_the_corpus() {
         let pv = p.evaluate(&points).verdicts;
         for (i, (b, v)) in boxes.iter().zip(&e.verdicts).enumerate() {
             total += 1;
-            let want = match v {
-                BoxVerdict::Forbidden => Verdict::Forbidden,
-                BoxVerdict::Allowed => Verdict::Allowed,
-                BoxVerdict::Unknown => continue,
+            // Forbidden: every point forbidden or an error (counted as forbidden).
+            let holds = |got: &Verdict| match v {
+                BoxVerdict::Forbidden => got.is_forbidden_or_error(),
+                BoxVerdict::Allowed => *got == Verdict::Allowed,
+                BoxVerdict::Unknown => true,
             };
+            if *v == BoxVerdict::Unknown {
+                continue;
+            }
             decided += 1;
             for (k, got) in pv[18 * i..18 * (i + 1)].iter().enumerate() {
-                assert_eq!(
-                    *got,
-                    want,
+                assert!(
+                    holds(got),
                     "{}: box {b:?} is {v:?} but point {:?} is {got:?}",
                     file.display(),
                     points[18 * i + k]

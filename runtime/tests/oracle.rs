@@ -19,9 +19,9 @@
 //!   differences (gen.py marks the points where CPython's own answer or exception
 //!   changes when its libm results move one ulp, all up, all down or alternating, or
 //!   when copysign reads a NaN's sign the other way);
-//! * every box (compiled only): Forbidden means CPython returned True at every sample
-//!   of the box, Allowed that it returned False at every one; a sample that raised or
-//!   returned a non-bool must leave the box Unknown (`stpr_ir::interval`'s contract).
+//! * every box (compiled only): Forbidden means CPython returned True or raised (or
+//!   returned a non-bool) at every sample of the box, never False: stpr counts an
+//!   error as forbidden; Allowed means it returned False at every one.
 //!
 //! Every disagreement is reported with the program and the point or box; failing
 //! programs are written to `target/tmp/oracle-failures/seed-S/` (source plus what
@@ -490,16 +490,20 @@ fn check_program(cx: &Ctx, prog: &Program, t: &mut Tally) {
         let mut first = None;
         for (k, (b, v)) in prog.boxes.iter().zip(&be.verdicts).enumerate() {
             t.boxes += 1;
-            let want = match v {
-                BoxVerdict::Forbidden => 1,
-                BoxVerdict::Allowed => 0,
-                BoxVerdict::Unknown => continue,
+            // Forbidden: never False (True, or an error, which stpr counts as forbidden).
+            let holds = |code: u8| match v {
+                BoxVerdict::Forbidden => code != 0,
+                BoxVerdict::Allowed => code == 0,
+                BoxVerdict::Unknown => true,
             };
+            if *v == BoxVerdict::Unknown {
+                continue;
+            }
             t.boxes_decided += 1;
             let (start, count) = prog.spans[k];
             t.box_samples += count;
             let at = prog.direct + start;
-            if let Some(j) = (at..at + count).find(|&j| prog.cpy[j] != want) {
+            if let Some(j) = (at..at + count).find(|&j| !holds(prog.cpy[j])) {
                 wrong += 1;
                 first.get_or_insert(format!(
                     "box [{}, {}] x [{}, {}] x [{}, {}] is {v:?}, but CPython at {} says {}{}",

@@ -1,10 +1,14 @@
 //! Top-down plots like the paper's figure: static cloud blue, constraint cloud red,
 //! vanilla paths magenta (A*) and yellow (RRT*), STPR paths black (A*) and green
 //! (RRT*), start and goal marked, rooms labelled. PNG or SVG by the file's extension.
+//! A certified run also shows its proof: the cells shaded FREE (green), BLOCKED (red)
+//! and undecided (yellow), the undecided cells in the way outlined, the static shapes'
+//! footprints, and its path in orange.
 
 use std::path::Path;
 
 use plotters::prelude::*;
+use stpr_planner::cells::{CellLabel, Rect};
 use stpr_planner::geometry::{Aabb, Point};
 
 use crate::scenario::Room;
@@ -19,6 +23,12 @@ pub const VANILLA_ASTAR: RGBColor = RGBColor(220, 0, 220);
 pub const VANILLA_RRT: RGBColor = RGBColor(230, 200, 0);
 pub const STPR_ASTAR: RGBColor = RGBColor(0, 0, 0);
 pub const STPR_RRT: RGBColor = RGBColor(0, 160, 0);
+pub const CERTIFIED: RGBColor = RGBColor(230, 110, 0);
+const FREE_CELL: RGBColor = RGBColor(214, 240, 214);
+const BLOCKED_CELL: RGBColor = RGBColor(242, 200, 200);
+const MIXED_CELL: RGBColor = RGBColor(250, 236, 170);
+const IN_THE_WAY: RGBColor = RGBColor(200, 120, 0);
+const SHAPE: RGBColor = RGBColor(110, 110, 110);
 
 pub struct Figure<'a> {
     pub title: String,
@@ -29,6 +39,12 @@ pub struct Figure<'a> {
     pub start: [f64; 3],
     pub goal: [f64; 3],
     pub rooms: &'a [Room],
+    /// Certified mode: every cell with its label.
+    pub cells: &'a [(Rect, CellLabel)],
+    /// Certified mode, undecided: the cells in the way.
+    pub in_the_way: &'a [Rect],
+    /// Footprints (x-y boxes) of the static shapes.
+    pub shapes: Vec<Aabb>,
 }
 
 /// Registers DejaVu Sans (Debian's fonts-dejavu-core) for labels; without it the plot
@@ -101,6 +117,32 @@ where
             .map_err(|e| anyhow::anyhow!("{e:?}"))?;
     }
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("{e:?}");
+    let corners = |c: &Rect| [(c.x0, c.y0), (c.x1, c.y1)];
+    chart
+        .draw_series(fig.cells.iter().map(|(c, label)| {
+            let colour = match label {
+                CellLabel::Free => FREE_CELL,
+                CellLabel::Blocked => BLOCKED_CELL,
+                CellLabel::Mixed => MIXED_CELL,
+            };
+            Rectangle::new(corners(c), colour.filled())
+        }))
+        .map_err(err)?;
+    chart
+        .draw_series(
+            fig.in_the_way
+                .iter()
+                .map(|c| Rectangle::new(corners(c), IN_THE_WAY.stroke_width(2))),
+        )
+        .map_err(err)?;
+    chart
+        .draw_series(fig.shapes.iter().map(|b| {
+            Rectangle::new(
+                [(b.min.x, b.min.y), (b.max.x, b.max.y)],
+                SHAPE.mix(0.35).filled(),
+            )
+        }))
+        .map_err(err)?;
     for room in fig.rooms {
         let r = room.bounds;
         chart

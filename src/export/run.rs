@@ -10,7 +10,7 @@ use stpr_planner::world::World;
 
 use super::plot::{self, Figure, PathLine};
 use super::{path_json, path_yaml, pcd, ply, Mask};
-use crate::pipeline::{PlanRun, PlannerKind};
+use crate::pipeline::{PlanMode, PlanRun, PlannerKind};
 
 /// Points per static object in plots and PCD files (the planner uses exact shapes).
 pub const STATIC_POINTS_PER_OBJECT: usize = 150;
@@ -40,32 +40,53 @@ pub fn color_of(planner: PlannerKind, vanilla: bool) -> plotters::style::RGBColo
     }
 }
 
-/// The line of a run's path in a plot.
+/// The line of a run's path in a plot: certified runs in their own colour, named so.
 pub fn path_line(run: &PlanRun) -> PathLine {
     let r = &run.report;
+    let certified = r.mode == PlanMode::Certified;
     PathLine {
-        label: r.method().into(),
-        color: color_of(r.planner, r.vanilla),
+        label: if certified {
+            match r.planner {
+                PlannerKind::Astar => "certified A*".into(),
+                PlannerKind::Rrtstar => "certified RRT*".into(),
+            }
+        } else {
+            r.method().into()
+        },
+        color: if certified {
+            plot::CERTIFIED
+        } else {
+            color_of(r.planner, r.vanilla)
+        },
         path: r.path.clone(),
     }
 }
 
-/// A figure of `run`'s scenario with the given clouds and paths.
+/// A figure of `run`'s scenario with the given clouds and paths, and in certified
+/// mode its cells.
 pub fn figure_for<'a>(
     run: &'a PlanRun,
     static_pts: &'a [Point],
     constraint_pts: &'a [Point],
     paths: Vec<PathLine>,
 ) -> Figure<'a> {
+    let r = &run.report;
     Figure {
         title: run.scenario.name.clone(),
-        bounds: run.report.bounds,
+        bounds: r.bounds,
         static_points: static_pts,
         constraint_points: constraint_pts,
         paths,
         start: run.scenario.start,
         goal: run.scenario.goal,
         rooms: &run.scenario.rooms,
+        cells: &r.cell_map,
+        in_the_way: r
+            .undecided
+            .as_ref()
+            .map(|u| u.mixed_cells.as_slice())
+            .unwrap_or(&[]),
+        shapes: run.world.collisions.iter().map(|c| c.aabb).collect(),
     }
 }
 

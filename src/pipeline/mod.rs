@@ -237,6 +237,7 @@ pub fn run(
         clouds: Vec::new(),
         expansions: 0,
         stopped_by: None,
+        cell_map: Vec::new(),
         timings: Timings::default(),
         audits: Vec::new(),
         warnings: Vec::new(),
@@ -304,6 +305,7 @@ fn run_certified(
     };
     report.stopped_by = proved.rrt.as_ref().and_then(|p| p.stats.stopped_by);
     report.cells = Some(proved.stats);
+    report.cell_map = proved.cells;
     report.certificate = proved.certificate.map(PathCertificate::Proof);
     report.timings.planning = proved.planning;
     report.timings.certification = proved.certification;

@@ -7,7 +7,7 @@
 use std::time::{Duration, Instant};
 
 use serde::Serialize;
-use stpr_planner::cells::Rect;
+use stpr_planner::cells::{CellLabel, Rect};
 use stpr_planner::certified::{
     certify_cells, certify_swept, plan_certified, CertifiedConfig, CertifiedProblem,
     CertifiedStats, CertifiedStatus, FreeSpace, SweptCertificate,
@@ -49,6 +49,8 @@ pub struct Proved {
     pub rrt: Option<Plan>,
     /// Why the planner's own path is not the one returned, when it is not.
     pub note: Option<String>,
+    /// Every cell of the decomposition with its label.
+    pub cells: Vec<(Rect, CellLabel)>,
     /// Seconds in the quadtree planner.
     pub planning: f64,
     /// Seconds in the swept-body certificate.
@@ -153,6 +155,7 @@ pub fn plan_proved(
         certificate,
         rrt: rrt.map(|(plan, _)| plan),
         note,
+        cells: std::mem::take(&mut result.cells),
         planning,
         certification: t.elapsed().as_secs_f64(),
     }

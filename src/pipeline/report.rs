@@ -2,6 +2,7 @@
 
 use serde::Serialize;
 use stpr_planner::body::Body;
+use stpr_planner::cells::{CellLabel, Rect};
 use stpr_planner::certified::{CertifiedStats, CertifiedStatus, SweptCertificate};
 use stpr_planner::geometry::{Aabb, Point};
 use stpr_planner::sampled_certificate::Certificate;
@@ -112,6 +113,9 @@ pub struct PlanReport {
     /// The clouds themselves, for plots and exports.
     #[serde(skip)]
     pub cloud_points: Vec<Vec<Point>>,
+    /// Certified mode: every cell with its label, for the picture of the proof.
+    #[serde(skip)]
+    pub cell_map: Vec<(Rect, CellLabel)>,
     /// The world's extent.
     #[serde(skip)]
     pub bounds: Aabb,

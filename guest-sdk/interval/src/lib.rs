@@ -29,7 +29,7 @@
 
 use std::cell::RefCell;
 
-use stpr_ir::interval::{BoxVerdict, Prepared};
+use stpr_ir::interval::{BoxVerdict, ErrorPoints, Prepared};
 
 include!("../../src/abi.rs");
 
@@ -93,7 +93,7 @@ pub unsafe extern "C" fn stpr_interval_boxes(boxes: u32, n: u32, out: u32) -> u3
         let each = boxes
             .chunks_exact(BOX_F64S)
             .map(|b| [b[0], b[1], b[2], b[3], b[4], b[5]]);
-        for (o, v) in out.iter_mut().zip(m.verdicts(each)) {
+        for (o, v) in out.iter_mut().zip(m.verdicts(each, ErrorPoints::Forbidden)) {
             *o = match v {
                 BoxVerdict::Allowed => BOX_ALLOWED,
                 BoxVerdict::Forbidden => BOX_FORBIDDEN,

@@ -20,6 +20,17 @@ pub(super) fn fadd(a: FloatInterval, b: FloatInterval) -> FloatInterval {
     if a.empty() || b.empty() {
         return FloatInterval::NAN;
     }
+    // Two points whose sum is exact (no rounding error: Knuth's TwoSum) give that point,
+    // unwidened: every tier computes it exactly. So `x - 3.0` on the plane x = 3 is
+    // exactly zero, and a division by it certainly raises.
+    if a.lo == a.hi && b.lo == b.hi && !nan {
+        let s = a.lo + b.lo;
+        let bv = s - a.lo;
+        let err = (a.lo - (s - bv)) + (b.lo - bv);
+        if s.is_finite() && err == 0.0 {
+            return FloatInterval { lo: s, hi: s, nan };
+        }
+    }
     FloatInterval::widened(a.lo + b.lo, a.hi + b.hi, nan, BASIC_ULPS)
 }
 
@@ -220,6 +231,50 @@ pub(super) fn ftan(a: FloatInterval) -> FloatInterval {
     FloatInterval::widened(mathlib::tan(a.lo), mathlib::tan(a.hi), a.nan, TRANS_ULPS)
 }
 
+/// Which side of atan2's branch cut a straddling call takes in the current run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum CutSide {
+    /// Both: the whole `[-pi, pi]`.
+    Both,
+    /// The points with `y >= +0` (angles up to `pi`).
+    Upper,
+    /// The points with `y <= -0` (angles down to `-pi`).
+    Lower,
+}
+
+/// Does `atan2(y, x)` over these intervals straddle the branch cut (the negative x axis,
+/// where `+0.0` and `-0.0` in `y` give `pi` and `-pi`)?
+pub(super) fn straddles_cut(y: FloatInterval, x: FloatInterval) -> bool {
+    !(y.empty() || x.empty()) && !(x.lo > 0.0 || y.lo > 0.0 || y.hi < 0.0)
+}
+
+/// [`fatan2`] over the part of the box on one side of the cut: the closed half-plane
+/// `y >= +0` or `y <= -0` (a zero `x` taken as possibly `-0.0`), where atan2 is
+/// monotone along each axis, so the corners bound it.
+pub(super) fn fatan2_side(y: FloatInterval, x: FloatInterval, side: CutSide) -> FloatInterval {
+    if side == CutSide::Both || !straddles_cut(y, x) {
+        return fatan2(y, x);
+    }
+    let (ylo, yhi) = match side {
+        CutSide::Upper => (0.0, y.hi),
+        _ => (y.lo, -0.0),
+    };
+    // The corners, with both signed zeros wherever x may be zero (the values there are
+    // values of points of the box, so they only tighten nothing and lose nothing).
+    let mut xs = [x.lo, x.hi, x.lo, x.hi];
+    if x.lo <= 0.0 && 0.0 <= x.hi {
+        xs[2] = 0.0;
+        xs[3] = -0.0;
+    }
+    let c: Vec<f64> = [ylo, yhi]
+        .iter()
+        .flat_map(|&yv| xs.iter().map(move |&xv| mathlib::atan2(yv, xv)))
+        .collect();
+    let lo = c.iter().copied().fold(INF, f64::min);
+    let hi = c.iter().copied().fold(-INF, f64::max);
+    FloatInterval::widened(lo, hi, y.nan || x.nan, TRANS_ULPS)
+}
+
 pub(super) fn fatan2(y: FloatInterval, x: FloatInterval) -> FloatInterval {
     let nan = y.nan || x.nan;
     if y.empty() || x.empty() {
@@ -328,6 +383,16 @@ pub(super) fn fpymod(a: FloatInterval, b: FloatInterval) -> FloatInterval {
         return FloatInterval::TOP;
     }
     let nan = a.nan || a.has_inf();
+    // A fixed divisor and a dividend within one period: Python's `%` is non-decreasing
+    // there (fmod is exact, and adding the divisor rounds monotonically), so the ends
+    // bound it; a wrap shows as the ends' results out of order (e.g. an angle range
+    // [3 pi - e, 3 pi] % 2 pi, after atan2 and `+ 2 pi`).
+    if b.lo == b.hi && a.lo.is_finite() && a.hi.is_finite() && a.hi - a.lo < b.lo.abs() {
+        let (lo, hi) = (mathlib::py_mod(a.lo, b.lo), mathlib::py_mod(a.hi, b.lo));
+        if lo <= hi && lo.is_finite() && hi.is_finite() {
+            return FloatInterval::widened(lo, hi, nan, BASIC_ULPS);
+        }
+    }
     // The result takes the divisor's sign; `m + y` rounds, so |r| <= |y| inclusive.
     if b.lo > 0.0 {
         if !a.empty() && a.lo >= 0.0 && a.hi < b.lo {

@@ -6,16 +6,20 @@
 use std::collections::BTreeMap;
 
 use super::domain::{AbstractValue, BoolInterval, FloatInterval, IntInterval};
-use super::ops::{eval_prepared, expr, PreparedExpr};
+use super::ops::{begin_cuts, cuts_seen, eval_prepared, expr, PreparedExpr};
 use super::BoxVerdict;
-use crate::{Expr, Func, Module, Ret, Slot, Stmt, Ty, UnOp};
+use crate::{ErrKind, Expr, Func, Module, Ret, Slot, Stmt, Ty, UnOp};
 
 /// What the returns reached so far may give.
 #[derive(Default, Clone, Copy)]
 struct Rets {
     t: bool,
     f: bool,
+    /// A Python error or a non-bool: forbidden in stpr's point semantics.
     err: bool,
+    /// A point this tier cannot answer (an int past i64, which Python would carry on
+    /// with): its answer is the interpreter's, unknown here.
+    unanswered: bool,
 }
 
 /// How facts ([`Facts`]) know an expression: its class among the predicate's
@@ -60,8 +64,9 @@ enum Node {
     Exit(u32),
     /// `return` of one value (anything but a bool is an error).
     Return(PreparedExpr, Key),
-    /// A return that is an error: a raise, a non-bool, or not one value.
-    Fails,
+    /// A return that is an error: a raise, a non-bool, or not one value; `false` when
+    /// it is the tier's own limit (`IntOverflow`, `BadBox`), not Python's answer.
+    Fails(bool),
 }
 
 /// Gives each expression the facts may compare a class: a structural hash buckets
@@ -141,7 +146,10 @@ impl<'e> Classes<'e> {
                 Stmt::Return(Ret::Value(es)) if es.len() == 1 => {
                     Node::Return(PreparedExpr::new(&es[0]), self.key(&es[0]))
                 }
-                Stmt::Return(_) => Node::Fails,
+                Stmt::Return(Ret::Raise(ErrKind::IntOverflow | ErrKind::BadBox)) => {
+                    Node::Fails(false)
+                }
+                Stmt::Return(_) => Node::Fails(true),
             })
             .collect()
     }
@@ -434,8 +442,12 @@ impl BoxExecution<'_> {
                     }
                     self.scratch.give(Some(l));
                 }
-                Node::Fails => {
-                    self.rets.err = true;
+                Node::Fails(python) => {
+                    if *python {
+                        self.rets.err = true;
+                    } else {
+                        self.rets.unanswered = true;
+                    }
                     self.scratch.give(Some(l));
                 }
             }
@@ -485,12 +497,79 @@ fn run(
     rets
 }
 
-fn verdict(r: Rets) -> BoxVerdict {
-    match (r.t, r.f, r.err) {
-        (true, false, false) => BoxVerdict::Forbidden,
-        (false, true, false) => BoxVerdict::Allowed,
+/// How a box's verdict reads an error point (a raise or a non-bool).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ErrorPoints {
+    /// As neither answer: Forbidden means every point returns True (what a proved
+    /// fast path needs, since it stands in for each point's own verdict).
+    Unknown,
+    /// As forbidden, as stpr counts them: Forbidden means no point returns False
+    /// (each returns True or raises), so a barrier of errors blocks (what planning
+    /// needs).
+    Forbidden,
+}
+
+fn verdict(r: Rets, errors: ErrorPoints) -> BoxVerdict {
+    let errors_forbid = errors == ErrorPoints::Forbidden;
+    match r {
+        Rets {
+            f: false,
+            unanswered: false,
+            t,
+            err,
+        } if (t && !err) || (err && errors_forbid) => BoxVerdict::Forbidden,
+        Rets {
+            t: false,
+            f: true,
+            err: false,
+            unanswered: false,
+        } => BoxVerdict::Allowed,
         _ => BoxVerdict::Unknown,
     }
+}
+
+/// Straddling atan2 calls whose side a partitioned run chooses (2^3 runs at most).
+const MAX_CUT_CHOICES: u32 = 3;
+
+/// The verdict of one run, and when that is Unknown and some atan2 call straddled its
+/// branch cut, the join of the runs over every choice of side for the first
+/// [`MAX_CUT_CHOICES`] such calls (later ones take both). Sound: a point of the box
+/// takes one side at each straddling call it meets, and the run that makes those
+/// choices holds its value at every step; the choices a run meets depend only on the
+/// choices made before them, so some run makes the point's choices. A box whose cells
+/// straddle the cut then gets the two narrow angle ranges near -pi and pi, not all of
+/// [-pi, pi].
+fn partitioned(
+    body: &[Node],
+    locals: &[AbstractValue],
+    params: &[FloatInterval],
+    scratch: &mut Scratch,
+    errors: ErrorPoints,
+) -> BoxVerdict {
+    begin_cuts(0, 0);
+    let first = run(body, locals, params, scratch);
+    let straddled = cuts_seen();
+    let v = verdict(first, errors);
+    if v != BoxVerdict::Unknown || straddled == 0 {
+        return v;
+    }
+    let width = straddled.min(MAX_CUT_CHOICES);
+    let mut all = Rets::default();
+    for bits in 0..1u32 << width {
+        begin_cuts(bits, width);
+        let r = run(body, locals, params, scratch);
+        all = Rets {
+            t: all.t || r.t,
+            f: all.f || r.f,
+            err: all.err || r.err,
+            unanswered: all.unanswered || r.unanswered,
+        };
+        if all.t && all.f {
+            break;
+        }
+    }
+    begin_cuts(0, 0);
+    verdict(all, errors)
 }
 
 fn box_params(b: [f64; 6]) -> Option<[FloatInterval; 3]> {
@@ -512,7 +591,13 @@ pub fn eval_box(m: &Module, x: (f64, f64), y: (f64, f64), z: (f64, f64)) -> BoxV
         Some(p) => {
             let f = &m.predicate;
             let body = Classes::default().nodes(&f.body);
-            verdict(run(&body, &initial_locals(f), &p, &mut Scratch::default()))
+            partitioned(
+                &body,
+                &initial_locals(f),
+                &p,
+                &mut Scratch::default(),
+                ErrorPoints::Unknown,
+            )
         }
         None => BoxVerdict::Unknown,
     }
@@ -622,20 +707,26 @@ impl Prepared {
         self.eval_in(b, &mut Scratch::default())
     }
 
-    /// [`Prepared::eval_bounds`] of each box in turn, reusing the evaluator's buffers.
+    /// The verdict of each box in turn, error points read as `errors` says, reusing
+    /// the evaluator's buffers.
     pub fn verdicts<'p>(
         &'p self,
         boxes: impl IntoIterator<Item = [f64; 6]> + 'p,
+        errors: ErrorPoints,
     ) -> impl Iterator<Item = BoxVerdict> + 'p {
         let mut scratch = Scratch::default();
         boxes
             .into_iter()
-            .map(move |b| self.eval_in(b, &mut scratch))
+            .map(move |b| self.eval_with(b, &mut scratch, errors))
     }
 
     fn eval_in(&self, b: [f64; 6], scratch: &mut Scratch) -> BoxVerdict {
+        self.eval_with(b, scratch, ErrorPoints::Unknown)
+    }
+
+    fn eval_with(&self, b: [f64; 6], scratch: &mut Scratch, errors: ErrorPoints) -> BoxVerdict {
         match box_params(b) {
-            Some(p) => verdict(run(&self.body, &self.locals, &p, scratch)),
+            Some(p) => partitioned(&self.body, &self.locals, &p, scratch, errors),
             None => BoxVerdict::Unknown,
         }
     }

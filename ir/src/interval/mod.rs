@@ -3,7 +3,11 @@
 //! [`eval_box`] answers [`BoxVerdict::Forbidden`] only when every point of the box
 //! returns True, [`BoxVerdict::Allowed`] only when every point returns False, and
 //! [`BoxVerdict::Unknown`] otherwise. A point that may raise or return a non-bool
-//! makes the box neither (so an error point never lies in an Allowed box).
+//! makes the box neither (so an error point never lies in an Allowed box). Planning
+//! reads error points as stpr counts them, forbidden ([`ErrorPoints::Forbidden`] in
+//! [`Prepared::verdicts`]): there a box is Forbidden when no point of it returns
+//! False, so a barrier of points that raise blocks. A point past the tier's own
+//! limits (an int beyond i64) is never read either way.
 //!
 //! Soundness rests on three facts about the point semantics ([`crate::eval`]):
 //! * `+ - * /`, `sqrt`, conversions and `floor`-like ops are IEEE correctly rounded and
@@ -35,7 +39,7 @@ mod exec;
 mod ops;
 
 pub use domain::{AbstractValue, BoolInterval, FloatInterval, IntInterval};
-pub use exec::{eval_bounds, eval_box, Prepared};
+pub use exec::{eval_bounds, eval_box, ErrorPoints, Prepared};
 pub use ops::expr;
 
 /// Extra ulps added on each side of a correctly rounded op's result.

@@ -2,9 +2,9 @@
 //! interval rule, and expressions prepared once to be evaluated over many boxes.
 
 use super::arith::{
-    fabs, fadd, fatan2, fcmp, fcopysign, fdiv, ffmod, fhypot, fmono_exact, fmul, fneg, fnorm, fpow,
-    fpyfloordiv, fpymod, fsincos, fsqr, fsqrt, ftan, i_arith, i_cmp_f, i_floordiv, i_mod,
-    i_overflow, icmp, trans_dec, trans_inc,
+    fabs, fadd, fatan2, fatan2_side, fcmp, fcopysign, fdiv, ffmod, fhypot, fmono_exact, fmul, fneg,
+    fnorm, fpow, fpyfloordiv, fpymod, fsincos, fsqr, fsqrt, ftan, i_arith, i_cmp_f, i_floordiv,
+    i_mod, i_overflow, icmp, straddles_cut, trans_dec, trans_inc, CutSide,
 };
 use super::domain::{down, up, AbstractValue, BoolInterval, FloatInterval, IntInterval, INF};
 use super::{BASIC_ULPS, TRANS_ULPS};
@@ -208,6 +208,62 @@ fn binop(op: BinOp, a: AbstractValue, b: AbstractValue) -> AbstractValue {
     }
 }
 
+/// The sides of atan2's branch cut the current run takes: the `k`-th call that
+/// straddles the cut takes side bit `k` of `bits` while `k < width`, both sides after
+/// (see `exec`'s partitioned run). One run at a time per thread.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct CutChoices {
+    pub bits: u32,
+    pub width: u32,
+    /// Straddling calls seen in this run.
+    pub seen: u32,
+}
+
+std::thread_local! {
+    static CUTS: core::cell::Cell<CutChoices> = const {
+        core::cell::Cell::new(CutChoices { bits: 0, width: 0, seen: 0 })
+    };
+}
+
+/// Starts a run that takes the sides in `bits` (the first `width` straddling calls).
+pub(super) fn begin_cuts(bits: u32, width: u32) {
+    CUTS.with(|c| {
+        c.set(CutChoices {
+            bits,
+            width,
+            seen: 0,
+        })
+    });
+}
+
+/// How many straddling calls the run since [`begin_cuts`] made.
+pub(super) fn cuts_seen() -> u32 {
+    CUTS.with(|c| c.get().seen)
+}
+
+fn atan2_in_run(y: FloatInterval, x: FloatInterval) -> FloatInterval {
+    if !straddles_cut(y, x) {
+        return fatan2(y, x);
+    }
+    let side = CUTS.with(|c| {
+        let mut v = c.get();
+        let k = v.seen;
+        v.seen += 1;
+        c.set(v);
+        if k >= v.width {
+            CutSide::Both
+        } else if v.bits >> k & 1 == 0 {
+            CutSide::Upper
+        } else {
+            CutSide::Lower
+        }
+    });
+    fatan2_side(y, x, side)
+}
+
+/// Above this, `mathlib::exp` (musl's algorithm) returns +inf: its first test.
+const EXP_OVERFLOW: f64 = 709.782712893383973096;
+
 fn call(f: Fun, args: &[AbstractValue]) -> AbstractValue {
     let fa = |k: usize| args.get(k).map_or(FloatInterval::TOP, |v| v.f());
     let ia = |k: usize| args.get(k).map_or(IntInterval::TOP, |v| v.i());
@@ -220,7 +276,17 @@ fn call(f: Fun, args: &[AbstractValue]) -> AbstractValue {
     }
     let pi = core::f64::consts::PI;
     let r = match f {
-        Fun::Exp => trans_inc(fa(0), -INF, INF, mathlib::exp),
+        Fun::Exp => {
+            let r = trans_inc(fa(0), -INF, INF, mathlib::exp);
+            // Past the overflow threshold libm's exp returns +inf exactly (it tests the
+            // argument first), so the widening must not pull the lower end below it:
+            // `math.exp` there certainly raises OverflowError.
+            if !r.empty() && fa(0).lo > EXP_OVERFLOW {
+                FloatInterval { lo: INF, ..r }
+            } else {
+                r
+            }
+        }
         Fun::Log => trans_inc(fa(0), 0.0, INF, mathlib::log),
         Fun::Log2 => trans_inc(fa(0), 0.0, INF, mathlib::log2),
         Fun::Log10 => trans_inc(fa(0), 0.0, INF, mathlib::log10),
@@ -237,7 +303,7 @@ fn call(f: Fun, args: &[AbstractValue]) -> AbstractValue {
                 ..r
             }
         }
-        Fun::Atan2 => fatan2(fa(0), fa(1)),
+        Fun::Atan2 => atan2_in_run(fa(0), fa(1)),
         Fun::Pow => fpow(fa(0), fa(1)),
         Fun::Fmod => ffmod(fa(0), fa(1)),
         Fun::Hypot => fhypot(fa(0), fa(1)),

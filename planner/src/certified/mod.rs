@@ -203,6 +203,9 @@ pub struct CertifiedResult {
     /// Every FREE cell at the end (for planners that search inside them: [`FreeSpace`]).
     #[serde(skip)]
     pub free_cells: Vec<Rect>,
+    /// Every cell at the end with its label (for pictures of the proof).
+    #[serde(skip)]
+    pub cells: Vec<(Rect, CellLabel)>,
 }
 
 /// Plans with proofs; see the module docs. `start` and `goal` are taken at their x, y.
@@ -328,9 +331,11 @@ fn finish(
         ..Default::default()
     };
     let mut free_cells = Vec::new();
+    let mut cells = Vec::new();
     if let Some(t) = tree {
         stats.min_cell = f64::INFINITY;
         for l in t.live_leaves() {
+            cells.push((l.rect, l.label));
             stats.cells += 1;
             stats.min_cell = stats.min_cell.min(l.rect.size());
             match l.label {
@@ -351,6 +356,7 @@ fn finish(
         status,
         stats,
         free_cells,
+        cells,
     }
 }
 
@@ -491,10 +497,10 @@ impl Planning<'_, '_, '_> {
     /// What to refine on the best FREE ∪ MIXED route `best`. Its MIXED cells that had
     /// only the quick blocker search get the full one before any is split; one found
     /// blocked sends the next round round it. When the route is stuck on minimum-size
-    /// cells, they are split further (to [`CertifiedConfig::stuck_min_cell`]); when
-    /// those are at that size too, the rest of the component that separates or joins
-    /// start and goal is refined, after the full search of its cells (a blocked one
-    /// may separate them).
+    /// cells, the component that separates or joins start and goal gets the full
+    /// search of its cells (a blocked one may separate them); then the stuck cells are
+    /// split further (to [`CertifiedConfig::stuck_min_cell`]) when they are a short
+    /// stretch of the route, else the rest of the component is refined.
     fn refinement(&mut self, best: &[usize], sl: &[usize]) -> Refinement {
         if self.deepen_in_time(best) {
             return Refinement::Again;
@@ -509,24 +515,26 @@ impl Planning<'_, '_, '_> {
             .copied()
             .filter(|&l| self.splittable(l))
             .collect();
-        if todo.is_empty() && self.narrow_part(best, &on_route) {
-            // Stuck at the minimum size on a short stretch: its cells go finer.
-            let floor = self.cfg.stuck_min_cell.min(self.cfg.min_cell);
-            todo = on_route
-                .iter()
-                .copied()
-                .filter(|&l| self.tree.leaves[l].rect.size() / 2.0 >= floor)
-                .collect();
-        }
         if todo.is_empty() {
             let component = self.tree.reachable(sl, open);
             if self.deepen_in_time(&component) {
                 return Refinement::Again;
             }
-            todo = component
-                .into_iter()
-                .filter(|&l| self.splittable(l))
-                .collect();
+            if self.narrow_part(best, &on_route) {
+                // Stuck at the minimum size on a short stretch: its cells go finer.
+                let floor = self.cfg.stuck_min_cell.min(self.cfg.min_cell);
+                todo = on_route
+                    .iter()
+                    .copied()
+                    .filter(|&l| self.tree.leaves[l].rect.size() / 2.0 >= floor)
+                    .collect();
+            }
+            if todo.is_empty() {
+                todo = component
+                    .into_iter()
+                    .filter(|&l| self.splittable(l))
+                    .collect();
+            }
         }
         let reason = if todo.is_empty() {
             format!(

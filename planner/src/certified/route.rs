@@ -3,7 +3,7 @@
 //! the weight of the leaf entered.
 
 use crate::cells::{dist, CellLabel};
-use crate::search::{self, Outcome};
+use crate::search::{self, SearchOutcome};
 
 use super::quadtree::Tree;
 
@@ -52,7 +52,7 @@ pub(super) fn route(
         dist(cx - goal.0, cy - goal.1)
     };
     match search::astar(n, &starts, successors, heuristic, |l| is_goal[l], None) {
-        Outcome::Found { path, .. } => Some(path),
-        Outcome::Exhausted { .. } | Outcome::OutOfTime { .. } => None,
+        SearchOutcome::Found { path, .. } => Some(path),
+        SearchOutcome::Exhausted { .. } | SearchOutcome::OutOfTime { .. } => None,
     }
 }

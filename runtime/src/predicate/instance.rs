@@ -228,7 +228,7 @@ pub(super) fn instantiate_and_load(
     let fields: Vec<&str> = message.split('\n').collect();
     let (function, bbox_function) = match fields.as_slice() {
         [f, b]
-            if f.starts_with("is_in_constraints_")
+            if f.starts_with(super::PREDICATE_PREFIX)
                 && !has_unsafe_char(f)
                 && !has_unsafe_char(b) =>
         {

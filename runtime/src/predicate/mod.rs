@@ -414,7 +414,7 @@ pub const PAIRING_POINTS: u64 = 250_000;
 /// two-lane compile to be started: 200 times what it takes.
 const PAIRING_HEADROOM: Duration = Duration::from_secs(1);
 
-const PREDICATE_PREFIX: &str = "is_in_constraints_";
+use crate::verdict::abi::PREDICATE_PREFIX;
 
 #[cfg(test)]
 mod tests {
