@@ -402,7 +402,7 @@ fn compiled_errors_carry_pythons_message_and_limits_still_hold() {
     }
 }
 
-/// The compiled tier's inline exp (runtime/src/compiled/codegen.rs) against
+/// The compiled tier's inline exp (runtime/src/compiled/codegen/exp.rs) against
 /// stpr_ir::mathlib::exp, which the interpreted tier's math.exp calls: the same bits
 /// over the whole range, subnormal results and the overflow edge included.
 #[test]

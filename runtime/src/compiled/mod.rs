@@ -7,7 +7,6 @@
 //! Wasm is validated by wasmparser before wasmtime compiles it. The module imports
 //! only pure `math` functions and has its own 256 KiB memory.
 
-/// IR → Wasm.
 pub mod codegen;
 
 use std::time::{Duration, Instant};
