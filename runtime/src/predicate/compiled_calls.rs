@@ -21,16 +21,10 @@ impl Predicate {
         // The switch's compile, if due, is part of this call's time.
         let started = Instant::now();
         self.pair_when_worth_it();
-        let limits = self.sandbox.limits().clone();
         let n = points.len();
-        let mut verdicts = vec![Verdict::Error(PointError::NotRun); n];
-        let mut fuel = vec![0u64; n];
-        let mut outcome = Outcome::Ok;
-        let mut limit_message: Option<String> = None;
+        let mut b = self.batch(n, started, None);
         let mut first_error: Option<(usize, u8)> = None;
-        let call = CallDeadline::new(&limits, self.spent, started);
-        let deadline = call.at;
-        let deadline_text = |i: usize| call.text(i, n);
+        let deadline = b.call.at;
         let Some(compiled) = self.compiled.clone() else {
             return self.evaluate_interpreted(points);
         };
@@ -47,7 +41,7 @@ impl Predicate {
             }
         }
         .and_then(|mut live| {
-            live.store.set_fuel(limits.fuel_per_batch)?;
+            live.store.set_fuel(b.limits.fuel_per_batch)?;
             Ok(live)
         });
         let CompiledLive {
@@ -56,16 +50,9 @@ impl Predicate {
         } = match setup {
             Ok(v) => v,
             Err(e) => {
-                let msg = format!("instantiating the compiled predicate: {e:#}");
-                return self.finish(
-                    started,
-                    verdicts,
-                    fuel,
-                    true,
-                    Outcome::Trap,
-                    Some(msg),
-                    None,
-                );
+                b.outcome = Outcome::Trap;
+                b.limit_message = Some(format!("instantiating the compiled predicate: {e:#}"));
+                return self.finish(b, true, None);
             }
         };
         let mut codes = vec![0xFFu8; crate::compiled::MAX_BATCH];
@@ -77,9 +64,9 @@ impl Predicate {
         while i < n {
             let now = Instant::now();
             if now >= deadline {
-                outcome = Outcome::Deadline;
-                limit_message = Some(deadline_text(i));
-                verdicts[i..].fill(Verdict::Error(PointError::Deadline));
+                b.outcome = Outcome::Deadline;
+                b.limit_message = Some(b.deadline_text(i));
+                b.verdicts[i..].fill(Verdict::Error(PointError::Deadline));
                 break;
             }
             store.set_epoch_deadline(ticks_until(deadline));
@@ -94,8 +81,8 @@ impl Predicate {
                 Err(_) => out.iter().take_while(|&&c| c != 0xFF).count(),
             };
             let share = used / (ran.max(1) as u64);
-            fuel[i..i + ran].fill(share);
-            let (dst, codes) = (&mut verdicts[i..i + ran], &out[..ran]);
+            b.fuel[i..i + ran].fill(share);
+            let (dst, codes) = (&mut b.verdicts[i..i + ran], &out[..ran]);
             if matches!(result, Ok(0)) {
                 self.fuel_samples.add(share, ran as u64);
                 // No error and nothing for the interpreter: the common case, kept tight.
@@ -121,22 +108,22 @@ impl Predicate {
                 let (kind, msg) = classify_trap(&e, store.data());
                 let msg = match kind {
                     PointError::OutOfFuel => "the batch's fuel budget is used up".to_owned(),
-                    PointError::Deadline => deadline_text(at),
+                    PointError::Deadline => b.deadline_text(at),
                     _ => format!(
                         "point {at} {:?}: {msg}",
                         points.get(at).copied().unwrap_or_default()
                     ),
                 };
-                outcome = outcome_of(kind);
-                limit_message = Some(msg);
+                b.outcome = outcome_of(kind);
+                b.limit_message = Some(msg);
                 let rest = if kind == PointError::Deadline {
                     PointError::Deadline
                 } else {
                     PointError::NotRun
                 };
-                verdicts[at..].fill(Verdict::Error(rest));
+                b.verdicts[at..].fill(Verdict::Error(rest));
                 if at < n {
-                    verdicts[at] = Verdict::Error(kind);
+                    b.verdicts[at] = Verdict::Error(kind);
                 }
                 break;
             }
@@ -146,15 +133,15 @@ impl Predicate {
             .audit
             .peak_memory_bytes
             .max(store.data().memory.peak as u64);
-        if limit_message.is_none() {
+        if b.limit_message.is_none() {
             self.compiled_live = Some(CompiledLive { store, instance });
         }
         if !ask.is_empty() {
             let pts: Vec<[f64; 3]> = ask.iter().map(|&k| points[k]).collect();
-            let e = self.uncounted_interpreted(&pts, &call);
+            let e = self.uncounted_interpreted(&pts, &b.call);
             for (j, &k) in ask.iter().enumerate() {
-                verdicts[k] = e.verdicts[j];
-                fuel[k] = fuel[k].saturating_add(e.fuel[j]);
+                b.verdicts[k] = e.verdicts[j];
+                b.fuel[k] = b.fuel[k].saturating_add(e.fuel[j]);
                 if first_error.is_none()
                     && matches!(
                         e.verdicts[j],
@@ -164,9 +151,9 @@ impl Predicate {
                     first_error = Some((k, abi::CODE_RAISED));
                 }
             }
-            if outcome == Outcome::Ok && e.outcome != Outcome::Ok {
-                outcome = e.outcome;
-                limit_message = e.message.map(|m| {
+            if b.outcome == Outcome::Ok && e.outcome != Outcome::Ok {
+                b.outcome = e.outcome;
+                b.limit_message = e.message.map(|m| {
                     format!(
                         "asking the interpreted tier about points where an int left 64 bits: {m}"
                     )
@@ -174,36 +161,28 @@ impl Predicate {
             }
         }
         for r in slow {
-            for &f in &fuel[r] {
+            for &f in &b.fuel[r] {
                 self.fuel_samples.add(f, 1);
             }
         }
         // The compiled module only knows "raised" or "not a bool": Python's own text
         // comes from running that one point on the interpreted tier.
         let first_error = first_error.map(|(at, code)| {
-            let (m, e) = self.interpreted_message(points[at], at, code, &call);
+            let (m, e) = self.interpreted_message(points[at], at, code, &b.call);
             // The interpreter hit a limit there (a memory bomb the compiled code never
             // builds): its more specific error and outcome stand.
-            if let (Some(v @ Verdict::Error(k)), Outcome::Ok) = (e.verdicts.first(), outcome) {
+            if let (Some(v @ Verdict::Error(k)), Outcome::Ok) = (e.verdicts.first(), b.outcome) {
                 if e.outcome != Outcome::Ok
                     && !matches!(k, PointError::Raised | PointError::NotBool)
                 {
-                    verdicts[at] = *v;
-                    outcome = e.outcome;
-                    limit_message = Some(m.clone());
+                    b.verdicts[at] = *v;
+                    b.outcome = e.outcome;
+                    b.limit_message = Some(m.clone());
                 }
             }
             m
         });
-        self.finish(
-            started,
-            verdicts,
-            fuel,
-            true,
-            outcome,
-            limit_message,
-            first_error,
-        )
+        self.finish(b, true, first_error)
     }
 }
 

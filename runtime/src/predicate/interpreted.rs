@@ -15,27 +15,10 @@ impl Predicate {
         points: &[[f64; 3]],
         within: Option<&CallDeadline>,
     ) -> Evaluation {
-        let started = Instant::now();
-        let limits = self.sandbox.limits().clone();
         let n = points.len();
-        let mut verdicts = vec![Verdict::Error(PointError::NotRun); n];
-        let mut fuel = vec![0u64; n];
-        let mut outcome = Outcome::Ok;
-        let mut limit_message: Option<String> = None;
+        let mut b = self.batch(n, Instant::now(), within);
         let mut first_error: Option<String> = None;
-        let stop =
-            |kind: PointError, msg: String, outcome: &mut Outcome, lm: &mut Option<String>| {
-                if *outcome == Outcome::Ok {
-                    *outcome = outcome_of(kind);
-                    *lm = Some(msg);
-                }
-            };
-
-        let call = within
-            .cloned()
-            .unwrap_or_else(|| CallDeadline::new(&limits, self.spent, started));
-        let deadline = call.at;
-        let deadline_text = |i: usize| call.text(i, n);
+        let deadline = b.call.at;
         if matches!(self.pristine, Snapshot::Pending) {
             self.pristine = match &self.live {
                 Some(live) if !live.used => Snapshot::of(&self.sandbox, live),
@@ -48,18 +31,13 @@ impl Predicate {
         if self.live.as_ref().is_some_and(|l| l.used) {
             self.retire_live();
         }
-        let mut batch_left = limits.fuel_per_batch;
+        let mut batch_left = b.limits.fuel_per_batch;
         let mut i = 0;
         let mut traps = 0u32;
         while i < n {
             if Instant::now() >= deadline {
-                stop(
-                    PointError::Deadline,
-                    deadline_text(i),
-                    &mut outcome,
-                    &mut limit_message,
-                );
-                for v in &mut verdicts[i..] {
+                b.stop(PointError::Deadline, b.deadline_text(i));
+                for v in &mut b.verdicts[i..] {
                     *v = Verdict::Error(PointError::Deadline);
                 }
                 break;
@@ -67,7 +45,7 @@ impl Predicate {
             if self.live.is_none() {
                 // Reloads come out of this call's fuel and deadline.
                 let budget = LoadBudget {
-                    fuel: limits.fuel_load.min(batch_left),
+                    fuel: b.limits.fuel_load.min(batch_left),
                     deadline,
                 };
                 let before = self.audit.load_fuel;
@@ -100,20 +78,16 @@ impl Predicate {
                             _ => PointError::Trap,
                         };
                         let m = if kind == PointError::Deadline {
-                            deadline_text(i)
-                        } else if kind == PointError::OutOfFuel && budget.fuel < limits.fuel_load {
+                            b.deadline_text(i)
+                        } else if kind == PointError::OutOfFuel && budget.fuel < b.limits.fuel_load
+                        {
                             "the batch's fuel budget is used up".to_owned()
                         } else {
                             m
                         };
-                        stop(
-                            kind,
-                            format!("reloading the predicate failed: {m}"),
-                            &mut outcome,
-                            &mut limit_message,
-                        );
+                        b.stop(kind, format!("reloading the predicate failed: {m}"));
                         if kind == PointError::Deadline {
-                            for v in &mut verdicts[i..] {
+                            for v in &mut b.verdicts[i..] {
                                 *v = Verdict::Error(PointError::Deadline);
                             }
                         }
@@ -130,33 +104,23 @@ impl Predicate {
             let end = (i + CHUNK).min(n);
             let chunk = &points[i..end];
             let ticks = ticks_until(deadline);
-            match run_chunk(live, chunk, limits.fuel_per_point, batch_left, ticks) {
+            match run_chunk(live, chunk, b.limits.fuel_per_point, batch_left, ticks) {
                 Ok(res) => {
                     let mut guest_limit = None;
                     for (k, code) in res.codes.iter().enumerate() {
-                        verdicts[i + k] = Verdict::from_guest(*code);
-                        fuel[i + k] = res.used.get(k).copied().unwrap_or(0);
+                        b.verdicts[i + k] = Verdict::from_guest(*code);
+                        b.fuel[i + k] = res.used.get(k).copied().unwrap_or(0);
                         if guest_limit.is_none() && Verdict::guest_limit(*code) {
                             guest_limit = Some((i + k, *code));
                         }
                     }
                     // The host's own record of a refused growth says more: it goes first.
-                    mark_memory_denied(
-                        &res.memory_denied,
-                        i,
-                        chunk.len(),
-                        &mut verdicts,
-                        points,
-                        &limits,
-                        &mut |m| stop(PointError::MemoryLimit, m, &mut outcome, &mut limit_message),
-                    );
+                    mark_memory_denied(&res.memory_denied, i, chunk.len(), &mut b, points);
                     if let Some((at, code)) = guest_limit {
                         if let Verdict::Error(kind) = Verdict::from_guest(code) {
-                            stop(
+                            b.stop(
                                 kind,
                                 format!("point {at} {:?}: {}", points[at], guest_limit_text(code)),
-                                &mut outcome,
-                                &mut limit_message,
                             );
                         }
                     }
@@ -168,54 +132,41 @@ impl Predicate {
                 }
                 Err(t) => {
                     for k in 0..t.failed_at.min(t.codes.len()) {
-                        verdicts[i + k] = Verdict::from_guest(t.codes[k]);
-                        fuel[i + k] = t.used.get(k).copied().unwrap_or(0);
+                        b.verdicts[i + k] = Verdict::from_guest(t.codes[k]);
+                        b.fuel[i + k] = t.used.get(k).copied().unwrap_or(0);
                     }
                     // Points before the trap whose growth was refused stay errors even
                     // though the predicate caught the MemoryError: fail-safe.
-                    mark_memory_denied(
-                        &t.memory_denied,
-                        i,
-                        t.failed_at,
-                        &mut verdicts,
-                        points,
-                        &limits,
-                        &mut |m| stop(PointError::MemoryLimit, m, &mut outcome, &mut limit_message),
-                    );
+                    mark_memory_denied(&t.memory_denied, i, t.failed_at, &mut b, points);
                     batch_left = t.batch_left;
                     let (kind, msg) = (t.kind, t.message);
                     let at = i + t.failed_at;
                     self.retire_live(); // a trapped instance is dead: never reuse it
                     if at < n {
-                        fuel[at] = t.failed_fuel;
-                        stop(
-                            kind,
-                            format!("point {at} {:?}: {msg}", points[at]),
-                            &mut outcome,
-                            &mut limit_message,
-                        );
+                        b.fuel[at] = t.failed_fuel;
+                        b.stop(kind, format!("point {at} {:?}: {msg}", points[at]));
                         if t.batch_wide {
-                            for v in &mut verdicts[at..] {
+                            for v in &mut b.verdicts[at..] {
                                 *v = Verdict::Error(PointError::NotRun);
                             }
-                            verdicts[at] = Verdict::Error(kind);
+                            b.verdicts[at] = Verdict::Error(kind);
                             if kind == PointError::Deadline {
-                                for v in &mut verdicts[at..] {
+                                for v in &mut b.verdicts[at..] {
                                     *v = Verdict::Error(PointError::Deadline);
                                 }
                             }
                             break;
                         }
-                        verdicts[at] = Verdict::Error(kind);
+                        b.verdicts[at] = Verdict::Error(kind);
                     }
                     i = at + 1;
                     traps += 1;
-                    if traps >= limits.max_traps_per_batch && i < n {
+                    if traps >= b.limits.max_traps_per_batch && i < n {
                         let note = format!(
                             "; gave up after {traps} traps in one batch ({} points not run)",
                             n - i
                         );
-                        if let Some(m) = &mut limit_message {
+                        if let Some(m) = &mut b.limit_message {
                             m.push_str(&note);
                         }
                         break;
@@ -228,65 +179,7 @@ impl Predicate {
             let s = live.store.data();
             self.audit.peak_memory_bytes = self.audit.peak_memory_bytes.max(s.memory.peak as u64);
         }
-        self.finish(
-            started,
-            verdicts,
-            fuel,
-            false,
-            outcome,
-            limit_message,
-            first_error,
-        )
-    }
-
-    /// The audit's share of one call, and the call's result.
-    /// Counts the call into the audit. `fuel_tallied`: the caller already added the
-    /// points' fuel to the tally (the compiled tier does, a run per chunk).
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn finish(
-        &mut self,
-        started: Instant,
-        verdicts: Vec<Verdict>,
-        fuel: Vec<u64>,
-        fuel_tallied: bool,
-        outcome: Outcome,
-        limit_message: Option<String>,
-        first_error: Option<String>,
-    ) -> Evaluation {
-        let n = verdicts.len();
-        let forbidden = verdicts
-            .iter()
-            .filter(|v| **v == Verdict::Forbidden)
-            .count();
-        let allowed = verdicts.iter().filter(|v| **v == Verdict::Allowed).count();
-        self.audit.forbidden += forbidden as u64;
-        self.audit.allowed += allowed as u64;
-        self.audit.errors += (n - forbidden - allowed) as u64;
-        if !fuel_tallied {
-            for (v, f) in verdicts.iter().zip(&fuel) {
-                if !matches!(v, Verdict::Error(PointError::NotRun | PointError::Deadline)) || *f > 0
-                {
-                    self.fuel_samples.add(*f, 1);
-                }
-            }
-        }
-        self.audit.points += n as u64;
-        let took = started.elapsed();
-        self.spent += took;
-        self.audit.wall_seconds += took.as_secs_f64();
-        let message = limit_message.clone().or(first_error.clone());
-        if self.audit.outcome == Outcome::Ok && outcome != Outcome::Ok {
-            self.audit.outcome = outcome;
-            self.audit.message = limit_message;
-        } else if self.audit.message.is_none() {
-            self.audit.message = first_error;
-        }
-        Evaluation {
-            verdicts,
-            fuel,
-            outcome,
-            message,
-        }
+        self.finish(b, false, first_error)
     }
 
     /// The interpreted tier's message for one point (the first compiled error of a
@@ -356,15 +249,14 @@ pub(super) fn guest_limit_text(code: u8) -> &'static str {
     }
 }
 
-/// Marks the points (chunk indices `< ran`) during which a memory growth was refused.
+/// Marks the points (chunk indices `< ran`) during which a memory growth was refused,
+/// each a memory limit that stops the batch.
 pub(super) fn mark_memory_denied(
     denied: &[u32],
     offset: usize,
     ran: usize,
-    verdicts: &mut [Verdict],
+    b: &mut Batch,
     points: &[[f64; 3]],
-    limits: &Limits,
-    stop: &mut dyn FnMut(String),
 ) {
     for &k in denied {
         let k = k as usize;
@@ -373,12 +265,13 @@ pub(super) fn mark_memory_denied(
             continue;
         }
         let at = offset + k;
-        if let (Some(v), Some(p)) = (verdicts.get_mut(at), points.get(at)) {
+        if let (Some(v), Some(p)) = (b.verdicts.get_mut(at), points.get(at)) {
             *v = Verdict::Error(PointError::MemoryLimit);
-            stop(format!(
+            let msg = format!(
                 "point {at} {p:?}: asked for more than the {} MiB memory limit",
-                limits.memory_bytes >> 20
-            ));
+                b.limits.memory_bytes >> 20
+            );
+            b.stop(PointError::MemoryLimit, msg);
         }
     }
 }

@@ -36,6 +36,7 @@ use crate::verdict::{abi, PointError, Verdict};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
+mod batch;
 mod call_limits;
 mod compiled_calls;
 mod instance;
@@ -43,6 +44,7 @@ mod interpreted;
 mod load;
 mod translation;
 
+use batch::*;
 use call_limits::*;
 pub(crate) use call_limits::{on_guest_stack, outcome_of};
 use compiled_calls::*;
