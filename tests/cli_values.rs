@@ -5,19 +5,26 @@ mod common;
 use common::*;
 
 fn refused(args: &[&str], flag: &str) {
-    let t = std::time::Instant::now();
-    let o = stpr(args);
+    // A cache directory not made yet: a sandbox (and the LLM's reply cache) would make
+    // it, so while it is missing nothing was built, no scenario planned.
+    let dir = tempfile::tempdir().unwrap();
+    let cache = dir.path().join("stpr-cache");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_stpr"))
+        .args(args)
+        .env("STPR_CACHE_DIR", &cache)
+        .output()
+        .expect("stpr runs");
     assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
     assert!(
         text(&o).contains(flag),
         "{args:?} names {flag}: {}",
         text(&o)
     );
-    // Refused while parsing: no sandbox was built, no scenario planned.
+    // Refused while parsing: no sandbox was built.
     assert!(
-        t.elapsed() < std::time::Duration::from_secs(5),
-        "{args:?} took {:?}",
-        t.elapsed()
+        !cache.exists(),
+        "{args:?} built a sandbox before refusing: {}",
+        text(&o)
     );
 }
 

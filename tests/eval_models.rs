@@ -149,14 +149,36 @@ fn the_model_comparison_reflects_each_models_latency_and_failures() {
     assert_eq!(flaky["repair_rounds_mean"], 0.5);
     assert_eq!(fast["tokens_mean"], 150.0);
     assert_eq!(flaky["tokens_mean"], 225.0);
-    let p = |r: &serde_json::Value| r["prompting_mean"].as_f64().unwrap();
-    assert!(
-        p(&slow) >= 0.2 && p(&slow) > p(&fast) + 0.15,
-        "slow {} fast {}",
-        p(&slow),
-        p(&fast)
-    );
-    assert!(slow["prompting_sd"].as_f64().unwrap() < 0.1);
+    // Each model's prompting time is its runs' (mean and sample deviation), and the
+    // slow model's runs each waited for its 200 ms replies: a floor that no load on the
+    // machine can lower (nothing here bounds a time from above).
+    let runs = json(&dir.path().join("out/runs.json"));
+    let runs = runs.as_array().unwrap();
+    let seconds = |model: &str, field: &str| -> Vec<f64> {
+        runs.iter()
+            .filter(|r| r["model"] == model)
+            .map(|r| r[field].as_f64().unwrap())
+            .collect()
+    };
+    for row in [&fast, &slow, &flaky] {
+        let name = row["model"].as_str().unwrap();
+        let t = seconds(name, "prompting_seconds");
+        assert_eq!(t.len(), 4, "{name}");
+        let mean = t.iter().sum::<f64>() / 4.0;
+        let sd = (t.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 3.0).sqrt();
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs().max(1.0);
+        assert!(
+            close(row["prompting_mean"].as_f64().unwrap(), mean),
+            "{name}: {row} {t:?}"
+        );
+        assert!(
+            close(row["prompting_sd"].as_f64().unwrap(), sd),
+            "{name}: {row} {t:?}"
+        );
+    }
+    let slow_latency = seconds("slow", "llm_latency_seconds");
+    assert!(slow_latency.iter().all(|&l| l >= 0.2), "{slow_latency:?}");
+    assert!(slow["prompting_mean"].as_f64().unwrap() >= 0.2, "{slow}");
     // The tables, as markdown and CSV.
     let md = std::fs::read_to_string(dir.path().join("out/models.md")).unwrap();
     assert!(md.contains("| flaky | crate test | 2/4 | 2/4 |"), "{md}");
@@ -174,10 +196,7 @@ fn the_model_comparison_reflects_each_models_latency_and_failures() {
         "{csv}"
     );
     // Every run's request is recorded with its outcome; failed ones say why.
-    let runs = json(&dir.path().join("out/runs.json"));
     let failed: Vec<&serde_json::Value> = runs
-        .as_array()
-        .unwrap()
         .iter()
         .filter(|r| r["outcome"] == "generation_failed")
         .collect();
@@ -191,8 +210,6 @@ fn the_model_comparison_reflects_each_models_latency_and_failures() {
         failed[0]["error"]
     );
     assert!(runs
-        .as_array()
-        .unwrap()
         .iter()
         .filter(|r| r["model"] == "fast")
         .all(|r| r["outcome"] == "found"));

@@ -1,8 +1,9 @@
 //! Hostile and broken predicates: each must end with the right outcome and a clear
 //! message, the host must carry on, and the next predicate must still answer correctly.
 
+use std::sync::mpsc::{channel, RecvTimeoutError};
 use std::sync::OnceLock;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use stpr_runtime::{
     Limits, Outcome, PointError, Predicate, Rejected, Sandbox, SandboxOptions, Verdict,
@@ -74,6 +75,24 @@ fn one(src: &str) -> (Verdict, Option<String>, Predicate) {
 
 fn msg(m: &Option<String>) -> &str {
     m.as_deref().unwrap_or("")
+}
+
+/// `f` on a thread of its own, given `limit` to answer. Only a hang guard, for what no
+/// deadline stops (a host call that blocks): `limit` is far above what `f` takes, and
+/// the test asserts on what `f` returns, never on its time.
+fn hang_guard<R: Send + 'static>(limit: Duration, f: impl FnOnce() -> R + Send + 'static) -> R {
+    let (tx, rx) = channel();
+    let worker = std::thread::spawn(move || {
+        let _ = tx.send(f());
+    });
+    match rx.recv_timeout(limit) {
+        Ok(r) => r,
+        Err(RecvTimeoutError::Timeout) => panic!("no answer within {limit:?}: it hung"),
+        Err(RecvTimeoutError::Disconnected) => match worker.join() {
+            Err(panic) => std::panic::resume_unwind(panic),
+            Ok(()) => unreachable!("the worker ended without an answer"),
+        },
+    }
 }
 
 #[test]
@@ -194,17 +213,24 @@ fn builtins_recovered_by_introspection_reach_nothing() {
     assert_eq!(v, Verdict::Forbidden, "{m:?}");
 
     // `time` can be created behind the gate's back; its clock is frozen and sleep is free.
+    // A sleep that reached the host would outlast the call's deadline (20 s), and the
+    // point would end in `Deadline`; one that blocked for good would hang the call,
+    // which the guard (3 deadlines) reports.
     let src = format!(
         "{DIG_UP_SYS}\nsys, _imp = dig()\nclass Spec:\n    name = 'time'\n\
          time = _imp.create_builtin(Spec())\n\
          def is_in_constraints_o(x, y, z):\n    t0 = time.time()\n    time.sleep(10**6)\n    time.sleep(3600)\n    return t0 == time.time() == 1767225600.0 and time.monotonic() == time.monotonic()\n"
     );
-    let started = Instant::now();
-    let (v, m, _) = one(&src);
-    assert_eq!(v, Verdict::Forbidden, "{m:?}");
-    assert!(
-        started.elapsed() < Duration::from_secs(5),
-        "a sleep reached the host"
+    sandbox(); // built outside the guard's time
+    let (v, outcome, m) = hang_guard(Duration::from_secs(60), move || {
+        let mut p = load(&src);
+        let e = p.evaluate(&[[0.25, 0.5, 0.0]]);
+        (e.verdicts[0], e.outcome, e.message)
+    });
+    assert_eq!(
+        (v, outcome),
+        (Verdict::Forbidden, Outcome::Ok),
+        "a sleep reached the host: {m:?}"
     );
     assert_good_still_works();
 }
@@ -457,17 +483,29 @@ fn a_deadline_stops_a_slow_batch() {
     let mut p = sb
         .load("def is_in_constraints_o(x, y, z):\n    n = 0\n    for i in range(300000):\n        n += i\n    return n < 0\n", None)
         .unwrap();
-    let started = Instant::now();
-    let e = p.evaluate(&[[0.0; 3]; 50]);
+    // Far more points than fit in 300 ms (each takes tens of ms), all in one chunk:
+    // only the deadline's epoch interrupt can stop the batch before its end.
+    let n = 1000;
+    let e = p.evaluate(&vec![[0.0; 3]; n]);
+    assert_eq!(e.outcome, Outcome::Deadline, "{:?}", e.message);
+    assert!(msg(&e.message).contains("deadline"), "{:?}", e.message);
+    // The points before the deadline answered; the one it cut and every later one are
+    // deadline errors, and only the cut one ran, short of its fuel budget.
+    let ran = e.count(|v| *v == Verdict::Allowed);
+    assert!(ran < n, "every point ran");
     assert!(
-        started.elapsed() < Duration::from_secs(3),
-        "took {:?}",
-        started.elapsed()
+        e.verdicts[..ran].iter().all(|v| *v == Verdict::Allowed)
+            && e.verdicts[ran..]
+                .iter()
+                .all(|v| *v == Verdict::Error(PointError::Deadline)),
+        "{:?}",
+        e.verdicts
     );
-    assert_eq!(e.outcome, Outcome::Deadline);
-    assert!(e.verdicts.contains(&Verdict::Error(PointError::Deadline)));
-    assert!(!e.verdicts.contains(&Verdict::Forbidden));
-    assert!(msg(&e.message).contains("deadline"));
+    assert!(e.fuel[ran] < 2_000_000_000, "the cut point ran out of fuel");
+    assert!(
+        e.fuel[ran + 1..].iter().all(|&f| f == 0),
+        "points ran after the deadline"
+    );
 }
 
 #[test]
@@ -629,46 +667,9 @@ fn deep_nesting_on_a_small_thread_does_not_crash_the_host() {
 }
 
 #[test]
-fn a_call_never_outlives_its_deadline_whatever_its_traps_cost() {
-    // A slow module body and a point that always traps: a call's new instances (after
-    // each trap) must come out of its deadline. (The reload path, which repeats the
-    // body, is tested in runtime/src/predicate/; here new instances come from the post-load
-    // image.) The deadline is four loads, at least 500 ms; 40 traps at 400 M fuel each
-    // take several seconds.
-    let src = "n = 0\nfor i in range(300000):\n    n += i\ndef is_in_constraints_o(x, y, z):\n    while True:\n        pass\n";
-    let generous = Limits {
-        fuel_per_point: 400_000_000,
-        fuel_per_batch: u64::MAX / 2,
-        fuel_load: u64::MAX / 4,
-        deadline: Duration::from_secs(60),
-        max_traps_per_batch: 32,
-        ..test_limits()
-    };
-    let sb = Sandbox::with_options(options(generous.clone())).unwrap();
-    let t = Instant::now();
-    drop(sb.load(src, None).unwrap());
-    let one_load = t.elapsed();
-    let deadline = (one_load * 4).max(Duration::from_millis(500));
-    let sb = Sandbox::with_options(options(Limits {
-        deadline,
-        ..generous
-    }))
-    .unwrap();
-    let mut p = sb.load(src, None).unwrap();
-    let started = Instant::now();
-    let e = p.evaluate(&[[0.0; 3]; 40]);
-    let took = started.elapsed();
-    assert!(
-        // Slack for the epoch tick and a loaded machine; one extra reload (the bug this
-        // guards against) costs most of a load, well beyond it.
-        took < deadline + (deadline / 4).max(Duration::from_millis(300)),
-        "one call took {took:?} with a deadline of {deadline:?} (one load: {one_load:?})"
-    );
-    assert_ne!(e.outcome, Outcome::Ok);
-}
-
-#[test]
 fn new_instances_after_traps_stay_within_the_batch_fuel() {
+    // (That a call's deadline covers its new instances, restored or reloaded, is tested
+    // in runtime/src/predicate/, which can take the post-load image away.)
     // Each reload of this source burns ~30 M fuel in its module body; the batch has
     // 100 M. A call's new instances must not run past the batch's budget.
     let sb = Sandbox::with_options(options(Limits {
@@ -705,23 +706,33 @@ fn a_predicate_has_a_total_time_budget_over_all_calls() {
     let mut p = sb
         .load("def is_in_constraints_o(x, y, z):\n    n = 0\n    for i in range(10 ** 7):\n        n += i\n    return n < 0\n", None)
         .unwrap();
-    let started = Instant::now();
-    let mut last = None;
-    for _ in 0..10 {
-        last = Some(p.evaluate(&[[0.0; 3]; 4]));
+    // No call gets through its four points within its 200 ms deadline (each point
+    // burns its 2 G fuel budget, hundreds of ms), so every call runs until its
+    // deadline: four calls have used up the 600 ms budget (with some to spare for the
+    // epoch tick), and every later call returns at once, running nothing.
+    let calls: Vec<_> = (0..10).map(|_| p.evaluate(&[[0.0; 3]; 4])).collect();
+    assert_ne!(calls[0].outcome, Outcome::Ok);
+    assert!(calls[0].fuel[0] > 0, "the first call ran nothing");
+    for (k, e) in calls.iter().enumerate().skip(4) {
+        assert_eq!(e.outcome, Outcome::Deadline, "call {k}");
+        assert!(
+            e.verdicts
+                .iter()
+                .all(|v| *v == Verdict::Error(PointError::Deadline)),
+            "call {k}: {:?}",
+            e.verdicts
+        );
+        assert!(
+            e.fuel.iter().all(|&f| f == 0),
+            "call {k} ran points past the budget: {:?}",
+            e.fuel
+        );
+        assert!(
+            msg(&e.message).contains("time budget"),
+            "call {k}: {:?}",
+            e.message
+        );
     }
-    let took = started.elapsed();
-    assert!(
-        took < Duration::from_millis(1500),
-        "10 calls took {took:?} with a 600 ms budget"
-    );
-    let last = last.unwrap();
-    assert_eq!(last.outcome, Outcome::Deadline);
-    assert!(
-        msg(&last.message).contains("time budget"),
-        "{:?}",
-        last.message
-    );
     assert_eq!(p.audit().time_budget_seconds, 0.6);
 }
 

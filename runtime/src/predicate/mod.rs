@@ -434,52 +434,75 @@ mod tests {
         .unwrap()
     }
 
-    /// Without the post-load snapshot every new instance loads the source again: those
-    /// reloads must come out of the call's deadline and the batch's fuel (they used to
-    /// get a fresh deadline and the full load fuel each).
+    /// A call's deadline covers the new instances it makes after traps: restored from
+    /// the post-load image, or without one loaded again from the source (those reloads
+    /// used to get a fresh deadline and the full load fuel each). The call is made short
+    /// through what is left of the predicate's time budget (`spent`): the load itself
+    /// has a generous deadline, and what the call did shows in its verdicts and fuel.
     #[test]
-    fn reloads_share_the_call_deadline_and_the_batch_fuel() {
-        let src = "n = 0\nfor i in range(3000000):\n    n += i\ndef is_in_constraints_o(x, y, z):\n    while True:\n        pass\n";
-        let generous = Limits {
-            fuel_per_point: 20_000_000,
+    fn new_instances_after_traps_come_out_of_the_call_deadline() {
+        let limits = Limits {
+            fuel_per_point: 1_000_000,
             fuel_per_batch: u64::MAX / 2,
             fuel_load: u64::MAX / 4,
             deadline: Duration::from_secs(60),
-            max_traps_per_batch: 32,
+            predicate_time: Duration::from_secs(600),
+            max_traps_per_batch: 1_000_000,
             ..Limits::default()
         };
-        // The sandbox is built before the clock starts: on a cold artifact cache that
-        // compiles the guest, which must not count as a load.
-        let warm = sandbox(generous.clone());
-        let t = Instant::now();
-        drop(warm.load(src, None).unwrap());
-        let one_load = t.elapsed();
-        let deadline = one_load * 4 / 3;
-        // The load itself has only 4/3 of a load's time: on a busy machine, try again.
-        let sb = sandbox(Limits {
-            deadline,
-            ..generous
-        });
-        let mut p = (0..5)
-            .find_map(|_| sb.load(src, None).ok())
-            .expect("the calibrated load never fit its deadline");
+        let call = Duration::from_millis(200);
+        let sb = sandbox(limits.clone());
+        let deadline_errors =
+            |v: &[Verdict]| v.iter().all(|v| *v == Verdict::Error(PointError::Deadline));
+
+        // Reloads: a module body that takes over a second (~10 G fuel), a point that
+        // traps within a millisecond. The first point traps on the load's own
+        // instance; the reload after it meets the deadline and must stop there, short
+        // of a whole load (a load's fuel is the same every time: the reload's tells
+        // how far it got).
+        let src = "n = 0\nfor i in range(3000000):\n    n += i\ndef is_in_constraints_o(x, y, z):\n    while True:\n        pass\n";
+        let mut p = sb.load_with_tier(src, None, Tier::Interpreted).unwrap();
         p.pristine = Snapshot::Off;
-        let started = Instant::now();
+        let one_load = p.audit().load_fuel;
+        p.spent = limits.predicate_time - call;
         let e = p.evaluate(&[[0.0; 3]; 40]);
-        let took = started.elapsed();
+        assert_eq!(e.verdicts[0], Verdict::Error(PointError::OutOfFuel));
+        assert!(deadline_errors(&e.verdicts[1..]), "{:?}", e.verdicts);
+        let reload = p.audit().load_fuel - one_load;
         assert!(
-            // Slack for the epoch tick and a loaded machine; one extra reload (the bug this
-            // guards against) costs most of a load, well beyond it.
-            took < deadline + (deadline / 4).max(Duration::from_millis(300)),
-            "one call took {took:?} with a deadline of {deadline:?} (one load: {one_load:?})"
+            reload > 0 && reload < one_load,
+            "the reload used {reload} fuel, a whole load {one_load}: the deadline did not stop it"
         );
+
+        // Restores: cheap, after points that trap within a millisecond, so far more
+        // points than fit in the call: the deadline, not the trap cap or the end of
+        // the batch, ends it.
+        let src = "def is_in_constraints_o(x, y, z):\n    while True:\n        pass\n";
+        let mut p = sb.load_with_tier(src, None, Tier::Interpreted).unwrap();
+        assert!(matches!(p.pristine, Snapshot::Taken(_)));
+        p.spent = limits.predicate_time - call;
+        let n = 20_000;
+        let e = p.evaluate(&vec![[0.0; 3]; n]);
+        let traps = e.count(|v| *v == Verdict::Error(PointError::OutOfFuel));
+        assert!(traps > 0 && traps < n, "{traps} of {n} points trapped");
         assert!(
-            e.verdicts.contains(&Verdict::Error(PointError::Deadline)),
+            e.verdicts[..traps]
+                .iter()
+                .all(|v| *v == Verdict::Error(PointError::OutOfFuel))
+                && deadline_errors(&e.verdicts[traps..]),
             "{:?}",
             e.verdicts
         );
+        assert!(e.fuel[traps + 1..].iter().all(|&f| f == 0));
+    }
 
-        // Fuel: each reload burns ~300 M in the module body; the batch has 400 M.
+    /// Without the post-load snapshot every new instance loads the source again: those
+    /// reloads must come out of the batch's fuel (they used to get the full load fuel
+    /// each).
+    #[test]
+    fn reloads_share_the_batch_fuel() {
+        let src = "n = 0\nfor i in range(3000000):\n    n += i\ndef is_in_constraints_o(x, y, z):\n    while True:\n        pass\n";
+        // Each reload would burn ~10 G in the module body; the batch has 400 M.
         let mut p = sandbox(Limits {
             fuel_per_point: 5_000_000,
             fuel_per_batch: 400_000_000,
