@@ -17,6 +17,7 @@ pub mod export;
 pub mod fuzz;
 pub mod generate;
 pub mod llm;
+pub mod node;
 pub mod outcome;
 pub mod pipeline;
 pub mod points;

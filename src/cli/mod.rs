@@ -7,6 +7,7 @@ mod demo;
 mod eval;
 mod fuzz;
 mod generate;
+mod node;
 mod plan;
 mod term;
 mod world;
@@ -52,6 +53,9 @@ enum Command {
     Replies(RepliesCommand),
     /// The offline demo: every bundled scenario end to end, an audit and a fuzz run.
     Demo(demo::DemoArgs),
+    /// A ROS 2 node: publish the scenario's proved keepout mask for Nav2's
+    /// KeepoutFilter, with its filter info and a JSON status, and serve until stopped.
+    Node(node::NodeArgs),
 }
 
 #[derive(Subcommand)]
@@ -90,6 +94,7 @@ pub fn main() -> ExitCode {
         Command::Generate(a) => generate::generate(&a),
         Command::Replies(RepliesCommand::Add(a)) => generate::replies_add(&a),
         Command::Demo(a) => demo::run(&a),
+        Command::Node(a) => node::run(&a),
     };
     match result {
         Ok(code) => code,
