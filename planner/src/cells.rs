@@ -565,7 +565,8 @@ impl Labeller<'_, '_> {
             })
         };
         // (cell, axis, stack of (lo, hi, plane), queries)
-        let mut searches: Vec<(usize, usize, Vec<(f64, f64, bool)>, usize)> = Vec::new();
+        type Search = (usize, usize, Vec<(f64, f64, bool)>, usize);
+        let mut searches: Vec<Search> = Vec::new();
         for (i, c) in cells.iter().enumerate() {
             if found[i].is_some() || skip[i].get(k) == Some(&true) {
                 continue;

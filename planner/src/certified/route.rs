@@ -8,9 +8,9 @@ use crate::search::{self, SearchOutcome};
 use super::quadtree::Tree;
 
 /// The cheapest route of leaves whose label passes `ok`, from any of `starts` to any of
-/// `goals`, heading for the point `goal`. Entering leaf `m` costs `weight(m)` (at least
-/// 1) times the step's length: FREE 1, MIXED more, which steers routes through FREE
-/// cells. The heuristic is the straight-line distance from a leaf's centre to `goal`:
+/// `goals`, heading for the point `goal`. Entering leaf `m` costs `weight(m)` (at
+/// least one) times the step's length: FREE 1, MIXED more, which steers routes through
+/// FREE cells. The heuristic is the straight-line distance from a leaf's centre to `goal`:
 /// a guide (it can overestimate by half a goal leaf's diagonal), so a route is short,
 /// not always the shortest; nothing proved rests on its length. Steps go between
 /// leaves that share an edge, and with `corners` also between leaves that meet at a
