@@ -1,5 +1,5 @@
 //! `exp`, written so that a compiled predicate can run the same operations as inline
-//! WebAssembly (runtime/src/compiled/codegen.rs emits them op for op from the constants
+//! WebAssembly (runtime/src/compiled/codegen/exp.rs emits them op for op from the constants
 //! here): every tier then gets the same bits without a call out of the module.
 //!
 //! The method is Tang's: x = (k/128) ln 2 + r with k an integer and |r| <= ln2/256
