@@ -78,6 +78,15 @@ impl Rect {
         let dy = (self.y0 - y).max(y - self.y1).max(0.0);
         dist(dx, dy)
     }
+    /// The box's footprint: its x-y rectangle.
+    pub fn footprint(b: &Aabb) -> Rect {
+        Rect {
+            x0: b.min.x,
+            x1: b.max.x,
+            y0: b.min.y,
+            y1: b.max.y,
+        }
+    }
     /// The box over the rectangle grown by `r`, from `z0` to `z1`.
     pub fn to_box(&self, r: f64, z0: f64, z1: f64) -> Aabb {
         Aabb {
@@ -393,12 +402,7 @@ impl Labeller<'_, '_> {
     /// cylinder (whose search boxes stay inside its band). Distance to a box is convex,
     /// so it bounds every state of `c`.
     fn reach(&self, c: &Rect, b: &Aabb) -> f64 {
-        let s = Rect {
-            x0: b.min.x,
-            x1: b.max.x,
-            y0: b.min.y,
-            y1: b.max.y,
-        };
+        let s = Rect::footprint(b);
         let d2 = c.max_corner_distance(&s);
         match self.body {
             Body::Sphere { .. } => {
@@ -795,12 +799,7 @@ mod tests {
             bbox: None,
             f: move |p: &Point| dist(p.x - c.0, p.y - c.1) <= rho,
             g: move |q: &Aabb| {
-                let s = Rect {
-                    x0: q.min.x,
-                    x1: q.max.x,
-                    y0: q.min.y,
-                    y1: q.max.y,
-                };
+                let s = Rect::footprint(q);
                 let far = s
                     .corners()
                     .iter()

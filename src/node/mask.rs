@@ -254,12 +254,7 @@ mod tests {
             bbox: None,
             f: move |p: &Point| (p.x - cx).hypot(p.y - cy) <= rho,
             g: move |q: &Aabb| {
-                let s = Rect {
-                    x0: q.min.x,
-                    x1: q.max.x,
-                    y0: q.min.y,
-                    y1: q.max.y,
-                };
+                let s = Rect::footprint(q);
                 let far = s
                     .corners()
                     .iter()
