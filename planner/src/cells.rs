@@ -137,8 +137,18 @@ impl Rect {
 /// The finest angle [`rounded_allowed`] cuts a corner's quarter disk into.
 const MIN_ARC: f64 = std::f64::consts::FRAC_PI_2 / 256.0;
 
-/// Box queries per cell and region that [`rounded_allowed`] may ask.
+/// Box queries per cell and region that [`rounded_allowed`] may ask of a cell no larger
+/// than an eighth of the reach; larger cells get a quarter of it (they are split before
+/// a fine cover would pay off, and most of the cost is in cells that cannot pass).
 pub const ROUNDED_BUDGET: usize = 128;
+
+fn rounded_budget(c: &Rect, r: f64) -> usize {
+    if c.size() <= r / 8.0 {
+        ROUNDED_BUDGET
+    } else {
+        ROUNDED_BUDGET / 4
+    }
+}
 
 /// A piece of the points within `r` of a cell.
 #[derive(Clone, Copy, Debug)]
@@ -200,8 +210,8 @@ impl Reach {
 /// along x, and along y) and four quarter disks at the corners, each held by boxes
 /// that hug its arc ([`Reach::Arc`]); a piece that is not Allowed is cut (an arc into
 /// halves of its angle; a box of the cross is not cut), and the cell passes when every
-/// piece is Allowed before an arc of [`MIN_ARC`] or more than [`ROUNDED_BUDGET`]
-/// queries are needed. A diagonal corridor only a little wider
+/// piece is Allowed before an arc of [`MIN_ARC`] or more than its budget of queries
+/// ([`ROUNDED_BUDGET`]) is needed. A diagonal corridor only a little wider
 /// than the body's disk needs this: the square's corners reach `0.41 r` past the disk.
 /// All cells' pieces of a level go to the region in one batch. `queries` counts the
 /// box queries.
@@ -214,23 +224,28 @@ pub fn rounded_allowed(
 ) -> Vec<bool> {
     let mut ok = vec![true; cells.len()];
     let mut asked = vec![0usize; cells.len()];
+    // The cross first: when it is not allowed (most cells near a region's boundary) the
+    // corners are never asked.
     let mut level: Vec<(usize, Reach)> = Vec::new();
     for (i, c) in cells.iter().enumerate() {
         let inside =
             |x0: f64, x1: f64, y0: f64, y1: f64| (i, Reach::Inside(Rect { x0, x1, y0, y1 }));
         level.push(inside(c.x0 - r, c.x1 + r, c.y0, c.y1));
         level.push(inside(c.x0, c.x1, c.y0 - r, c.y1 + r));
+    }
+    let corners = |i: usize, c: &Rect, out: &mut Vec<(usize, Reach)>| {
         for (x, sx) in [(c.x0, -1.0), (c.x1, 1.0)] {
             for (y, sy) in [(c.y0, -1.0), (c.y1, 1.0)] {
                 let (a, b) = (0.0, std::f64::consts::FRAC_PI_2);
-                level.push((i, Reach::Arc { x, y, sx, sy, a, b }));
+                out.push((i, Reach::Arc { x, y, sx, sy, a, b }));
             }
         }
-    }
+    };
+    let mut cross = true;
     while !level.is_empty() {
         for &(i, _) in &level {
             asked[i] += 1;
-            if asked[i] > ROUNDED_BUDGET {
+            if asked[i] > rounded_budget(&cells[i], r) {
                 ok[i] = false;
             }
         }
@@ -254,6 +269,14 @@ pub fn rounded_allowed(
                 },
             }
         }
+        if cross {
+            cross = false;
+            for (i, c) in cells.iter().enumerate() {
+                if ok[i] {
+                    corners(i, c, &mut next);
+                }
+            }
+        }
         next.retain(|&(i, _)| ok[i]);
         level = next;
     }
@@ -261,7 +284,7 @@ pub fn rounded_allowed(
 }
 
 /// Box queries per cell, region and axis in the slab search for blockers.
-pub const SLAB_BUDGET: usize = 40;
+pub const SLAB_BUDGET: usize = 28;
 
 /// The number in `lo..=hi` with the fewest decimal digits (0 or an integer when there
 /// is one, else one decimal, two, ...; the middle when none has 15 or fewer): where a
@@ -337,9 +360,10 @@ pub struct Labeller<'r, 'a> {
     pub quick_budget: usize,
     /// Box queries asked so far.
     pub box_queries: usize,
-    /// Search the regions for blockers of cells that are not free (off: such cells
-    /// are MIXED unless a static shape blocks them; always sound, cheaper when only
-    /// FREE cells matter, as when shortening a found path).
+    /// Search the regions for blockers of cells that are not free, and cover the
+    /// rounded reach of cells whose grown square is not allowed (off: such cells are
+    /// MIXED unless a static shape blocks them; always sound, cheaper when only a
+    /// shorter path is at stake, as when tightening a found one).
     pub search_blockers: bool,
 }
 
@@ -579,8 +603,11 @@ impl Labeller<'_, '_> {
             if x0 > x1 || y0 > y1 {
                 continue;
             }
+            // The plane at the simplest number first (a line `x == 3` is found at once),
+            // then the bisection.
             for (axis, lo, hi) in [(0, x0, x1), (1, y0, y1), (2, z0, z1)] {
-                searches.push((i, axis, vec![(lo, hi, false)], 0));
+                let v = simplest_in(lo, hi);
+                searches.push((i, axis, vec![(lo, hi, false), (v, v, true)], 0));
             }
         }
         loop {
@@ -730,8 +757,11 @@ impl Labeller<'_, '_> {
         let r = self.body.radius() + SLACK;
         let band = self.band();
         for (k, reg) in self.regions.iter_mut().enumerate() {
+            // Cells much larger than the body are split before a cover would pay off;
+            // and once a path is found (no blocker searches) cells only shorten it.
             let ask: Vec<usize> = (0..cells.len())
                 .filter(|&i| free[i] && !allowed[i][k] && shape_blocked[i].is_none())
+                .filter(|&i| self.search_blockers && cells[i].size() <= 0.5 * r)
                 .collect();
             if ask.is_empty() {
                 continue;
@@ -840,7 +870,7 @@ mod tests {
             let mut region = disk(c, rho);
             let mut q = 0;
             let ok = rounded_allowed(&mut region, &[cell], r, (-1.0, 1.0), &mut q)[0];
-            assert!(q <= ROUNDED_BUDGET);
+            assert!(q <= rounded_budget(&cell, r));
             if ok {
                 assert!(clearance > r, "passed at clearance {clearance}");
             }
