@@ -245,7 +245,7 @@ pub(super) enum CutSide {
 /// Does `atan2(y, x)` over these intervals straddle the branch cut (the negative x axis,
 /// where `+0.0` and `-0.0` in `y` give `pi` and `-pi`)?
 pub(super) fn straddles_cut(y: FloatInterval, x: FloatInterval) -> bool {
-    !(y.empty() || x.empty()) && !(x.lo > 0.0 || y.lo > 0.0 || y.hi < 0.0)
+    !(y.empty() || x.empty() || x.lo > 0.0 || y.lo > 0.0 || y.hi < 0.0)
 }
 
 /// [`fatan2`] over the part of the box on one side of the cut: the closed half-plane

@@ -262,7 +262,7 @@ fn atan2_in_run(y: FloatInterval, x: FloatInterval) -> FloatInterval {
 }
 
 /// Above this, `mathlib::exp` (musl's algorithm) returns +inf: its first test.
-const EXP_OVERFLOW: f64 = 709.782712893383973096;
+const EXP_OVERFLOW: f64 = 709.782712893384;
 
 fn call(f: Fun, args: &[AbstractValue]) -> AbstractValue {
     let fa = |k: usize| args.get(k).map_or(FloatInterval::TOP, |v| v.f());
