@@ -7,17 +7,8 @@ use std::time::Instant;
 
 use stpr_ir::interval::{BoxVerdict, ErrorPoints, Prepared};
 
-/// splitmix64: boxes that are the same on every machine and build.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
+// splitmix64: boxes that are the same on every machine and build.
+use stpr_testkit::rng::SplitMix64 as Rng;
 
 fn main() {
     let mut args = std::env::args().skip(1);
@@ -46,12 +37,12 @@ fn main() {
                 for a in 0..3 {
                     let (lo, hi) = (bb[2 * a], bb[2 * a + 1]);
                     let w = (hi - lo).max(0.1);
-                    let c = lo - 0.5 * w + 2.0 * w * rng.next();
+                    let c = lo - 0.5 * w + 2.0 * w * rng.unit();
                     // Half-sides log-uniform in 0.05 mm .. 1 m; one in eight a point.
-                    let h = if rng.next() < 0.125 {
+                    let h = if rng.unit() < 0.125 {
                         0.0
                     } else {
-                        5e-5 * (2e4f64).powf(rng.next())
+                        5e-5 * (2e4f64).powf(rng.unit())
                     };
                     q[2 * a] = c - h;
                     q[2 * a + 1] = c + h;

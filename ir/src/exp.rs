@@ -367,13 +367,8 @@ mod tests {
     /// (normal) makes them at most 1 ulp apart, subnormal results at most 2.
     #[test]
     fn within_an_ulp_of_the_c_library() {
-        let mut s = 0x9e3779b97f4a7c15u64;
-        let mut next = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            s
-        };
+        let mut rng = stpr_testkit::rng::Rng(0x9e3779b97f4a7c15);
+        let mut next = || rng.next_u64();
         let mut worst = 0;
         for i in 0..2_000_000 {
             let u = (next() >> 11) as f64 / (1u64 << 53) as f64;

@@ -7,6 +7,7 @@ use stpr_ir::interval::{eval_bounds, eval_box, BoxVerdict, ErrorPoints, Prepared
 use stpr_ir::{
     eval_predicate, BinOp, ErrKind, EvalVerdict, Expr, Fun, Func, Module, Ret, Stmt, Ty, UnOp,
 };
+use stpr_testkit::rng::Rng;
 
 fn l(s: u16) -> Expr {
     Expr::Local(s)
@@ -519,13 +520,8 @@ fn most_small_boxes_are_decided() {
     // Not vacuous: over random 1 cm boxes, the disk and the checkerboard are decided
     // on most boxes (they are undecided only near their boundaries).
     let c = corpus();
-    let mut seed = 0x9e3779b97f4a7c15u64;
-    let mut next = || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = Rng(0x9e3779b97f4a7c15);
+    let mut next = || rng.unit();
     for m in [&c[0], &c[3]] {
         let mut decided = 0;
         for _ in 0..2000 {
@@ -773,13 +769,8 @@ fn a_prepared_predicate_answers_exactly_as_the_plain_one() {
     assert_eq!(p.hoisted(), 2, "cos(0.7) and sin(0.3) are evaluated once");
     let mut modules = corpus();
     modules.push(cam);
-    let mut seed = 0x2545_F491_4F6C_DD1Du64;
-    let mut unit = || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = Rng(0x2545_F491_4F6C_DD1D);
+    let mut unit = || rng.unit();
     for m in modules {
         let p = Prepared::new(m.clone());
         let mut boxes = Vec::new();

@@ -34,6 +34,8 @@ use std::process::Command;
 use stpr_ir::eval::{self, Val};
 use stpr_ir::interval::{self, AbstractValue, BoolInterval, FloatInterval, IntInterval};
 use stpr_ir::{BinOp, Expr, Fun, Ty, UnOp};
+// splitmix64: a fixed seed, so every run checks the same boxes.
+use stpr_testkit::rng::SplitMix64 as Rng;
 
 // ---------- expressions ----------
 
@@ -1360,28 +1362,6 @@ fn next_tuple(ix: &mut [usize], sizes: &[usize]) -> bool {
 
 // ---------- random boxes ----------
 
-/// splitmix64: a fixed seed, so every run checks the same boxes.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    fn below(&mut self, n: u64) -> u64 {
-        self.next() % n
-    }
-    fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn pick<T: Copy>(&mut self, v: &[T]) -> T {
-        v[self.below(v.len() as u64) as usize]
-    }
-}
-
 /// The floats in order as integers (-0.0 just below 0.0; NaNs are not keyed).
 fn fkey(v: f64) -> i64 {
     let b = v.to_bits() as i64;
@@ -1482,7 +1462,7 @@ fn random_fi(g: &mut Rng, pool: &[f64]) -> (FloatInterval, Vec<f64>) {
         } else {
             let (kl, kh) = (fkey(lo) as i128, fkey(hi) as i128);
             pts.push(unfkey(
-                (kl + (g.next() as i128).rem_euclid(kh - kl + 1)) as i64,
+                (kl + (g.next_u64() as i128).rem_euclid(kh - kl + 1)) as i64,
             ));
         }
     }
@@ -1498,7 +1478,7 @@ fn random_int(g: &mut Rng) -> i64 {
         1 => g.pick(INTERIOR_I).wrapping_add(g.below(5) as i64 - 2),
         _ => {
             let bits = g.below(64) as u32;
-            let v = (g.next() >> (63 - bits.min(62))) as i64;
+            let v = (g.next_u64() >> (63 - bits.min(62))) as i64;
             if g.below(2) == 0 {
                 v.wrapping_neg()
             } else {
@@ -1518,7 +1498,7 @@ fn random_ii(g: &mut Rng) -> (IntInterval, Vec<i64>) {
     }
     for _ in 0..1 {
         let w = (hi as i128 - lo as i128) as u128 + 1;
-        pts.push((lo as i128 + (g.next() as u128 % w) as i128) as i64);
+        pts.push((lo as i128 + (g.next_u64() as u128 % w) as i128) as i64);
     }
     (IntInterval { lo, hi }, pts)
 }

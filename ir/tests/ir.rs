@@ -1,6 +1,7 @@
 //! IR codec round trips, validation of hostile input, and the reference evaluator.
 
 use stpr_ir::*;
+use stpr_testkit::rng::Rng;
 
 fn sample() -> Module {
     // forbidden iff sqrt(x^2 + y^2) < 1, raise when z < -100, slot 3 = d.
@@ -161,16 +162,6 @@ fn rejects_bad_bytes() {
     assert!(decode(&deep).is_err());
 }
 
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
-}
-
 #[test]
 fn fuzz_never_panics() {
     let good = encode(&sample());
@@ -179,15 +170,15 @@ fn fuzz_never_panics() {
         let bytes: Vec<u8> = if round % 2 == 0 {
             // Mutations of a valid module reach deep into the decoder.
             let mut b = good.clone();
-            for _ in 0..1 + rng.next() % 4 {
-                let i = (rng.next() as usize) % b.len();
-                b[i] = rng.next() as u8;
+            for _ in 0..1 + rng.next_u64() % 4 {
+                let i = (rng.next_u64() as usize) % b.len();
+                b[i] = rng.next_u64() as u8;
             }
             b
         } else {
             let mut b = b"STPRIR\x01".to_vec();
-            let n = rng.next() % 64;
-            b.extend((0..n).map(|_| rng.next() as u8));
+            let n = rng.next_u64() % 64;
+            b.extend((0..n).map(|_| rng.next_u64() as u8));
             b
         };
         if let Ok(m) = decode(&bytes) {

@@ -8,56 +8,15 @@
 //! target-corpus/ beside this crate) for the runtime's compiled-module test.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
-mod common;
-use common::{corpus_dir, corpus_files, Rng, EDGES};
-
-fn points(seed: u64, n: usize) -> Vec<[f64; 3]> {
-    let mut rng = Rng(seed | 1);
-    let mut pts = Vec::with_capacity(n + EDGES.len().pow(3));
-    for a in EDGES {
-        for b in EDGES {
-            for c in EDGES {
-                pts.push([a, b, c]);
-            }
-        }
-    }
-    for _ in 0..n {
-        let kind = rng.next() % 10;
-        let mut p = [0.0; 3];
-        for v in p.iter_mut() {
-            *v = match kind {
-                0..=5 => rng.unit() * 12.0 - 6.0,
-                6 | 7 => rng.unit() * 3.0 - 1.5,
-                // On grid lines: hits `<=` boundaries and exact multiples.
-                8 => ((rng.unit() * 48.0).floor() - 24.0) * 0.25,
-                _ => {
-                    if rng.next().is_multiple_of(3) {
-                        EDGES[(rng.next() % 12) as usize]
-                    } else {
-                        rng.unit() * 12.0 - 6.0
-                    }
-                }
-            };
-        }
-        pts.push(p);
-    }
-    pts
-}
+use stpr_testkit::corpus::files as corpus_files;
+use stpr_testkit::points::corpus_points as points;
+use stpr_testkit::python::{has_numpy, run_on_points};
 
 fn out_dir() -> PathBuf {
     std::env::var_os("STPR_CORPUS_OUT")
         .map(PathBuf::from)
         .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("target-corpus"))
-}
-
-fn has_numpy() -> bool {
-    Command::new("python3")
-        .args(["-c", "import numpy"])
-        .status()
-        .map(|s| s.success())
-        .unwrap_or(false)
 }
 
 #[test]
@@ -110,26 +69,10 @@ fn corpus_lowers_and_agrees_with_python() {
             continue;
         }
         let pts = points(0x5eed + k as u64, 100_000);
-        let raw: Vec<u8> = pts
-            .iter()
-            .flat_map(|p| p.iter().flat_map(|v| v.to_le_bytes()))
-            .collect();
         let pfile = out.join(format!("{name}.points"));
         let vfile = out.join(format!("{name}.python"));
-        std::fs::write(&pfile, &raw).unwrap();
-        let run = Command::new("python3")
-            .arg(corpus_dir().join("../run_python.py"))
-            .arg(f)
-            .arg(&pfile)
-            .arg(&vfile)
-            .output()
-            .unwrap();
-        assert!(
-            run.status.success(),
-            "{name}: python failed: {}",
-            String::from_utf8_lossy(&run.stderr)
-        );
-        let want = std::fs::read(&vfile).unwrap();
+        let answers = run_on_points(&name, f, &pts, &pfile, &vfile);
+        let want = answers.codes;
         let mut bad = 0;
         let mut first = None;
         for (i, p) in pts.iter().enumerate() {
@@ -151,8 +94,13 @@ fn corpus_lowers_and_agrees_with_python() {
             }
         }
         // The last line: a module-level print() comes before it.
-        let stdout = String::from_utf8_lossy(&run.stdout);
-        let py_box = stdout.trim().lines().last().unwrap_or("").to_owned();
+        let py_box = answers
+            .stdout
+            .trim()
+            .lines()
+            .last()
+            .unwrap_or("")
+            .to_owned();
         let ir_box = match stpr_ir::eval_bbox(&m) {
             Ok(None) => "none".to_owned(),
             Ok(Some(b)) => b.iter().map(|v| hex(*v)).collect::<Vec<_>>().join(" "),

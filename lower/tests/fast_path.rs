@@ -9,8 +9,9 @@ use stpr_ir::guard::{add_fast_path, rest_verdict, FastPath};
 use stpr_ir::interval::{eval_bounds, BoxVerdict};
 use stpr_ir::{eval_predicate, Func, Module};
 
-mod common;
-use common::{corpus_files, Rng, EDGES};
+use stpr_testkit::corpus::files as corpus_files;
+use stpr_testkit::edge::EDGES;
+use stpr_testkit::rng::Rng;
 
 fn lower(src: &str, fast_paths: bool) -> Module {
     let opts = stpr_lower::Options {
@@ -55,10 +56,10 @@ fn probe_values(fp: &FastPath, seed: u64) -> Vec<f64> {
     }
     let mut rng = Rng(seed | 1);
     for _ in 0..20_000 {
-        us.push(f64::from_bits(rng.next()));
+        us.push(f64::from_bits(rng.next_u64()));
         // Magnitudes where predicates live: 1e-3 to 1e3.
         let m = rng.unit();
-        us.push(10f64.powf(m * 6.0 - 3.0) * if rng.next() & 1 == 0 { 1.0 } else { -1.0 });
+        us.push(10f64.powf(m * 6.0 - 3.0) * if rng.next_u64() & 1 == 0 { 1.0 } else { -1.0 });
     }
     us
 }

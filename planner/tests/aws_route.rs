@@ -1,8 +1,6 @@
 //! The AWS RoboMaker small house along its own route, with the Waffle body: every leg
 //! is found, and every path is checked here against the raw triangles by brute force.
 
-use std::path::PathBuf;
-
 use stpr_planner::astar::{self, Connectivity, GridProblem};
 use stpr_planner::body::Body;
 use stpr_planner::geometry::Point;
@@ -10,25 +8,12 @@ use stpr_planner::shape::Shape;
 use stpr_planner::status::PlanStatus;
 use stpr_planner::validity::ClearanceChecker;
 use stpr_planner::world::{load_world, ModelPath, World};
+use stpr_testkit::aws::{self, ROUTE};
 
 fn aws() -> World {
-    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../shared/data/worlds/aws_small_house/worlds/small_house.world");
+    let file = aws::world_file();
     load_world(&file, &ModelPath::for_file(&file, &[])).unwrap()
 }
-
-/// routes/route.yaml, x and y of its 9 poses.
-const ROUTE: [(f64, f64); 9] = [
-    (5.18359947205, 1.49744713306),
-    (8.28222084045, 2.15264034271),
-    (8.30155944824, 1.45175802708),
-    (2.79818558693, -3.52509260178),
-    (2.74850773811, -1.83957350254),
-    (-5.90015792847, -3.1342818737),
-    (-5.64541149139, -2.90587878227),
-    (-5.38433218002, -3.19463539124),
-    (-5.41667556763, -3.14395284653),
-];
 
 fn seg_dist(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     let d = [b[0] - a[0], b[1] - a[1]];

@@ -1,7 +1,5 @@
 //! The planners on benchmarks with known answers.
 
-use std::path::PathBuf;
-
 use stpr_planner::astar::{self, Connectivity, GridProblem};
 use stpr_planner::geometry::{pose_xyz_rpy, Aabb, Point, Vector};
 use stpr_planner::movingai::{load_scenario, run, GridMap};
@@ -10,12 +8,7 @@ use stpr_planner::shape::Shape;
 use stpr_planner::status::PlanStatus;
 use stpr_planner::validity::ClearanceChecker;
 use stpr_planner::world::{load_world, ModelPath};
-
-fn shared(rel: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../shared/data")
-        .join(rel)
-}
+use stpr_testkit::shared;
 
 #[test]
 fn movingai_all_2295_problems_optimal() {
@@ -28,8 +21,8 @@ fn movingai_all_2295_problems_optimal() {
         ("room-32-32-4.map", "room-32-32-4-random-1.scen"),
         ("random-32-32-10.map", "random-32-32-10-random-1.scen"),
     ] {
-        let m = GridMap::load(&shared(&format!("movingai/{map}"))).unwrap();
-        let problems = load_scenario(&shared(&format!("movingai/{scen}"))).unwrap();
+        let m = GridMap::load(&shared::movingai(map)).unwrap();
+        let problems = load_scenario(&shared::movingai(scen)).unwrap();
         let solved = run(&m, &problems);
         total += solved.len();
         optimal += solved.iter().filter(|s| s.optimal).count();
@@ -275,7 +268,7 @@ fn astar_in_3d_goes_over_a_low_wall() {
 
 #[test]
 fn turtlebot3_house_path_between_rooms_keeps_clearance() {
-    let file = shared("worlds/turtlebot3_house/turtlebot3_gazebo/worlds/turtlebot3_house.world");
+    let file = shared::world("turtlebot3_house/turtlebot3_gazebo/worlds/turtlebot3_house.world");
     let world = load_world(&file, &ModelPath::for_file(&file, &[])).unwrap();
     let r = 0.2;
     let mut checker = ClearanceChecker::new(r, 0.05).with_bounds(world.bounds().unwrap());

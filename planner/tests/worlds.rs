@@ -1,14 +1,7 @@
 //! The real Gazebo worlds in ../shared/data/worlds load with the documented counts.
 
-use std::path::PathBuf;
-
 use stpr_planner::world::{load_world, ModelPath};
-
-fn data(rel: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../shared/data/worlds")
-        .join(rel)
-}
+use stpr_testkit::shared::world as data;
 
 #[test]
 fn turtlebot3_house_has_108_collisions() {

@@ -34,13 +34,8 @@ fn main() {
     store.set_fuel(u64::MAX / 2).unwrap();
     store.set_epoch_deadline(u64::MAX / 2);
     let inst = c.instantiate(&mut store, &linker).unwrap();
-    let mut s = 0x12345678u64;
-    let mut rnd = || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64 * 12.0 - 6.0
-    };
+    let mut rng = stpr_testkit::rng::Rng(0x12345678);
+    let mut rnd = || rng.unit() * 12.0 - 6.0;
     let pts: Vec<[f64; 3]> = (0..compiled::MAX_BATCH)
         .map(|_| [rnd(), rnd(), rnd()])
         .collect();

@@ -7,8 +7,7 @@ use std::path::PathBuf;
 
 use stpr_runtime::{BoxVerdict, Limits, Outcome, Sandbox, SandboxOptions, Tier, TierUsed, Verdict};
 
-mod common;
-use common::Rng;
+use stpr_testkit::rng::Rng;
 
 fn sandbox(limits: Limits) -> Sandbox {
     Sandbox::with_options(SandboxOptions {

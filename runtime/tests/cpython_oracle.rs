@@ -188,25 +188,7 @@ fn cpython(name: &str, src: &str, pts: &[[f64; 3]]) -> Vec<u8> {
         dir.join(format!("{name}.python")),
     );
     std::fs::write(&f, src).unwrap();
-    let raw: Vec<u8> = pts
-        .iter()
-        .flat_map(|p| p.iter().flat_map(|v| v.to_le_bytes()))
-        .collect();
-    std::fs::write(&p, raw).unwrap();
-    let run = Command::new("python3")
-        .arg(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../tests/run_python.py"
-        ))
-        .args([&f, &p, &v])
-        .output()
-        .expect("python3 runs");
-    assert!(
-        run.status.success(),
-        "{name}: python3 failed: {}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    std::fs::read(&v).unwrap()
+    stpr_testkit::python::run_on_points(name, &f, pts, &p, &v).codes
 }
 
 fn sandbox() -> Sandbox {

@@ -19,8 +19,7 @@ use std::process::Command;
 
 use stpr_runtime::{Outcome, PointError, Sandbox, SandboxOptions, Tier, Verdict};
 
-mod common;
-use common::Rng;
+use stpr_testkit::rng::Rng;
 
 /// The ulps a libm-based value may be off from CPython's (see the module doc): one
 /// more than the most seen over 45,000 arguments each. cbrt's are glibc's errors
@@ -118,10 +117,10 @@ impl Gen {
         self.rng.unit()
     }
     fn below(&mut self, n: u64) -> u64 {
-        self.rng.next() % n
+        self.rng.next_u64() % n
     }
     fn sign(&mut self) -> f64 {
-        if self.rng.next() & 1 == 0 {
+        if self.rng.next_u64() & 1 == 0 {
             1.0
         } else {
             -1.0
@@ -139,7 +138,7 @@ impl Gen {
     /// Any finite double, evenly over its bit patterns.
     fn bits(&mut self) -> f64 {
         loop {
-            let v = f64::from_bits(self.rng.next());
+            let v = f64::from_bits(self.rng.next_u64());
             if v.is_finite() {
                 return v;
             }
@@ -147,9 +146,9 @@ impl Gen {
     }
     /// A random non-negative int of about `bits` bits, as a Python expression.
     fn big(&mut self, bits: u32) -> String {
-        let mut parts = vec![format!("{}", self.rng.next() >> 1)];
+        let mut parts = vec![format!("{}", self.rng.next_u64() >> 1)];
         for _ in 0..bits / 63 {
-            parts.push(format!("{}", self.rng.next() >> 1));
+            parts.push(format!("{}", self.rng.next_u64() >> 1));
         }
         let mut e = String::new();
         for (i, p) in parts.iter().enumerate() {
@@ -421,7 +420,7 @@ fn cases_for(name: &str, g: &mut Gen) -> (Vec<String>, bool) {
             }
             for k in 0..200 {
                 let r = if k % 2 == 0 {
-                    format!("{}", g.rng.next())
+                    format!("{}", g.rng.next_u64())
                 } else {
                     g.big(300)
                 };

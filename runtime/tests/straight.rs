@@ -7,9 +7,9 @@
 
 mod common;
 
-use common::Rng;
 use stpr_ir::{BinOp, ErrKind, Expr, Fun, Func, Module, Ret, Stmt, Ty, UnOp};
 use stpr_runtime::compiled;
+use stpr_testkit::rng::Rng;
 use wasmtime::{Config, Engine, Linker, Store};
 
 /// Slots: x, y, z (0-2), then F64 slots 3..3+F, then Bool slots.
@@ -19,25 +19,25 @@ const B: u16 = 3;
 const I: u16 = 2;
 
 fn f_slot(r: &mut Rng) -> u16 {
-    (r.next() % (3 + F as u64)) as u16
+    (r.next_u64() % (3 + F as u64)) as u16
 }
 fn b_slot(r: &mut Rng) -> u16 {
-    3 + F + (r.next() % B as u64) as u16
+    3 + F + (r.next_u64() % B as u64) as u16
 }
 fn i_slot(r: &mut Rng) -> u16 {
-    3 + F + B + (r.next() % I as u64) as u16
+    3 + F + B + (r.next_u64() % I as u64) as u16
 }
 
 fn f_expr(r: &mut Rng, depth: u32) -> Expr {
-    if depth == 0 || r.next().is_multiple_of(3) {
-        return match r.next() % 3 {
+    if depth == 0 || r.next_u64().is_multiple_of(3) {
+        return match r.next_u64() % 3 {
             0 => Expr::F((r.unit() - 0.5) * 4.0),
             _ => Expr::Local(f_slot(r)),
         };
     }
     // Math calls and int/float conversions keep a program off the two-lane pass:
     // only in some programs.
-    let k = r.next() % 15;
+    let k = r.next_u64() % 15;
     let k = if k >= 12 && !CALLS.get() { k - 3 } else { k };
     match k {
         // The operations the two-lane pass writes otherwise than as one f64x2 op.
@@ -52,18 +52,18 @@ fn f_expr(r: &mut Rng, depth: u32) -> Expr {
             Box::new(f_expr(r, depth - 1)),
         ),
         11 => {
-            let op =
-                [UnOp::FFloor, UnOp::FNearest, UnOp::FCeil, UnOp::FTrunc][(r.next() % 4) as usize];
+            let op = [UnOp::FFloor, UnOp::FNearest, UnOp::FCeil, UnOp::FTrunc]
+                [(r.next_u64() % 4) as usize];
             Expr::Un(op, Box::new(f_expr(r, depth - 1)))
         }
         12 => {
-            let fun = [Fun::Atan2, Fun::Hypot][(r.next() % 2) as usize];
+            let fun = [Fun::Atan2, Fun::Hypot][(r.next_u64() % 2) as usize];
             Expr::Call(fun, vec![f_expr(r, depth - 1), f_expr(r, depth - 1)])
         }
         13 => Expr::Call(Fun::Sin, vec![f_expr(r, depth - 1)]),
         14 => {
             let to_int = |e: Expr| Expr::Un(UnOp::FToI, Box::new(e));
-            let op = [BinOp::IAdd, BinOp::IMul][(r.next() % 2) as usize];
+            let op = [BinOp::IAdd, BinOp::IMul][(r.next_u64() % 2) as usize];
             let sum = Expr::Bin(
                 op,
                 Box::new(to_int(f_expr(r, depth - 1))),
@@ -93,13 +93,13 @@ fn f_expr(r: &mut Rng, depth: u32) -> Expr {
 }
 
 fn b_expr(r: &mut Rng, depth: u32) -> Expr {
-    if depth == 0 || r.next().is_multiple_of(3) {
-        return match r.next() % 6 {
-            0 => Expr::B(r.next().is_multiple_of(2)),
+    if depth == 0 || r.next_u64().is_multiple_of(3) {
+        return match r.next_u64() % 6 {
+            0 => Expr::B(r.next_u64().is_multiple_of(2)),
             _ => Expr::Local(b_slot(r)),
         };
     }
-    match r.next() % 9 {
+    match r.next_u64() % 9 {
         8 => Expr::Select(
             Box::new(b_expr(r, depth - 1)),
             Box::new(b_expr(r, depth - 1)),
@@ -114,7 +114,7 @@ fn b_expr(r: &mut Rng, depth: u32) -> Expr {
             )
         }
         7 => {
-            let op = [UnOp::FIsFinite, UnOp::FIsInf][(r.next() % 2) as usize];
+            let op = [UnOp::FIsFinite, UnOp::FIsInf][(r.next_u64() % 2) as usize];
             Expr::Un(op, Box::new(f_expr(r, depth - 1)))
         }
         4 => Expr::Un(UnOp::FIsNan, Box::new(f_expr(r, depth - 1))),
@@ -125,7 +125,7 @@ fn b_expr(r: &mut Rng, depth: u32) -> Expr {
         ),
         0 => Expr::Un(UnOp::Not, Box::new(b_expr(r, depth - 1))),
         1 => Expr::Bin(
-            [BinOp::BAnd, BinOp::BOr][(r.next() % 2) as usize],
+            [BinOp::BAnd, BinOp::BOr][(r.next_u64() % 2) as usize],
             Box::new(b_expr(r, depth - 1)),
             Box::new(b_expr(r, depth - 1)),
         ),
@@ -146,21 +146,21 @@ fn comparison(r: &mut Rng, t: Ty) -> BinOp {
         .into_iter()
         .filter(|o| o.signature() == (t, Ty::Bool))
         .collect();
-    ops[(r.next() % ops.len() as u64) as usize]
+    ops[(r.next_u64() % ops.len() as u64) as usize]
 }
 
 /// Ints made without a float conversion (which would keep a program off the two-lane
 /// pass): small and extreme constants and bools as ints, under wrapping `+ - *`,
 /// negation and abs.
 fn i_expr(r: &mut Rng, depth: u32) -> Expr {
-    if depth == 0 || r.next().is_multiple_of(3) {
-        return match r.next() % 4 {
-            0 => Expr::I([-3, -1, 0, 2, 5, i64::MAX, i64::MIN][(r.next() % 7) as usize]),
+    if depth == 0 || r.next_u64().is_multiple_of(3) {
+        return match r.next_u64() % 4 {
+            0 => Expr::I([-3, -1, 0, 2, 5, i64::MAX, i64::MIN][(r.next_u64() % 7) as usize]),
             1 => Expr::Local(i_slot(r)),
             _ => Expr::Un(UnOp::BToI, Box::new(b_expr(r, 0))),
         };
     }
-    match r.next() % 6 {
+    match r.next_u64() % 6 {
         5 => Expr::Select(
             Box::new(b_expr(r, depth - 1)),
             Box::new(i_expr(r, depth - 1)),
@@ -185,22 +185,22 @@ thread_local! {
 }
 
 fn set(r: &mut Rng) -> Stmt {
-    match r.next() % 5 {
-        0 | 1 => Stmt::Set(3 + (r.next() % F as u64) as u16, f_expr(r, 2)),
+    match r.next_u64() % 5 {
+        0 | 1 => Stmt::Set(3 + (r.next_u64() % F as u64) as u16, f_expr(r, 2)),
         2 => Stmt::Set(i_slot(r), i_expr(r, 2)),
         _ => Stmt::Set(b_slot(r), b_expr(r, 2)),
     }
 }
 
 fn sets(r: &mut Rng, n: u64) -> Vec<Stmt> {
-    (0..r.next() % n).map(|_| set(r)).collect()
+    (0..r.next_u64() % n).map(|_| set(r)).collect()
 }
 
 fn ret(r: &mut Rng) -> Ret {
-    match r.next() % 6 {
+    match r.next_u64() % 6 {
         0 => Ret::Raise(ErrKind::Overflow),
         1 => Ret::NotBool,
-        2 if r.next().is_multiple_of(3) => Ret::Raise(ErrKind::IntOverflow),
+        2 if r.next_u64().is_multiple_of(3) => Ret::Raise(ErrKind::IntOverflow),
         _ => Ret::Value(vec![b_expr(r, 2)]),
     }
 }
@@ -209,15 +209,15 @@ fn ret(r: &mut Rng) -> Ret {
 /// two-way return.
 fn program(r: &mut Rng) -> Module {
     let mut body = Vec::new();
-    for _ in 0..2 + r.next() % 8 {
-        body.push(match r.next() % 4 {
+    for _ in 0..2 + r.next_u64() % 8 {
+        body.push(match r.next_u64() % 4 {
             0 => set(r),
             1 => Stmt::If(b_expr(r, 2), vec![Stmt::Return(ret(r))], vec![]),
             // The checks the lowering writes (a domain error, an overflow), which the
             // code generator drops where the slot's sign says they cannot fire.
             2 => {
-                let v = Box::new(Expr::Local(3 + (r.next() % F as u64) as u16));
-                let c = if r.next().is_multiple_of(2) {
+                let v = Box::new(Expr::Local(3 + (r.next_u64() % F as u64) as u16));
+                let c = if r.next_u64().is_multiple_of(2) {
                     Expr::Bin(BinOp::FLt, v, Box::new(Expr::F(0.0)))
                 } else {
                     Expr::Un(UnOp::FIsInf, v)
@@ -231,7 +231,7 @@ fn program(r: &mut Rng) -> Module {
             _ => Stmt::If(b_expr(r, 2), sets(r, 3), sets(r, 3)),
         });
     }
-    if r.next().is_multiple_of(5) {
+    if r.next_u64().is_multiple_of(5) {
         // The same shape nested in an `if` that falls through when not taken: the
         // guarded rest's own returns leave the point, its fall-through goes on.
         let mut rest = sets(r, 3);
@@ -243,16 +243,16 @@ fn program(r: &mut Rng) -> Module {
         ];
         body.push(Stmt::If(b_expr(r, 2), inner, vec![]));
     }
-    body.push(if r.next().is_multiple_of(4) {
+    body.push(if r.next_u64().is_multiple_of(4) {
         // A fast path in front of a rest (the shape stpr_ir::guard makes): the rest
         // runs, in the one-point pass, only where the fast return does not apply.
         let mut rest = sets(r, 3);
-        if r.next().is_multiple_of(2) {
+        if r.next_u64().is_multiple_of(2) {
             rest.push(Stmt::If(b_expr(r, 2), vec![Stmt::Return(ret(r))], vec![]));
         }
         rest.push(Stmt::Return(ret(r)));
         Stmt::If(b_expr(r, 2), vec![Stmt::Return(ret(r))], rest)
-    } else if r.next().is_multiple_of(2) {
+    } else if r.next_u64().is_multiple_of(2) {
         Stmt::Return(ret(r))
     } else {
         let mut a = sets(r, 3);

@@ -5,57 +5,15 @@
 //! the same, error vs no error included; with python3 on the machine, CPython's too.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use stpr_runtime::compiled::Passes;
 use stpr_runtime::{PointError, Sandbox, SandboxOptions, Tier, TierUsed, Verdict};
 
 mod common;
-use common::{verdict_code as code, Rng};
-
-const EDGES: [f64; 12] = [
-    0.0,
-    -0.0,
-    f64::INFINITY,
-    f64::NEG_INFINITY,
-    f64::NAN,
-    1e308,
-    -1e308,
-    5e-324,
-    1.0,
-    -1.0,
-    0.5,
-    2.0,
-];
-
-/// Edge points on every axis, then random ones: mostly in [-6, 6], some near the
-/// origin, some on a 0.25 grid (exact `<=` boundaries), some mixing in edge values.
-fn points(seed: u64, n: usize) -> Vec<[f64; 3]> {
-    let mut rng = Rng(seed | 1);
-    let mut pts = Vec::with_capacity(n + EDGES.len().pow(3));
-    for a in EDGES {
-        for b in EDGES {
-            for c in EDGES {
-                pts.push([a, b, c]);
-            }
-        }
-    }
-    for _ in 0..n {
-        let kind = rng.next() % 10;
-        let mut p = [0.0; 3];
-        for v in p.iter_mut() {
-            *v = match kind {
-                0..=5 => rng.unit() * 12.0 - 6.0,
-                6 | 7 => rng.unit() * 3.0 - 1.5,
-                8 => ((rng.unit() * 48.0).floor() - 24.0) * 0.25,
-                _ if rng.next().is_multiple_of(3) => EDGES[(rng.next() % 12) as usize],
-                _ => rng.unit() * 12.0 - 6.0,
-            };
-        }
-        pts.push(p);
-    }
-    pts
-}
+use common::verdict_code as code;
+use stpr_testkit::points::corpus_points as points;
+use stpr_testkit::python::{self, run_on_points};
+use stpr_testkit::rng::Rng;
 
 fn sandbox(tier: Tier) -> Sandbox {
     common::test_sandbox(stpr_runtime::Limits::default(), tier)
@@ -68,27 +26,13 @@ fn in_calls(p: &mut stpr_runtime::Predicate, pts: &[[f64; 3]]) -> Vec<Verdict> {
         .collect()
 }
 
-fn python_runs(args: &[&str]) -> bool {
-    Command::new("python3")
-        .args(args)
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false)
-}
-
 #[test]
 fn both_tiers_and_python_agree_on_the_corpus() {
-    let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/corpus");
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&corpus)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "py"))
-        .collect();
-    files.sort();
+    let files = stpr_testkit::corpus::files();
     assert!(files.len() >= 40);
-    let python = python_runs(&["--version"]);
+    let python = python::available();
     // numpy files are compared with CPython only where numpy is installed.
-    let numpy = python && python_runs(&["-c", "import numpy"]);
+    let numpy = python && python::has_numpy();
     let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("tiers");
     std::fs::create_dir_all(&out).unwrap();
     let auto = sandbox(Tier::Auto);
@@ -164,28 +108,11 @@ fn both_tiers_and_python_agree_on_the_corpus() {
         }
         let mut py_bad = 0;
         if python && (numpy || !src.contains("import numpy")) {
-            let raw: Vec<u8> = pts
-                .iter()
-                .flat_map(|p| p.iter().flat_map(|v| v.to_le_bytes()))
-                .collect();
             let (pfile, vfile) = (
                 out.join(format!("{name}.points")),
                 out.join(format!("{name}.python")),
             );
-            std::fs::write(&pfile, &raw).unwrap();
-            let run = Command::new("python3")
-                .arg(corpus.join("../run_python.py"))
-                .arg(f)
-                .arg(&pfile)
-                .arg(&vfile)
-                .output()
-                .unwrap();
-            assert!(
-                run.status.success(),
-                "{name}: python failed: {}",
-                String::from_utf8_lossy(&run.stderr)
-            );
-            let want = std::fs::read(&vfile).unwrap();
+            let want = run_on_points(&name, f, &pts, &pfile, &vfile).codes;
             for (i, v) in b.iter().enumerate() {
                 if code(v) != want[i] {
                     py_bad += 1;
@@ -227,7 +154,7 @@ fn hostile_ir_is_refused_without_a_crash() {
     let mut rng = Rng(0x1234_5678);
     let mut refused = 0;
     for len in (0..2000).step_by(7) {
-        let bytes: Vec<u8> = (0..len).map(|_| rng.next() as u8).collect();
+        let bytes: Vec<u8> = (0..len).map(|_| rng.next_u64() as u8).collect();
         refused += compile(&engine, &engine, &bytes, Passes::Paired).is_err() as usize;
     }
     assert_eq!(refused, 286, "random bytes compiled");
@@ -261,7 +188,7 @@ fn hostile_ir_is_refused_without_a_crash() {
     stpr_runtime::compiled::define_math(&mut linker).unwrap();
     let (mut ok, mut bad) = (0, 0);
     for at in 0..good.len() {
-        for v in [0u8, 1, 0x7f, 0xff, rng.next() as u8] {
+        for v in [0u8, 1, 0x7f, 0xff, rng.next_u64() as u8] {
             let mut b = good.clone();
             b[at] = v;
             // Both kinds of module; the same answers when they compile.

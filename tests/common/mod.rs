@@ -41,7 +41,7 @@ pub fn example(name: &str) -> String {
 
 /// Material in ../shared/data (the repository's sibling).
 pub fn shared(rel: &str) -> String {
-    repo(&format!("../shared/data/{rel}"))
+    stpr_testkit::shared::path(rel).display().to_string()
 }
 
 /// A copy of the stock prompt templates in `dir`, to edit in a test.
