@@ -427,7 +427,10 @@ impl Planning<'_, '_, '_> {
     /// A route through FREE leaves and a path through it that stays in their union.
     fn free_path(&self, sl: &[usize], gl: &[usize]) -> Option<ProvedPath> {
         let free = |c: CellLabel| c == CellLabel::Free;
-        let cells = route(&self.tree, sl, gl, free, self.goal, |_| 1.0, true)?;
+        // Edges first: a path through cells that share edges is the common case, and
+        // a corner step costs lookups; corners only when edges do not connect.
+        let cells = route(&self.tree, sl, gl, free, self.goal, |_| 1.0, false)
+            .or_else(|| route(&self.tree, sl, gl, free, self.goal, |_| 1.0, true))?;
         let rects: Vec<Rect> = cells.iter().map(|&l| self.tree.leaves[l].rect).collect();
         let p = path_through(&rects, self.start, self.goal)?;
         let path: Vec<Point> = p
