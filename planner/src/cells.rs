@@ -190,16 +190,28 @@ impl Reach {
     /// almost always forbids some point of it, and cutting would only spend queries.
     fn split(&self) -> Option<Vec<Reach>> {
         match *self {
-            Reach::Inside(_) => None,
-            Reach::Arc { a, b, .. } if (b - a) / 2.0 >= MIN_ARC => {
+            Reach::Arc { x, y, sx, sy, a, b } if (b - a) / 2.0 >= MIN_ARC => {
                 let m = 0.5 * (a + b);
-                let half = |a, b| match *self {
-                    Reach::Arc { x, y, sx, sy, .. } => Reach::Arc { x, y, sx, sy, a, b },
-                    inside => inside,
-                };
-                Some(vec![half(a, m), half(m, b)])
+                Some(vec![
+                    Reach::Arc {
+                        x,
+                        y,
+                        sx,
+                        sy,
+                        a,
+                        b: m,
+                    },
+                    Reach::Arc {
+                        x,
+                        y,
+                        sx,
+                        sy,
+                        a: m,
+                        b,
+                    },
+                ])
             }
-            Reach::Arc { .. } => None,
+            Reach::Inside(_) | Reach::Arc { .. } => None,
         }
     }
 }
@@ -462,10 +474,7 @@ impl Labeller<'_, '_> {
         if r <= 0.0 {
             return found;
         }
-        let (z0, z1) = match self.body {
-            Body::Sphere { .. } => (self.planning_height - r, self.planning_height + r),
-            Body::Cylinder { z_min, z_max, .. } => (z_min, z_max),
-        };
+        let (z0, z1) = self.blocker_band(r);
         // A blocking box must be within r of the far corners: inside this rectangle,
         // and at heights the body reaches.
         let area = |c: &Rect| {
@@ -565,10 +574,7 @@ impl Labeller<'_, '_> {
         let r = self.body.radius() - SLACK;
         let h = self.planning_height;
         let sphere = matches!(self.body, Body::Sphere { .. });
-        let (z0, z1) = match self.body {
-            Body::Sphere { .. } => (h - r, h + r),
-            Body::Cylinder { z_min, z_max, .. } => (z_min, z_max),
-        };
+        let (z0, z1) = self.blocker_band(r);
         // The box for cell `c` whose range on `axis` is `lo..hi`: on the horizontal
         // axes left free, the points within `rho` of the far corners, where `rho` is
         // what the body's reach leaves at that height.
@@ -656,6 +662,15 @@ impl Labeller<'_, '_> {
                     _ => {}
                 }
             }
+        }
+    }
+
+    /// The heights a blocking box may span for a body of reach `r`: the sphere's
+    /// `h +- r`, the cylinder's band.
+    fn blocker_band(&self, r: f64) -> (f64, f64) {
+        match self.body {
+            Body::Sphere { .. } => (self.planning_height - r, self.planning_height + r),
+            Body::Cylinder { z_min, z_max, .. } => (z_min, z_max),
         }
     }
 
@@ -752,29 +767,33 @@ impl Labeller<'_, '_> {
                 allowed[i][k] = v == BoxVerdict::Allowed;
             }
         }
-        // The cells a region did not allow as a square: the rounded rectangle may be.
-        let mut rounded = allowed.clone();
+        // A cell is free of a region that did not allow its grown square only when the
+        // rounded rectangle of its reach is allowed. Cells much larger than the body are
+        // split before a cover would pay off; and once a path is found (no blocker
+        // searches) cells only shorten it: those are not free.
         let r = self.body.radius() + SLACK;
         let band = self.band();
+        let cover = self.search_blockers;
         for (k, reg) in self.regions.iter_mut().enumerate() {
-            // Cells much larger than the body are split before a cover would pay off;
-            // and once a path is found (no blocker searches) cells only shorten it.
-            let ask: Vec<usize> = (0..cells.len())
-                .filter(|&i| free[i] && !allowed[i][k] && shape_blocked[i].is_none())
-                .filter(|&i| self.search_blockers && cells[i].size() <= 0.5 * r)
-                .collect();
+            let mut ask = Vec::new();
+            for i in 0..cells.len() {
+                if !free[i] || allowed[i][k] {
+                    continue;
+                }
+                if cover && cells[i].size() <= 0.5 * r {
+                    ask.push(i);
+                } else {
+                    free[i] = false;
+                }
+            }
             if ask.is_empty() {
                 continue;
             }
             let ask_cells: Vec<Rect> = ask.iter().map(|&i| cells[i]).collect();
             let passed = rounded_allowed(&mut **reg, &ask_cells, r, band, &mut self.box_queries);
             for (&i, p) in ask.iter().zip(passed) {
-                rounded[i][k] = p;
                 free[i] &= p;
             }
-        }
-        for (f, a) in free.iter_mut().zip(&rounded) {
-            *f &= a.iter().all(|&x| x);
         }
         let masks: Vec<u64> = allowed
             .iter()

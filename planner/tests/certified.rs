@@ -752,7 +752,7 @@ fn rrt_star_inside_the_free_cells_keeps_r_from_a_disk_it_never_sampled() {
         &cfg(0.01),
     );
     assert_eq!(r.status.name(), "found");
-    let space = FreeSpace::new(r.free_cells.clone(), R);
+    let space = FreeSpace::new(r.free_cells(), R);
     // An edge through the disk is refused; one that goes round it far enough is not.
     let (a, b) = (Point::new(1.0, 1.5, H), Point::new(5.0, 1.5, H));
     assert!(!space.edge_valid(&a, &b));

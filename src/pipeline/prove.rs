@@ -111,10 +111,7 @@ pub fn plan_proved(
     let mut note = None;
     let rrt = match (&result.status, opts.planner) {
         (CertifiedStatus::Found { .. }, PlannerKind::Rrtstar) if !opts.no_constraints => {
-            let space = FreeSpace::new(
-                std::mem::take(&mut result.free_cells),
-                problem.radius().max(opts.min_cell),
-            );
+            let space = FreeSpace::new(result.free_cells(), problem.radius().max(opts.min_cell));
             let (rrt_problem, rrt_cfg) = search::rrt_setup(problem, opts);
             match rrtstar::plan_in(&rrt_problem, &rrt_cfg, &space) {
                 PlanStatus::Found(plan) => Some((plan, space)),

@@ -259,19 +259,22 @@ pub(super) fn fatan2_side(y: FloatInterval, x: FloatInterval, side: CutSide) -> 
         CutSide::Upper => (0.0, y.hi),
         _ => (y.lo, -0.0),
     };
-    // The corners, with both signed zeros wherever x may be zero (the values there are
-    // values of points of the box, so they only tighten nothing and lose nothing).
+    // The corners, and both signed zeros where x may be zero (the interval does not
+    // track a zero's sign; their values are values of points of the box, so adding
+    // them can only widen the bound, never lose a point).
     let mut xs = [x.lo, x.hi, x.lo, x.hi];
     if x.lo <= 0.0 && 0.0 <= x.hi {
         xs[2] = 0.0;
         xs[3] = -0.0;
     }
-    let c: Vec<f64> = [ylo, yhi]
-        .iter()
-        .flat_map(|&yv| xs.iter().map(move |&xv| mathlib::atan2(yv, xv)))
-        .collect();
-    let lo = c.iter().copied().fold(INF, f64::min);
-    let hi = c.iter().copied().fold(-INF, f64::max);
+    let (mut lo, mut hi) = (INF, -INF);
+    for yv in [ylo, yhi] {
+        for xv in xs {
+            let v = mathlib::atan2(yv, xv);
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+    }
     FloatInterval::widened(lo, hi, y.nan || x.nan, TRANS_ULPS)
 }
 

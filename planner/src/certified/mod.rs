@@ -200,12 +200,21 @@ pub struct CertifiedResult {
     pub status: CertifiedStatus,
     /// What it cost.
     pub stats: CertifiedStats,
-    /// Every FREE cell at the end (for planners that search inside them: [`FreeSpace`]).
-    #[serde(skip)]
-    pub free_cells: Vec<Rect>,
-    /// Every cell at the end with its label (for pictures of the proof).
+    /// Every cell at the end with its label (for pictures of the proof, and the FREE
+    /// ones for planners that search inside them: [`CertifiedResult::free_cells`]).
     #[serde(skip)]
     pub cells: Vec<(Rect, CellLabel)>,
+}
+
+impl CertifiedResult {
+    /// The FREE cells at the end (for [`FreeSpace`]).
+    pub fn free_cells(&self) -> Vec<Rect> {
+        self.cells
+            .iter()
+            .filter(|(_, label)| *label == CellLabel::Free)
+            .map(|(rect, _)| *rect)
+            .collect()
+    }
 }
 
 /// Plans with proofs; see the module docs. `start` and `goal` are taken at their x, y.
@@ -316,7 +325,7 @@ fn endpoints_unsafe(
     None
 }
 
-/// The answer with its statistics and, when there are cells, the FREE ones.
+/// The answer with its statistics and, when there are cells, the cells with their labels.
 fn finish(
     status: CertifiedStatus,
     lab: &Labeller,
@@ -330,7 +339,6 @@ fn finish(
         seconds: secs(t0.elapsed()),
         ..Default::default()
     };
-    let mut free_cells = Vec::new();
     let mut cells = Vec::new();
     if let Some(t) = tree {
         stats.min_cell = f64::INFINITY;
@@ -339,10 +347,7 @@ fn finish(
             stats.cells += 1;
             stats.min_cell = stats.min_cell.min(l.rect.size());
             match l.label {
-                CellLabel::Free => {
-                    stats.free += 1;
-                    free_cells.push(l.rect);
-                }
+                CellLabel::Free => stats.free += 1,
                 CellLabel::Blocked => stats.blocked += 1,
                 CellLabel::Mixed => stats.mixed += 1,
             }
@@ -355,7 +360,6 @@ fn finish(
     CertifiedResult {
         status,
         stats,
-        free_cells,
         cells,
     }
 }
